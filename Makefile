@@ -1,0 +1,32 @@
+# Two commands for a fresh machine (Python 3.11 + pip):
+#   make repro   create .venv, install the pinned dependencies, run `dvc repro` (default env: umaze)
+#   make test    the test suite (installs the same environment first)
+PY := .venv/bin/python
+VENV_STAMP := .venv/.installed
+
+.PHONY: repro test report bench lint clean
+
+$(VENV_STAMP): requirements.lock pyproject.toml
+	python3.11 -m venv .venv 2>/dev/null || python3 -m venv .venv
+	$(PY) -m pip install --quiet --upgrade pip
+	# torch first, the exact CPU build, so nothing pulls a CUDA build
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps -e .
+	touch $@
+
+repro: $(VENV_STAMP)
+	. .venv/bin/activate && dvc repro
+
+test: $(VENV_STAMP)
+	. .venv/bin/activate && python -m pytest -q
+
+# The markdown a PR comment shows: metrics of the working tree against main.
+report: $(VENV_STAMP)
+	. .venv/bin/activate && dvc metrics diff main --md
+
+bench: $(VENV_STAMP)
+	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py
+
+lint: $(VENV_STAMP)
+	. .venv/bin/activate && ruff check pcrl stages tests bench

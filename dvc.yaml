@@ -1,0 +1,174 @@
+# The pipeline, templated on ${env} (params.yaml): `dvc repro` runs the default env,
+# `dvc exp run -S env=four_rooms` another one. Each stage is a short CLI in stages/.
+stages:
+  collect:
+    cmd: >-
+      python -m stages.collect --out data/${env} --metrics metrics/${env}/collect.json
+    deps:
+      - stages/collect.py
+      - pcrl/exploration.py
+      - pcrl/data.py
+      - pcrl/envs
+      - pcrl/maze.py
+    params:
+      - env
+      - envs.${env}.kind
+      - envs.${env}.seed
+      - envs.${env}.gridworld
+      - envs.${env}.collect
+    outs:
+      - data/${env}/trajectories.parquet
+      - data/${env}/trajectories.mcap
+      - metrics/${env}/collect.json:
+          cache: false
+
+  train_cpc:
+    cmd: >-
+      python -m stages.train_cpc --data data/${env}/trajectories.parquet --model models/${env}/cpc.pt
+      --metrics metrics/${env}/cpc.json --curve metrics/${env}/cpc_curve.tsv
+    deps:
+      - stages/train_cpc.py
+      - pcrl/cpc.py
+      - pcrl/data.py
+      - data/${env}/trajectories.parquet
+    params:
+      - envs.${env}.seed
+      - envs.${env}.cpc
+    outs:
+      - models/${env}/cpc.pt
+      - metrics/${env}/cpc.json:
+          cache: false
+      - metrics/${env}/cpc_curve.tsv:
+          cache: false
+
+  cluster:
+    cmd: >-
+      python -m stages.cluster --cpc models/${env}/cpc.pt --kmeans models/${env}/kmeans.pkl
+      --clusters models/${env}/clusters.json --metrics metrics/${env}/cluster.json
+      --figure metrics/${env}/figures/clusters.png
+    deps:
+      - stages/cluster.py
+      - pcrl/analysis.py
+      - pcrl/plotting.py
+      - models/${env}/cpc.pt
+    params:
+      - envs.${env}.seed
+      - envs.${env}.gridworld
+      - envs.${env}.cluster
+    outs:
+      - models/${env}/kmeans.pkl
+      - models/${env}/clusters.json
+      - metrics/${env}/cluster.json:
+          cache: false
+      - metrics/${env}/figures/clusters.png:
+          cache: false
+
+  distance:
+    cmd: >-
+      python -m stages.distance --cpc models/${env}/cpc.pt --metrics metrics/${env}/distance.json
+      --figure metrics/${env}/figures/distance.png
+    deps:
+      - stages/distance.py
+      - pcrl/analysis.py
+      - pcrl/plotting.py
+      - models/${env}/cpc.pt
+    params:
+      - envs.${env}.seed
+      - envs.${env}.gridworld
+      - envs.${env}.distance
+    outs:
+      - metrics/${env}/distance.json:
+          cache: false
+      - metrics/${env}/figures/distance.png:
+          cache: false
+
+  train_ppo:
+    matrix:
+      seed: ${seeds}
+    cmd: >-
+      python -m stages.train_ppo --seed ${item.seed} --clusters models/${env}/clusters.json
+      --models models/${env}/ppo/seed${item.seed} --metrics metrics/${env}/ppo/seed${item.seed}
+    deps:
+      - stages/train_ppo.py
+      - pcrl/ppo.py
+      - pcrl/shaping.py
+      - pcrl/evaluation.py
+      - models/${env}/clusters.json
+    params:
+      - envs.${env}.gridworld
+      - envs.${env}.ppo
+    outs:
+      - models/${env}/ppo/seed${item.seed}
+      - metrics/${env}/ppo/seed${item.seed}:
+          cache: false
+
+  aggregate:
+    cmd: >-
+      python -m stages.aggregate --runs metrics/${env}/ppo --summary metrics/${env}/summary.json
+      --table metrics/${env}/summary.md --curves metrics/${env}/curves
+    deps:
+      - stages/aggregate.py
+      - pcrl/summary.py
+      - metrics/${env}/ppo
+    params:
+      - seeds
+      - envs.${env}.ppo.schemes
+    outs:
+      - metrics/${env}/summary.json:
+          cache: false
+      - metrics/${env}/summary.md:
+          cache: false
+      - metrics/${env}/curves:
+          cache: false
+
+  plot:
+    cmd: >-
+      python -m stages.plot --curves metrics/${env}/curves --figure metrics/${env}/figures/learning_curves.png
+    deps:
+      - stages/plot.py
+      - pcrl/plotting.py
+      - metrics/${env}/curves
+    params:
+      - seeds
+      - envs.${env}.ppo.schemes
+    outs:
+      - metrics/${env}/figures/learning_curves.png:
+          cache: false
+
+# Every env's results stay on main as committed files, so `dvc metrics show` lists them all.
+metrics:
+  - metrics/umaze/summary.json
+  - metrics/umaze/distance.json
+  - metrics/umaze/cpc.json
+  - metrics/four_rooms/summary.json
+  - metrics/four_rooms/distance.json
+  - metrics/four_rooms/cpc.json
+  - metrics/block_maze/summary.json
+  - metrics/block_maze/distance.json
+  - metrics/block_maze/cpc.json
+
+plots:
+  - umaze success rate:
+      x: timesteps
+      y:
+        metrics/umaze/curves/sparse.tsv: success_rate
+        metrics/umaze/curves/cluster.tsv: success_rate
+  - four_rooms success rate:
+      x: timesteps
+      y:
+        metrics/four_rooms/curves/sparse.tsv: success_rate
+        metrics/four_rooms/curves/cluster.tsv: success_rate
+  - block_maze success rate:
+      x: timesteps
+      y:
+        metrics/block_maze/curves/sparse.tsv: success_rate
+        metrics/block_maze/curves/cluster.tsv: success_rate
+  - CPC training loss:
+      x: step
+      y:
+        metrics/umaze/cpc_curve.tsv: loss
+        metrics/four_rooms/cpc_curve.tsv: loss
+        metrics/block_maze/cpc_curve.tsv: loss
+  - metrics/umaze/figures
+  - metrics/four_rooms/figures
+  - metrics/block_maze/figures

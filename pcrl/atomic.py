@@ -1,0 +1,76 @@
+"""Atomic outputs: write under a temporary name in the target's folder, rename when complete.
+
+A stage killed mid-write leaves at most a ``.tmp-*`` file behind, never a half-written output
+under the real name that DVC or the next stage would accept.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+from typing import Any
+
+
+@contextmanager
+def atomic_path(target: str | Path) -> Iterator[Path]:
+    """Yields a temporary path next to ``target``; renames it onto ``target`` on success.
+
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "a.txt"
+    >>> with atomic_path(out) as tmp:
+    ...     _ = tmp.write_text("done")
+    >>> out.read_text()
+    'done'
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".tmp-{target.name}.", dir=target.parent)
+    os.close(fd)
+    tmp = Path(name)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def atomic_paths(*targets: str | Path) -> Iterator[list[Path]]:
+    """Several outputs that appear together: all are renamed only once every one is written."""
+    with ExitStack() as stack:
+        yield [stack.enter_context(atomic_path(t)) for t in targets]
+
+
+def write_json(target: str | Path, data: Any) -> None:
+    """Writes ``data`` as indented, key-sorted JSON (stable bytes for stable inputs)."""
+    with atomic_path(target) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def write_text(target: str | Path, text: str) -> None:
+    with atomic_path(target) as tmp:
+        tmp.write_text(text)
+
+
+def write_tsv(target: str | Path, rows: list[dict[str, Any]]) -> None:
+    """Writes rows (dicts with the same keys) as a tab-separated table with a header."""
+    if not rows:
+        raise ValueError(f"{target}: no rows to write")
+    keys = list(rows[0])
+    lines = ["\t".join(keys)] + ["\t".join(_cell(r[k]) for k in keys) for r in rows]
+    write_text(target, "\n".join(lines) + "\n")
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)

@@ -1,0 +1,264 @@
+"""Contrastive Predictive Coding over state trajectories (paper §2 eq. 2, §4.1, Appendix A.2).
+
+A window of ``n + K`` consecutive states of one trajectory is encoded, ``z_t = g_enc(s_t)``; a GRU
+summarises the first ``n`` embeddings into the context ``c_t``; each future step ``k = 1..K`` is
+scored against every candidate ``z`` with ``f_k(z, c_t) = exp(z^T W_k c_t)``. InfoNCE is the cross
+entropy of picking the true ``z_{t+k}`` among the batch's ``z_{t+k}`` of other windows (in-batch
+negatives).
+
+Windows never mix trajectories: a window starts where its whole context lies in one episode, and
+future steps past that episode's end are masked out, both as positives and as negatives.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from pcrl.config import CpcConfig
+from pcrl.data import DataError
+
+
+class TrainingError(RuntimeError):
+    """Training diverged; the message says where and what to change."""
+
+
+class MlpEncoder(nn.Module):
+    """Two fully connected layers, flattened state -> z (Table A.2, GridWorld)."""
+
+    def __init__(self, obs_dim: int, hidden_dim: int, embedding_dim: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Flatten(), nn.Linear(obs_dim, hidden_dim), nn.ReLU(), nn.Linear(hidden_dim, embedding_dim)
+        )
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs)
+
+
+class CPC(nn.Module):
+    """Encoder, GRU context and one linear predictor W_k per future step."""
+
+    def __init__(self, obs_shape: tuple[int, ...], cfg: CpcConfig) -> None:
+        super().__init__()
+        self.obs_shape = tuple(obs_shape)
+        self.context_length = cfg.context_length
+        self.predict_length = cfg.predict_length
+        self.normalize = cfg.normalize_embedding
+        self.encoder = MlpEncoder(math.prod(obs_shape), cfg.hidden_dim, cfg.embedding_dim)
+        # The data set's mean state, subtracted before encoding. GridWorld's wall and goal layers
+        # are constant: uncentred, their large fixed input swamps the one-hot agent layer at
+        # initialisation and training needs several times more steps.
+        self.register_buffer("obs_mean", torch.zeros(math.prod(obs_shape)))
+        self.gru = nn.GRU(cfg.embedding_dim, cfg.context_dim, batch_first=True)
+        self.predictors = nn.ModuleList(
+            nn.Linear(cfg.context_dim, cfg.embedding_dim, bias=False) for _ in range(cfg.predict_length)
+        )
+
+    def embed(self, obs: torch.Tensor) -> torch.Tensor:
+        """z for a batch of states ``(B, *obs_shape)`` -> ``(B, embedding_dim)``."""
+        z = self.encoder(obs.reshape(len(obs), -1) - self.obs_mean)
+        return nn.functional.normalize(z, dim=-1) if self.normalize else z
+
+    def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Embeds windows ``(B, n + K, *obs_shape)``.
+
+        Returns:
+            ``z_future`` ``(B, K, E)``: embeddings of the K future states, and
+            ``predicted`` ``(B, K, E)``: ``W_k c_t`` for each k.
+        """
+        b, length = windows.shape[:2]
+        z = self.embed(windows.reshape(b * length, *windows.shape[2:])).reshape(b, length, -1)
+        _, h = self.gru(z[:, : self.context_length])
+        context = h[-1]
+        predicted = torch.stack([w(context) for w in self.predictors], dim=1)
+        return z[:, self.context_length :], predicted
+
+
+def info_nce(
+    z_future: torch.Tensor, predicted: torch.Tensor, valid: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """InfoNCE with in-batch negatives, per future step.
+
+    Args:
+        z_future: ``(B, K, E)`` true future embeddings.
+        predicted: ``(B, K, E)`` predictions ``W_k c_t``.
+        valid: ``(B, K)`` bool; False where step t+k lies past the window's episode. Such entries
+            are neither scored as positives nor offered as negatives.
+
+    Returns:
+        The mean loss over valid entries, and the top-1 accuracy of the positive per k ``(K,)``
+        (NaN for a k with no valid entry).
+    """
+    # logits[k, i, j] = z_j,t+k . W_k c_i
+    logits = torch.einsum("ike,jke->kij", predicted, z_future)
+    candidates = valid.T[:, None, :]  # (K, 1, B): column j is a candidate if valid
+    # A large finite value, not -inf: a k with no valid entry must not turn gradients into NaN.
+    logits = logits.masked_fill(~candidates, -1e9)
+    target = torch.arange(len(valid), device=valid.device).expand(valid.shape[1], -1)  # (K, B)
+    rows = valid.T  # (K, B): a row is scored if its positive is valid
+    log_prob = logits.log_softmax(dim=-1)
+    positive = log_prob.gather(-1, target[..., None]).squeeze(-1)
+    loss = -positive[rows].mean()
+    hit = (logits.argmax(dim=-1) == target) & rows
+    accuracy = hit.sum(dim=1) / rows.sum(dim=1)
+    return loss, accuracy
+
+
+def window_starts(episode: np.ndarray, context_length: int) -> np.ndarray:
+    """Row indices where a window's whole context fits inside one episode."""
+    n = len(episode)
+    last = np.arange(n) + context_length - 1
+    ok = last < n
+    ok[ok] = episode[last[ok]] == episode[np.flatnonzero(ok)]
+    return np.flatnonzero(ok)
+
+
+def gather_windows(
+    obs: torch.Tensor, episode: np.ndarray, starts: np.ndarray, length: int, context_length: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Cuts windows of ``length`` rows at ``starts``.
+
+    Returns:
+        ``windows`` ``(B, length, *obs_shape)`` and ``valid`` ``(B, length - context_length)``
+        marking the future rows that belong to the window's own episode.
+    """
+    idx = starts[:, None] + np.arange(length)[None, :]
+    inside = idx < len(episode)
+    idx = np.minimum(idx, len(episode) - 1)
+    inside &= episode[idx] == episode[starts][:, None]
+    return obs[torch.from_numpy(idx)], torch.from_numpy(inside[:, context_length:])
+
+
+@dataclass
+class CpcResult:
+    model: CPC
+    curve: list[dict[str, float]]
+    """One row every few steps: step, epoch, loss, accuracy (mean over k)."""
+    loss: float
+    """InfoNCE over every window, after training."""
+    accuracy: list[float]
+    """Top-1 accuracy per k = 1..K over every window, after training."""
+    windows: int
+    """Number of window starts in the data set (one epoch visits each once)."""
+
+
+def train_cpc(
+    obs: np.ndarray,
+    episode: np.ndarray,
+    cfg: CpcConfig,
+    seed: int,
+    progress: bool = True,
+    on_step: Callable[[int, float], None] | None = None,
+) -> CpcResult:
+    """Trains CPC on trajectories (``obs`` ``(N, *shape)``, ``episode`` ``(N,)``) for ``cfg.epochs``.
+
+    Raises:
+        TrainingError: the loss is not finite (names the step and the learning rate).
+        ValueError: no episode is long enough for one context.
+    """
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    starts = window_starts(episode, cfg.context_length)
+    if len(starts) < 2:
+        raise ValueError(
+            f"no trajectory holds cpc.context_length={cfg.context_length} steps; collect longer ones"
+        )
+    length = cfg.context_length + cfg.predict_length
+    data = torch.from_numpy(np.array(obs, dtype=np.float32))
+    model = CPC(obs.shape[1:], cfg)
+    model.obs_mean.copy_(data.reshape(len(data), -1).mean(dim=0))
+    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+    batch = min(cfg.batch_size, len(starts))
+    per_epoch = len(starts) // batch
+    curve: list[dict[str, float]] = []
+    bar = tqdm(total=cfg.epochs * per_epoch, desc="train_cpc", unit="batch", disable=not progress)
+    step = 0
+    for epoch in range(cfg.epochs):
+        order = rng.permutation(starts)
+        for i in range(per_epoch):
+            windows, valid = gather_windows(data, episode, order[i * batch : (i + 1) * batch], length, cfg.context_length)
+            loss, accuracy = info_nce(*model(windows), valid)
+            if not torch.isfinite(loss):
+                raise TrainingError(
+                    f"CPC loss became {loss.item()} at step {step} (epoch {epoch}); "
+                    f"lower cpc.learning_rate (now {cfg.learning_rate})"
+                )
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            step += 1
+            bar.update()
+            if on_step is not None:
+                on_step(step, loss.item())
+            if step % 10 == 0 or step == cfg.epochs * per_epoch:
+                curve.append(
+                    {"step": step, "epoch": epoch, "loss": loss.item(), "accuracy": float(accuracy.nanmean())}
+                )
+                bar.set_postfix(loss=f"{loss.item():.3f}")
+    bar.close()
+    final_loss, final_accuracy = evaluate_cpc(model, data, episode, rng.permutation(starts), batch)
+    return CpcResult(model, curve, final_loss, final_accuracy, len(starts))
+
+
+@torch.no_grad()
+def evaluate_cpc(
+    model: CPC, data: torch.Tensor, episode: np.ndarray, starts: np.ndarray, batch: int
+) -> tuple[float, list[float]]:
+    """InfoNCE and per-k accuracy over windows at ``starts``, in that order (batches of ``batch``).
+
+    Pass shuffled starts: consecutive starts overlap, and negatives that nearly equal the positive
+    measure something else than training does.
+    """
+    length = model.context_length + model.predict_length
+    losses, hits, counts = [], torch.zeros(model.predict_length), torch.zeros(model.predict_length)
+    for i in range(0, len(starts) - batch + 1, batch):
+        windows, valid = gather_windows(data, episode, starts[i : i + batch], length, model.context_length)
+        loss, accuracy = info_nce(*model(windows), valid)
+        losses.append(loss.item())
+        n = valid.sum(dim=0)
+        hits += torch.nan_to_num(accuracy) * n
+        counts += n
+    return float(np.mean(losses)), (hits / counts).tolist()
+
+
+@torch.no_grad()
+def embed(model: CPC, obs: np.ndarray, batch: int = 4096) -> np.ndarray:
+    """Encoder outputs z for states ``(N, *obs_shape)`` -> ``(N, E)`` float32."""
+    model.eval()
+    data = torch.from_numpy(np.array(obs, dtype=np.float32))
+    return torch.cat([model.embed(data[i : i + batch]) for i in range(0, len(data), batch)]).numpy()
+
+
+def save_cpc(model: CPC, cfg: CpcConfig, path: str, extra: dict | None = None) -> None:
+    """Saves weights with the config that built them (so ``load_cpc`` needs nothing else)."""
+    torch.save(
+        {"state_dict": model.state_dict(), "obs_shape": model.obs_shape, "config": cfg.model_dump(), **(extra or {})},
+        path,
+    )
+
+
+def load_cpc(path: str | Path) -> CPC:
+    """Loads a model written by :func:`save_cpc`.
+
+    Raises:
+        DataError: the file is missing, truncated or not such a checkpoint.
+    """
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+        model = CPC(tuple(blob["obs_shape"]), CpcConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"])
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found (run the train_cpc stage)") from None
+    except Exception as err:
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
+        raise DataError(f"{path}: unreadable CPC checkpoint ({first})") from None
+    model.eval()
+    return model

@@ -1,0 +1,125 @@
+"""GridWorld: a point agent in an ASCII maze with a sparse goal reward (paper §5.1, Appendix A.1).
+
+## Observation
+``Box(0, 1, (H, W, 3), float32)``, three binary layers:
+
+| layer | content |
+|---|---|
+| 0 | walls |
+| 1 | the goal cell |
+| 2 | the agent's cell |
+
+## Action
+``Discrete(4)``: 0 up, 1 right, 2 down, 3 left. A move into a wall or off the grid leaves the
+agent where it is.
+
+## Reward
+1 on the step the agent enters the goal cell, 0 otherwise.
+
+## Start state
+A free cell other than the goal, uniform at random (or uniform over ``spawn_cells``).
+
+## Episode end
+Terminated on reaching the goal; truncated after ``max_steps`` steps (100 in the paper). With
+``goal_terminates=False`` (random exploration for CPC) the goal is an ordinary cell that still
+pays 1 on entry: otherwise the goal state never appears in the data and its embedding, hence its
+cluster, would be arbitrary.
+
+``info["cell"]`` is the agent's ``(row, col)``: the ground truth used by evaluation and the cluster
+reward.
+
+>>> env = GridWorld(Maze.parse("#####\\n#..G#\\n#####"))
+>>> obs, info = env.reset(seed=0, options={"cell": (1, 2)})
+>>> _, reward, terminated, _, info = env.step(1)
+>>> reward, terminated, info["cell"]
+(1.0, True, (1, 3))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from pcrl.maze import Maze
+
+
+class GridWorld(gym.Env[np.ndarray, np.int64]):
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(
+        self,
+        maze: Maze,
+        max_steps: int = 100,
+        spawn_cells: Iterable[tuple[int, int]] | None = None,
+        goal_terminates: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
+        if max_steps <= 0:
+            raise ValueError(f"max_steps must be positive, got {max_steps}")
+        self.maze = maze
+        self.max_steps = max_steps
+        self.goal_terminates = goal_terminates
+        self.render_mode = render_mode
+        cells = [tuple(map(int, c)) for c in maze.free_cells if tuple(c) != maze.goal]
+        if spawn_cells is not None:
+            wanted = {tuple(map(int, c)) for c in spawn_cells}
+            unknown = wanted - set(cells)
+            if unknown:
+                raise ValueError(f"spawn cells {sorted(unknown)} are walls, the goal or off the grid")
+            cells = [c for c in cells if c in wanted]
+            if not cells:
+                raise ValueError("spawn_cells is empty")
+        self.spawn_cells: list[tuple[int, int]] = cells
+        self._observations = observation_table(maze)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, (*maze.shape, 3), np.float32)
+        self.action_space = gym.spaces.Discrete(4)
+        self.cell: tuple[int, int] = cells[0]
+        self._t = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if options and "cell" in options:
+            self.cell = tuple(options["cell"])  # type: ignore[assignment]
+        else:
+            self.cell = self.spawn_cells[int(self.np_random.integers(len(self.spawn_cells)))]
+        self._t = 0
+        return self._obs(), {"cell": self.cell}
+
+    def step(self, action: np.int64 | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self.cell = self.maze.step(self.cell, int(action))
+        self._t += 1
+        on_goal = self.cell == self.maze.goal
+        terminated = on_goal and self.goal_terminates
+        truncated = not terminated and self._t >= self.max_steps
+        return self._obs(), float(on_goal), terminated, truncated, {"cell": self.cell}
+
+    def _obs(self) -> np.ndarray:
+        return self._observations[self.maze.index[self.cell]].copy()
+
+    def render(self) -> np.ndarray:
+        """An RGB image, one pixel per cell: walls black, goal green, agent blue."""
+        img = np.full((*self.maze.shape, 3), 255, np.uint8)
+        img[self.maze.walls] = 0
+        img[self.maze.goal] = (0, 170, 0)
+        img[self.cell] = (30, 60, 220)
+        return img
+
+
+def observation_table(maze: Maze) -> np.ndarray:
+    """The observation of the agent standing on each free cell, ``(N, H, W, 3)`` float32.
+
+    The walls and goal layers never change, so every observation is precomputed once and a step
+    only copies a row.
+    """
+    base = np.zeros((*maze.shape, 3), np.float32)
+    base[..., 0] = maze.walls
+    base[(*maze.goal, 1)] = 1.0
+    table = np.repeat(base[None], maze.n_free, axis=0)
+    rows, cols = maze.free_cells.T
+    table[np.arange(maze.n_free), rows, cols, 2] = 1.0
+    return table

@@ -1,0 +1,61 @@
+"""Evaluation on the original sparse task: every reward scheme is judged by the same numbers.
+
+Success means the environment terminated, i.e. reached its goal (GridWorld: the agent stepped on
+the goal within the horizon). Episode ``i`` starts from ``env.reset(seed=seed + i)``, so every
+scheme, seed and checkpoint faces the same start states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+Act = Callable[[np.ndarray, Sequence[dict[str, Any]]], np.ndarray]
+"""Maps a batch of observations and their infos to a batch of actions."""
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    success_rate: float
+    """Share of episodes that reached the goal."""
+    sparse_return: float
+    """Mean undiscounted return under the environment's own (sparse) reward."""
+    mean_steps: float
+    """Mean episode length; a failed episode counts its whole horizon."""
+    steps_to_goal: float | None
+    """Mean length of the successful episodes (None if there were none)."""
+
+    def as_dict(self) -> dict[str, float | None]:
+        return asdict(self)
+
+
+def evaluate(act: Act, make_env: Callable[[], gym.Env], episodes: int, seed: int) -> Evaluation:
+    """Runs ``episodes`` episodes in lock step, one batched ``act`` call per step."""
+    envs = [make_env() for _ in range(episodes)]
+    obs, infos = map(list, zip(*(env.reset(seed=seed + i) for i, env in enumerate(envs))))
+    returns = np.zeros(episodes)
+    lengths = np.zeros(episodes, dtype=np.int64)
+    success = np.zeros(episodes, dtype=bool)
+    active = np.ones(episodes, dtype=bool)
+    while active.any():
+        idx = np.flatnonzero(active)
+        actions = act(np.stack([obs[i] for i in idx]), [infos[i] for i in idx])
+        for i, action in zip(idx, actions):
+            obs[i], reward, terminated, truncated, infos[i] = envs[i].step(action)
+            returns[i] += reward
+            lengths[i] += 1
+            if terminated or truncated:
+                active[i] = False
+                success[i] = terminated
+    for env in envs:
+        env.close()
+    return Evaluation(
+        success_rate=float(success.mean()),
+        sparse_return=float(returns.mean()),
+        mean_steps=float(lengths.mean()),
+        steps_to_goal=float(lengths[success].mean()) if success.any() else None,
+    )

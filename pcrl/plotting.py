@@ -1,0 +1,82 @@
+"""The paper's figures, drawn with matplotlib (Agg) and written atomically as PNG."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+
+from pcrl.analysis import DistancePairs, Fit  # noqa: E402
+from pcrl.atomic import atomic_path  # noqa: E402
+from pcrl.maze import Maze  # noqa: E402
+
+PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#e377c2", "#ff7f0e", "#9467bd", "#8c564b", "#17becf"]
+SCHEME_COLORS = {"sparse": "#7f7f7f", "cluster": "#9467bd", "hand": "#2ca02c", "raw": "#e377c2", "embedding": "#9467bd"}
+
+
+def save(fig: plt.Figure, path: str | Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+
+
+def _colors(k: int) -> list[str]:
+    return [PALETTE[i % len(PALETTE)] for i in range(k)]
+
+
+def plot_clusters(maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title: str, path: str | Path) -> None:
+    """Maze cells coloured by cluster (left) and the t-SNE of the embeddings, same colours (right)."""
+    colors = _colors(k)
+    fig, (ax_maze, ax_tsne) = plt.subplots(1, 2, figsize=(9.5, 4.5))
+    grid = np.full(maze.shape, -1)
+    grid[maze.free_cells[:, 0], maze.free_cells[:, 1]] = labels
+    ax_maze.imshow(grid, cmap=ListedColormap(["black", *colors]), vmin=-1.5, vmax=k - 0.5)
+    ax_maze.scatter([maze.goal[1]], [maze.goal[0]], marker="*", s=220, c="gold", edgecolors="black", zorder=3)
+    ax_maze.set_title("maze coloured by cluster (★ goal)")
+    ax_maze.set_xticks([])
+    ax_maze.set_yticks([])
+    ax_tsne.scatter(xy[:, 0], xy[:, 1], c=[colors[i] for i in labels], s=14)
+    goal = maze.index[maze.goal]
+    ax_tsne.scatter(*xy[goal], marker="*", s=220, c="gold", edgecolors="black", zorder=3)
+    ax_tsne.set_title("t-SNE of CPC embeddings")
+    ax_tsne.set_xticks([])
+    ax_tsne.set_yticks([])
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def plot_distances(pairs: DistancePairs, latent: Fit, euclidean: Fit, title: str, path: str | Path) -> None:
+    """True (shortest-path) distance against latent and against Euclidean distance, with fits."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    for ax, y, fit, name in ((axes[0], pairs.latent, latent, "latent L2"), (axes[1], pairs.euclidean, euclidean, "Euclidean")):
+        ax.scatter(pairs.path, y, s=6, alpha=0.35)
+        xs = np.array([pairs.path.min(), pairs.path.max()])
+        ax.plot(xs, fit.slope * xs + fit.intercept, color="black", lw=2)
+        ax.set_xlabel("true distance (shortest path, moves)")
+        ax.set_ylabel(f"{name} distance")
+        ax.set_title(f"{name}: Spearman {fit.spearman:.2f}, Pearson {fit.pearson:.2f}")
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def plot_learning_curves(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]], title: str, ylabel: str, path: str | Path
+) -> None:
+    """Mean over seeds with a ±1 std band, one line per scheme: ``{scheme: (steps, mean, std)}``."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for scheme, (x, mean, std) in curves.items():
+        color = SCHEME_COLORS.get(scheme)
+        ax.plot(x, mean, label=scheme, color=color, lw=2)
+        ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    save(fig, path)

@@ -1,0 +1,197 @@
+"""PPO runs under each reward scheme, evaluated on the original sparse task (paper Table A.4).
+
+A run trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in
+alternating chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy
+after each chunk: that is the learning curve. Runs are independent, so :func:`train_runs` spreads
+them over worker processes, one torch thread each.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+from tqdm.auto import tqdm
+
+from pcrl.atomic import atomic_path
+from pcrl.config import EnvConfig, PpoConfig
+from pcrl.envs import make_env
+from pcrl.evaluation import Act, evaluate
+from pcrl.shaping import GoalClusterReached, GoalClusterReward, TwoStepPolicy
+
+EVAL_SEED = 10_000
+"""Evaluation episode i starts from ``reset(seed=EVAL_SEED + i)``: apart from training seeds."""
+
+
+@dataclass(frozen=True)
+class Clusters:
+    """The cluster of every free cell (from the cluster stage) and the goal's cluster."""
+
+    cell_cluster: dict[tuple[int, int], int]
+    goal_cluster: int
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Clusters:
+        return cls({(r, c): k for r, c, k in data["cells"]}, int(data["goal_cluster"]))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one PPO run needs; picklable, so a worker process can run it."""
+
+    env: EnvConfig
+    ppo: PpoConfig
+    scheme: str
+    seed: int
+    model_dir: Path
+    clusters: Clusters | None = None
+    progress_position: int = 0
+    progress: bool = True
+
+
+@dataclass
+class Learner:
+    name: str
+    model: PPO
+    share: float
+    """Share of the run's timesteps this learner trains for."""
+
+
+@dataclass
+class RunResult:
+    scheme: str
+    seed: int
+    curve: list[dict[str, Any]] = field(default_factory=list)
+    """One row per evaluation: timesteps (all learners together) and the evaluation numbers."""
+
+    @property
+    def final(self) -> dict[str, Any]:
+        return self.curve[-1]
+
+
+class ProgressCallback(BaseCallback):
+    """Advances a shared progress bar by the number of env steps taken."""
+
+    def __init__(self, bar: tqdm) -> None:
+        super().__init__()
+        self.bar = bar
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+
+def build_ppo(make: Callable[[], gym.Env], cfg: PpoConfig, seed: int) -> PPO:
+    """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()``."""
+    venv = make_vec_env(make, n_envs=cfg.n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+    return PPO(
+        "MlpPolicy",
+        venv,
+        learning_rate=cfg.learning_rate,
+        n_steps=cfg.n_steps,
+        batch_size=cfg.batch_size,
+        n_epochs=cfg.n_epochs,
+        gamma=cfg.gamma,
+        gae_lambda=cfg.gae_lambda,
+        clip_range=cfg.clip_range,
+        ent_coef=cfg.ent_coef,
+        max_grad_norm=cfg.max_grad_norm,
+        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+def _greedy(model: PPO, deterministic: bool) -> Callable[[np.ndarray], np.ndarray]:
+    return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+
+
+def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym.Env]]:
+    """The learners of ``spec.scheme``, the policy that acts on the sparse task, and the sparse
+    task's env as that policy needs to see it (rewards and termination unchanged)."""
+    cfg, ppo, det = spec.env, spec.ppo, spec.ppo.eval_deterministic
+    if spec.scheme == "sparse":
+        model = build_ppo(lambda: make_env(cfg), ppo, spec.seed)
+        act = _greedy(model, det)
+        return [Learner("sparse", model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg)
+    if spec.scheme == "cluster":
+        if spec.clusters is None:
+            raise ValueError("the cluster scheme needs the cluster stage's output")
+        cc, goal = spec.clusters.cell_cluster, spec.clusters.goal_cluster
+        goal_cell = tuple(make_env(cfg).maze.goal)
+        outside = [c for c, k in cc.items() if k != goal]
+        inside = [c for c, k in cc.items() if k == goal and c != goal_cell]
+        if not outside or not inside:
+            raise ValueError(
+                "the goal's cluster holds every cell or only the goal: change cluster.k"
+            )
+        to_cluster = build_ppo(
+            lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), ppo, spec.seed
+        )
+        to_goal = build_ppo(lambda: make_env(cfg, spawn_cells=inside), ppo, spec.seed + 1_000)
+        policy = TwoStepPolicy(_greedy(to_cluster, det), _greedy(to_goal, det))
+        f = ppo.cluster_first_fraction
+        learners = [Learner("cluster_to_cluster", to_cluster, f), Learner("cluster_to_goal", to_goal, 1 - f)]
+        return learners, policy, lambda: GoalClusterReached(make_env(cfg), cc, goal)
+    raise ValueError(f"unknown reward scheme {spec.scheme!r}")
+
+
+def train_run(spec: RunSpec) -> RunResult:
+    """Trains and evaluates one (scheme, seed) run; saves each learner to ``spec.model_dir``."""
+    torch.set_num_threads(1)
+    learners, act, make_eval_env = scheme_learners(spec)
+    cfg = spec.ppo
+    n_evals = cfg.timesteps // cfg.eval_every
+    result = RunResult(spec.scheme, spec.seed)
+
+    def record() -> None:
+        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED)
+        steps = sum(int(learner.model.num_timesteps) for learner in learners)
+        result.curve.append({"timesteps": steps, **ev.as_dict()})
+        bar.set_postfix(success=f"{ev.success_rate:.2f}")
+
+    bar = tqdm(
+        total=cfg.timesteps,
+        desc=f"{spec.scheme} seed {spec.seed}",
+        unit="step",
+        position=spec.progress_position,
+        disable=not spec.progress,
+        leave=True,
+    )
+    callback = ProgressCallback(bar)
+    record()
+    for i in range(1, n_evals + 1):
+        for learner in learners:
+            target = round(learner.share * cfg.timesteps * i / n_evals)
+            if target > learner.model.num_timesteps:
+                learner.model.learn(
+                    target - learner.model.num_timesteps, callback=callback, reset_num_timesteps=False
+                )
+        record()
+    bar.close()
+    spec.model_dir.mkdir(parents=True, exist_ok=True)
+    for learner in learners:
+        with atomic_path(spec.model_dir / f"{learner.name}.zip") as tmp, open(tmp, "wb") as f:
+            learner.model.save(f)
+    return result
+
+
+def train_runs(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:
+    """Runs every spec, ``workers`` at a time in separate processes (in-process when 1)."""
+    if workers <= 1 or len(specs) <= 1:
+        return [train_run(s) for s in specs]
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=ctx) as pool:
+        return list(pool.map(train_run, specs))

@@ -1,0 +1,104 @@
+"""Reward shaping from CPC clusters: the two-step policy of paper §5.1.
+
+Step one: a policy rewarded for entering the goal's cluster (:class:`GoalClusterReward`).
+Step two: a policy trained on the environment's own sparse reward, spawned inside that cluster.
+:class:`TwoStepPolicy` acts with the first policy until the agent has entered the goal's cluster
+and with the second from then on (:class:`GoalClusterReached` keeps that flag), and is what gets
+evaluated on the original task. The switch is one-way: switching back whenever the agent steps
+out of the cluster lets the two policies hand the agent back and forth across the border forever.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+Cell = tuple[int, int]
+Policy = Callable[[np.ndarray], np.ndarray]
+"""Maps a batch of observations to a batch of actions."""
+
+
+class GoalClusterReward(gym.Wrapper):
+    """Reward 1 and end the episode when the agent enters the goal's cluster; 0 otherwise.
+
+    The wrapped env must report the agent's cell as ``info["cell"]``.
+
+    >>> from pcrl.maze import Maze
+    >>> from pcrl.envs.gridworld import GridWorld
+    >>> maze = Maze.parse("######\\n#...G#\\n######")
+    >>> clusters = {(1, 1): 0, (1, 2): 0, (1, 3): 1, (1, 4): 1}
+    >>> env = GoalClusterReward(GridWorld(maze), clusters, goal_cluster=1)
+    >>> _ = env.reset(seed=0, options={"cell": (1, 2)})
+    >>> env.step(1)[1:3]
+    (1.0, True)
+    """
+
+    def __init__(self, env: gym.Env, cell_cluster: Mapping[Cell, int], goal_cluster: int) -> None:
+        super().__init__(env)
+        if goal_cluster not in set(cell_cluster.values()):
+            raise ValueError(
+                f"goal_cluster={goal_cluster} is none of the clusters {sorted(set(cell_cluster.values()))}"
+            )
+        self.cell_cluster = dict(cell_cluster)
+        self.goal_cluster = goal_cluster
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, _, terminated, truncated, info = self.env.step(action)
+        cell = tuple(info["cell"])
+        if cell not in self.cell_cluster:
+            raise KeyError(f"cell {cell} has no cluster; re-run the cluster stage for this maze")
+        inside = self.cell_cluster[cell] == self.goal_cluster
+        return obs, float(inside), terminated or inside, truncated and not inside, info
+
+
+class GoalClusterReached(gym.Wrapper):
+    """Adds ``info["goal_cluster_reached"]``: whether the agent has entered the goal's cluster at
+    any step of this episode so far. Reward and termination are left as they are.
+
+    >>> from pcrl.maze import Maze
+    >>> from pcrl.envs.gridworld import GridWorld
+    >>> maze = Maze.parse("######\\n#...G#\\n######")
+    >>> env = GoalClusterReached(GridWorld(maze), {(1, 1): 0, (1, 2): 0, (1, 3): 1, (1, 4): 1}, 1)
+    >>> env.reset(seed=0, options={"cell": (1, 2)})[1]["goal_cluster_reached"]
+    False
+    >>> [env.step(a)[4]["goal_cluster_reached"] for a in (1, 3)]  # in, then out again
+    [True, True]
+    """
+
+    def __init__(self, env: gym.Env, cell_cluster: Mapping[Cell, int], goal_cluster: int) -> None:
+        super().__init__(env)
+        self.cell_cluster, self.goal_cluster = dict(cell_cluster), goal_cluster
+        self.reached = False
+
+    def _mark(self, info: dict[str, Any]) -> dict[str, Any]:
+        self.reached |= self.cell_cluster[tuple(info["cell"])] == self.goal_cluster
+        return {**info, "goal_cluster_reached": self.reached}
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.reached = False
+        return obs, self._mark(info)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, self._mark(info)
+
+
+class TwoStepPolicy:
+    """Acts with ``to_cluster`` until the goal's cluster was reached, then with ``to_goal``."""
+
+    def __init__(self, to_cluster: Policy, to_goal: Policy) -> None:
+        self.to_cluster, self.to_goal = to_cluster, to_goal
+
+    def __call__(self, obs: np.ndarray, infos: Sequence[dict[str, Any]]) -> np.ndarray:
+        """Actions for a batch; each info must carry ``goal_cluster_reached``."""
+        inside = np.array([bool(i["goal_cluster_reached"]) for i in infos])
+        actions = np.empty(len(obs), dtype=np.int64)
+        if inside.any():
+            actions[inside] = self.to_goal(obs[inside])
+        if (~inside).any():
+            actions[~inside] = self.to_cluster(obs[~inside])
+        return actions

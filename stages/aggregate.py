@@ -1,0 +1,65 @@
+"""Aggregate the PPO runs of every seed into a summary per reward scheme.
+
+    python -m stages.aggregate --params params.yaml --runs metrics/umaze/ppo \\
+        --summary metrics/umaze/summary.json --table metrics/umaze/summary.md --curves metrics/umaze/curves
+
+``summary.json``: per scheme, final success rate (mean and std over seeds), area under the success
+curve, sparse return and steps, and the run files it came from; plus the env's params and the git
+revision. ``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+from pathlib import Path
+
+from pcrl import cli
+from pcrl.atomic import write_json, write_text, write_tsv
+from pcrl.config import Params
+from pcrl.summary import collect_runs, markdown_table, mean_curve, summarize
+
+
+def aggregate(args: argparse.Namespace, params: Params) -> None:
+    runs = collect_runs(Path(args.runs))
+    expected = set(params.active.ppo.schemes)
+    missing = {s: sorted(set(params.seeds) - {r["seed"] for _, r, _ in runs.get(s, [])}) for s in expected}
+    missing = {s: m for s, m in missing.items() if m}
+    if missing:
+        raise ValueError(f"{args.runs}: runs missing for {missing} (re-run train_ppo)")
+    runs = {s: [r for r in runs[s] if r[1]["seed"] in params.seeds] for s in params.active.ppo.schemes}
+    summary = summarize(runs)
+    write_json(
+        args.summary,
+        {"env": params.env, "git_rev": git_revision(), "params": params.active.model_dump(),
+         "seeds": params.seeds, "schemes": summary},
+    )
+    write_text(args.table, markdown_table(params.env, summary))
+    for scheme, items in runs.items():
+        c = mean_curve(items)
+        rows = [{"timesteps": int(t), "success_rate": m, "success_std": s}
+                for t, m, s in zip(c["timesteps"], c["mean"], c["std"])]
+        write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
+
+
+def git_revision() -> str:
+    """The commit the outputs were produced from, with ``-dirty`` for uncommitted changes."""
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True).stdout
+        return rev + ("-dirty" if dirty.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main() -> None:
+    p = cli.parser(__doc__)
+    p.add_argument("--runs", required=True, help="folder of train_ppo metrics (seed*/...)")
+    p.add_argument("--summary", required=True, help="output: summary JSON")
+    p.add_argument("--table", required=True, help="output: summary as a markdown table")
+    p.add_argument("--curves", required=True, help="output folder: mean success curve per scheme (TSV)")
+    cli.run(aggregate, p.parse_args())
+
+
+if __name__ == "__main__":
+    main()

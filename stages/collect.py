@@ -1,0 +1,46 @@
+"""Collect random-exploration trajectories (paper §4.1, Table A.2).
+
+    python -m stages.collect --params params.yaml --out data/umaze
+
+Writes ``trajectories.parquet`` and ``trajectories.mcap`` into ``--out`` (both or neither) and the
+counts to ``--metrics``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pcrl import cli
+from pcrl.atomic import write_json
+from pcrl.config import Params
+from pcrl.data import write_trajectories
+from pcrl.envs import ground_truth, make_env, step_schema
+from pcrl.exploration import random_exploration
+
+
+def collect(args: argparse.Namespace, params: Params) -> None:
+    cfg = params.active
+    out = Path(args.out)
+    env = make_env(cfg, max_steps=cfg.collect.steps, goal_terminates=False)
+    meta = {"env": params.env, "seed": cfg.seed, "collect": cfg.collect.model_dump()}
+    with write_trajectories(
+        out / "trajectories.parquet", out / "trajectories.mcap", step_schema(cfg), meta
+    ) as writer:
+        random_exploration(
+            env, writer, cfg.collect.trajectories, cfg.collect.steps, cfg.seed, ground_truth,
+            progress=not args.no_progress,
+        )
+        steps, goals = writer.n_rows, writer.n_rewarded
+    write_json(args.metrics, {"steps": steps, "trajectories": cfg.collect.trajectories, "goal_visits": goals})
+
+
+def main() -> None:
+    p = cli.parser(__doc__)
+    p.add_argument("--out", required=True, help="folder for the trajectory files")
+    p.add_argument("--metrics", required=True, help="JSON file for the collection counts")
+    cli.run(collect, p.parse_args())
+
+
+if __name__ == "__main__":
+    main()

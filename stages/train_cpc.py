@@ -1,0 +1,54 @@
+"""Train the CPC encoder on the collected trajectories (paper §4.1, eq. 2, Table A.2).
+
+    python -m stages.train_cpc --params params.yaml --data data/umaze/trajectories.parquet \\
+        --model models/umaze/cpc.pt --metrics metrics/umaze/cpc.json --curve metrics/umaze/cpc_curve.tsv
+
+Writes the weights (with the config that built them), the final InfoNCE loss and per-k top-1
+accuracy of the positive among the batch's candidates, and the training curve (a DVC plot).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from pcrl import cli
+from pcrl.atomic import atomic_path, write_json, write_tsv
+from pcrl.config import Params
+from pcrl.cpc import save_cpc, train_cpc
+from pcrl.data import read_parquet
+
+
+def train(args: argparse.Namespace, params: Params) -> None:
+    cfg = params.active
+    torch.set_num_threads(1)  # small model: one thread is as fast, and bit-for-bit repeatable
+    data = read_parquet(args.data)
+    result = train_cpc(data.obs, data.episode, cfg.cpc, cfg.seed, progress=not args.no_progress)
+    with atomic_path(args.model) as tmp:
+        save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
+    write_tsv(args.curve, result.curve)
+    write_json(
+        args.metrics,
+        {
+            "loss": result.loss,
+            "accuracy_mean": sum(result.accuracy) / len(result.accuracy),
+            "accuracy_per_k": {f"k{k + 1:02d}": a for k, a in enumerate(result.accuracy)},
+            "chance_accuracy": 1 / cfg.cpc.batch_size,
+            "windows": result.windows,
+            "steps": result.curve[-1]["step"],
+        },
+    )
+
+
+def main() -> None:
+    p = cli.parser(__doc__)
+    p.add_argument("--data", required=True, help="trajectory Parquet file")
+    p.add_argument("--model", required=True, help="output: CPC weights (.pt)")
+    p.add_argument("--metrics", required=True, help="output: final loss and accuracy (JSON)")
+    p.add_argument("--curve", required=True, help="output: training curve (TSV)")
+    cli.run(train, p.parse_args())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,108 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from pcrl.cpc import CPC, TrainingError, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
+from pcrl.data import DataError, read_parquet
+
+
+def _embeddings(b=16, k=3, e=8, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return torch.nn.functional.normalize(torch.randn(b, k, e, generator=g), dim=-1)
+
+
+def test_perfect_predictor_beats_random_one():
+    z = _embeddings()
+    valid = torch.ones(16, 3, dtype=torch.bool)
+    perfect, acc_perfect = info_nce(z, 10 * z, valid)
+    random, _ = info_nce(z, _embeddings(seed=1), valid)
+    assert perfect < random
+    assert perfect < 0.1 and acc_perfect.tolist() == [1.0, 1.0, 1.0]
+    # an uninformed predictor scores chance: log(B)
+    uniform, _ = info_nce(z, torch.zeros_like(z), valid)
+    assert uniform.item() == pytest.approx(math.log(16), rel=1e-5)
+
+
+def test_masked_entries_are_neither_positives_nor_negatives():
+    z, pred = _embeddings(), _embeddings(seed=2)
+    valid = torch.ones(16, 3, dtype=torch.bool)
+    valid[5:9, 2] = False
+    loss, acc = info_nce(z, pred, valid)
+    garbage = z.clone()
+    garbage[5:9, 2] = 1e3  # whatever sits in masked slots must not matter
+    loss2, acc2 = info_nce(garbage, pred, valid)
+    assert loss.item() == pytest.approx(loss2.item())
+    assert torch.equal(acc, acc2)
+
+
+def test_a_step_with_no_valid_entry_gives_finite_gradients():
+    z = _embeddings().requires_grad_()
+    valid = torch.ones(16, 3, dtype=torch.bool)
+    valid[:, 2] = False
+    loss, acc = info_nce(z, _embeddings(seed=3), valid)
+    loss.backward()
+    assert torch.isfinite(z.grad).all() and torch.isnan(acc[2])
+
+
+def test_windows_never_cross_episode_boundaries():
+    episode = np.array([0] * 6 + [1] * 3 + [2] * 8)
+    starts = window_starts(episode, context_length=4)
+    assert set(starts) == {0, 1, 2, 9, 10, 11, 12, 13}  # episode 1 is shorter than a context
+    obs = torch.arange(len(episode), dtype=torch.float32)[:, None]
+    windows, valid = gather_windows(obs, episode, starts, length=7, context_length=4)
+    for s, w, v in zip(starts, windows[:, :, 0].long().numpy(), valid.numpy()):
+        assert (episode[w[:4]] == episode[s]).all()
+        assert (v == (episode[w[4:]] == episode[s]) & (w[4:] == s + np.arange(4, 7))).all()
+
+
+def test_model_shapes(tiny_cfg):
+    model = CPC((5, 7, 3), tiny_cfg.cpc)
+    z_future, predicted = model(torch.zeros(4, 7, 5, 7, 3))
+    assert z_future.shape == predicted.shape == (4, 3, 8)
+    assert embed(model, np.zeros((9, 5, 7, 3), np.float32)).shape == (9, 8)
+
+
+def test_training_is_deterministic_and_learns(tiny_cfg, tiny_data):
+    data = read_parquet(tiny_data[0])
+    cfg = tiny_cfg.cpc.model_copy(update={"epochs": 3})
+    a = train_cpc(data.obs, data.episode, cfg, seed=0, progress=False)
+    b = train_cpc(data.obs, data.episode, cfg, seed=0, progress=False)
+    for (name, p), q in zip(a.model.state_dict().items(), b.model.state_dict().values()):
+        assert torch.equal(p, q), name
+    assert a.loss < math.log(cfg.batch_size)  # better than chance
+    assert len(a.accuracy) == cfg.predict_length
+
+
+def test_nan_loss_stops_with_clear_message(tiny_cfg, tiny_data):
+    data = read_parquet(tiny_data[0])
+    obs = data.obs.copy()
+    obs[3] = np.nan
+    with pytest.raises(TrainingError, match="CPC loss became nan at step 0 .*learning_rate"):
+        train_cpc(obs, data.episode, tiny_cfg.cpc, seed=0, progress=False)
+
+
+def test_too_short_trajectories_are_refused(tiny_cfg):
+    with pytest.raises(ValueError, match="context_length"):
+        train_cpc(np.zeros((3, 2), np.float32), np.array([0, 1, 2]), tiny_cfg.cpc, seed=0, progress=False)
+
+
+def test_save_load_round_trip(tiny_cfg, tmp_path):
+    model = CPC((5, 7, 3), tiny_cfg.cpc)
+    model.obs_mean.fill_(0.25)
+    save_cpc(model, tiny_cfg.cpc, str(tmp_path / "cpc.pt"))
+    loaded = load_cpc(tmp_path / "cpc.pt")
+    x = np.random.default_rng(0).random((6, 5, 7, 3), dtype=np.float32)
+    assert np.array_equal(embed(model, x), embed(loaded, x))
+
+
+@pytest.mark.parametrize("damage", ["missing", "truncated", "garbage"])
+def test_damaged_checkpoint_names_the_file(tiny_cfg, tmp_path, damage):
+    path = tmp_path / "cpc.pt"
+    if damage != "missing":
+        save_cpc(CPC((5, 7, 3), tiny_cfg.cpc), tiny_cfg.cpc, str(path))
+        blob = path.read_bytes()
+        path.write_bytes(blob[: len(blob) // 2] if damage == "truncated" else b"not a checkpoint" * 10)
+    with pytest.raises(DataError, match=str(path)):
+        load_cpc(path)
