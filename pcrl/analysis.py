@@ -9,13 +9,14 @@ from scipy import stats
 from sklearn.cluster import KMeans
 from sklearn.manifold import TSNE
 
+from pcrl.errors import ConfigError
 from pcrl.maze import Maze
 
 
 def fit_clusters(z: np.ndarray, k: int, seed: int) -> KMeans:
     """k-means on embeddings ``(N, E)``; ``n_init=10`` restarts, seeded."""
     if k > len(z):
-        raise ValueError(f"cluster.k={k} exceeds the {len(z)} states to cluster")
+        raise ConfigError(f"cluster.k: {k} clusters exceed the {len(z)} states to cluster")
     return KMeans(n_clusters=k, n_init=10, random_state=seed).fit(z)
 
 

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from collections.abc import Callable
 
-from pcrl.config import ConfigError, Params, load_params
-from pcrl.cpc import TrainingError
-from pcrl.data import DataError
-from pcrl.maze import MazeError
-
-EXPECTED_ERRORS = (ConfigError, DataError, MazeError, TrainingError, ValueError, KeyError)
+from pcrl.config import Params, load_params
+from pcrl.errors import PipelineError
 
 
 def parser(doc: str | None) -> argparse.ArgumentParser:
@@ -24,10 +21,9 @@ def parser(doc: str | None) -> argparse.ArgumentParser:
 
 def run(stage: Callable[[argparse.Namespace, Params], None], args: argparse.Namespace) -> None:
     """Validates params, runs the stage; an expected failure prints one line and exits 1."""
-    name = stage.__module__.rsplit(".", 1)[-1]
+    name = Path(sys.argv[0]).stem  # under `python -m stages.collect`, argv[0] is that module's file
     try:
         stage(args, load_params(args.params))
-    except EXPECTED_ERRORS as err:
-        message = err.args[0] if isinstance(err, KeyError) and err.args else err
-        print(f"{name}: error: {message}", file=sys.stderr)
+    except PipelineError as err:
+        print(f"{name}: error: {err}", file=sys.stderr)
         sys.exit(1)

@@ -13,15 +13,12 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from pcrl.maze import Maze, MazeError
+from pcrl.errors import ConfigError, MazeError
+from pcrl.maze import Maze
 
 PositiveInt = Annotated[int, Field(gt=0)]
 PositiveFloat = Annotated[float, Field(gt=0)]
 Probability = Annotated[float, Field(ge=0, le=1)]
-
-
-class ConfigError(ValueError):
-    """Bad params: the message is one line naming the file and the key."""
 
 
 class Block(BaseModel):
@@ -148,7 +145,7 @@ class Params(Block):
     @model_validator(mode="after")
     def _env_is_known(self) -> Params:
         if self.env not in self.envs:
-            raise ValueError(f"unknown environment {self.env!r}; known: {', '.join(self.envs)}")
+            raise ValueError(f"env: unknown environment {self.env!r}; known: {', '.join(self.envs)}")
         return self
 
     @property
@@ -184,9 +181,12 @@ def _first_problem(err: ValidationError, raw: dict) -> str:
         problem = active[0]
         loc = [str(p) for p in problem["loc"]]
     msg = problem["msg"].removeprefix("Value error, ")
-    key = ".".join(loc) or "(top level)"
-    if "input" in problem and problem["type"] not in ("missing", "value_error") and not isinstance(
-        problem["input"], (dict, list)
+    if not loc:  # a top-level check: its message starts with the key
+        return msg
+    if (
+        "input" in problem
+        and problem["type"] not in ("missing", "value_error")
+        and not isinstance(problem["input"], (dict, list))
     ):
         msg += f" (got {problem['input']!r})"
-    return f"{key}: {msg}"
+    return f"{'.'.join(loc)}: {msg}"

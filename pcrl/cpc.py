@@ -23,11 +23,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from pcrl.config import CpcConfig
-from pcrl.data import DataError
-
-
-class TrainingError(RuntimeError):
-    """Training diverged; the message says where and what to change."""
+from pcrl.errors import ConfigError, DataError, TrainingError
 
 
 class MlpEncoder(nn.Module):
@@ -162,14 +158,14 @@ def train_cpc(
 
     Raises:
         TrainingError: the loss is not finite (names the step and the learning rate).
-        ValueError: no episode is long enough for one context.
+        ConfigError: no episode is long enough for one context.
     """
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     starts = window_starts(episode, cfg.context_length)
     if len(starts) < 2:
-        raise ValueError(
-            f"no trajectory holds cpc.context_length={cfg.context_length} steps; collect longer ones"
+        raise ConfigError(
+            f"cpc.context_length: no trajectory holds {cfg.context_length} steps; collect longer ones"
         )
     length = cfg.context_length + cfg.predict_length
     data = torch.from_numpy(np.array(obs, dtype=np.float32))
@@ -184,7 +180,9 @@ def train_cpc(
     for epoch in range(cfg.epochs):
         order = rng.permutation(starts)
         for i in range(per_epoch):
-            windows, valid = gather_windows(data, episode, order[i * batch : (i + 1) * batch], length, cfg.context_length)
+            windows, valid = gather_windows(
+                data, episode, order[i * batch : (i + 1) * batch], length, cfg.context_length
+            )
             loss, accuracy = info_nce(*model(windows), valid)
             if not torch.isfinite(loss):
                 raise TrainingError(
@@ -240,7 +238,12 @@ def embed(model: CPC, obs: np.ndarray, batch: int = 4096) -> np.ndarray:
 def save_cpc(model: CPC, cfg: CpcConfig, path: str, extra: dict | None = None) -> None:
     """Saves weights with the config that built them (so ``load_cpc`` needs nothing else)."""
     torch.save(
-        {"state_dict": model.state_dict(), "obs_shape": model.obs_shape, "config": cfg.model_dump(), **(extra or {})},
+        {
+            "state_dict": model.state_dict(),
+            "obs_shape": model.obs_shape,
+            "config": cfg.model_dump(),
+            **(extra or {}),
+        },
         path,
     )
 

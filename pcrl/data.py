@@ -36,16 +36,13 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from pcrl.atomic import atomic_paths
+from pcrl.errors import DataError
 
 META_KEY = "pcrl"
 ROWS_KEY = "pcrl.rows"  # known only once writing ends, so kept apart from the schema's metadata
 STEP_NS = 10_000_000
 ROWS_PER_GROUP = 8192
 CHANNELS = ("/observation", "/action", "/reward", "/ground_truth")
-
-
-class DataError(ValueError):
-    """An unreadable trajectory file: one line naming the file and the problem."""
 
 
 @dataclass(frozen=True)
@@ -108,9 +105,7 @@ class TrajectoryWriter:
             meta, obs_shape=list(schema.obs_shape), action_dim=schema.action_dim, truth=schema.truth
         )
         self._arrow = schema.arrow(self.meta)
-        self._parquet = pq.ParquetWriter(
-            parquet, self._arrow, compression="zstd", write_page_checksum=True
-        )
+        self._parquet = pq.ParquetWriter(parquet, self._arrow, compression="zstd", write_page_checksum=True)
         self._mcap_file = open(mcap, "wb")  # noqa: SIM115 - closed in close()
         self._mcap = Writer(self._mcap_file, compression=CompressionType.ZSTD)
         self._mcap.start(profile="", library="pcrl")
@@ -314,7 +309,12 @@ def _json_schemas(schema: StepSchema) -> dict[str, bytes]:
     props = {
         "/observation": {**key, "obs": {"type": "array", "items": num}},
         "/action": {**key, "action": action},
-        "/reward": {**key, "reward": num, "terminated": {"type": "boolean"}, "truncated": {"type": "boolean"}},
+        "/reward": {
+            **key,
+            "reward": num,
+            "terminated": {"type": "boolean"},
+            "truncated": {"type": "boolean"},
+        },
         "/ground_truth": {**key, **truth},
     }
     return {

@@ -25,12 +25,10 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 
+from pcrl.errors import MazeError
+
 WALL, FREE, GOAL = "#", ".", "G"
 MOVES: tuple[tuple[int, int], ...] = ((-1, 0), (0, 1), (1, 0), (0, -1))  # up, right, down, left
-
-
-class MazeError(ValueError):
-    """A maze layout that cannot be used; the message says what is wrong and where."""
 
 
 @dataclass(frozen=True)

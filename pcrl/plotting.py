@@ -17,7 +17,13 @@ from pcrl.atomic import atomic_path  # noqa: E402
 from pcrl.maze import Maze  # noqa: E402
 
 PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#e377c2", "#ff7f0e", "#9467bd", "#8c564b", "#17becf"]
-SCHEME_COLORS = {"sparse": "#7f7f7f", "cluster": "#9467bd", "hand": "#2ca02c", "raw": "#e377c2", "embedding": "#9467bd"}
+SCHEME_COLORS = {
+    "sparse": "#7f7f7f",
+    "cluster": "#9467bd",
+    "hand": "#2ca02c",
+    "raw": "#e377c2",
+    "embedding": "#9467bd",
+}
 
 
 def save(fig: plt.Figure, path: str | Path) -> None:
@@ -30,7 +36,9 @@ def _colors(k: int) -> list[str]:
     return [PALETTE[i % len(PALETTE)] for i in range(k)]
 
 
-def plot_clusters(maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title: str, path: str | Path) -> None:
+def plot_clusters(
+    maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title: str, path: str | Path
+) -> None:
     """Maze cells coloured by cluster (left) and the t-SNE of the embeddings, same colours (right)."""
     colors = _colors(k)
     fig, (ax_maze, ax_tsne) = plt.subplots(1, 2, figsize=(9.5, 4.5))
@@ -54,7 +62,10 @@ def plot_clusters(maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title:
 def plot_distances(pairs: DistancePairs, latent: Fit, euclidean: Fit, title: str, path: str | Path) -> None:
     """True (shortest-path) distance against latent and against Euclidean distance, with fits."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    for ax, y, fit, name in ((axes[0], pairs.latent, latent, "latent L2"), (axes[1], pairs.euclidean, euclidean, "Euclidean")):
+    for ax, y, fit, name in (
+        (axes[0], pairs.latent, latent, "latent L2"),
+        (axes[1], pairs.euclidean, euclidean, "Euclidean"),
+    ):
         ax.scatter(pairs.path, y, s=6, alpha=0.35)
         xs = np.array([pairs.path.min(), pairs.path.max()])
         ax.plot(xs, fit.slope * xs + fit.intercept, color="black", lw=2)

@@ -27,6 +27,7 @@ from tqdm.auto import tqdm
 from pcrl.atomic import atomic_path
 from pcrl.config import EnvConfig, PpoConfig
 from pcrl.envs import make_env
+from pcrl.errors import ConfigError, DataError
 from pcrl.evaluation import Act, evaluate
 from pcrl.shaping import GoalClusterReached, GoalClusterReward, TwoStepPolicy
 
@@ -128,15 +129,15 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
         return [Learner("sparse", model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg)
     if spec.scheme == "cluster":
         if spec.clusters is None:
-            raise ValueError("the cluster scheme needs the cluster stage's output")
+            raise DataError(
+                "the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)"
+            )
         cc, goal = spec.clusters.cell_cluster, spec.clusters.goal_cluster
         goal_cell = tuple(make_env(cfg).maze.goal)
         outside = [c for c, k in cc.items() if k != goal]
         inside = [c for c, k in cc.items() if k == goal and c != goal_cell]
         if not outside or not inside:
-            raise ValueError(
-                "the goal's cluster holds every cell or only the goal: change cluster.k"
-            )
+            raise ConfigError("cluster.k: the goal's cluster holds every cell or only the goal; change k")
         to_cluster = build_ppo(
             lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), ppo, spec.seed
         )
@@ -145,7 +146,7 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
         f = ppo.cluster_first_fraction
         learners = [Learner("cluster_to_cluster", to_cluster, f), Learner("cluster_to_goal", to_goal, 1 - f)]
         return learners, policy, lambda: GoalClusterReached(make_env(cfg), cc, goal)
-    raise ValueError(f"unknown reward scheme {spec.scheme!r}")
+    raise ConfigError(f"ppo.schemes: unknown reward scheme {spec.scheme!r}")
 
 
 def train_run(spec: RunSpec) -> RunResult:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from pcrl.data import DataError
+from pcrl.errors import DataError
 
 
 def read_curve(path: Path) -> dict[str, np.ndarray]:

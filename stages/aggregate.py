@@ -17,6 +17,7 @@ from pathlib import Path
 from pcrl import cli
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import Params
+from pcrl.errors import DataError
 from pcrl.summary import collect_runs, markdown_table, mean_curve, summarize
 
 
@@ -26,27 +27,38 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
     missing = {s: sorted(set(params.seeds) - {r["seed"] for _, r, _ in runs.get(s, [])}) for s in expected}
     missing = {s: m for s, m in missing.items() if m}
     if missing:
-        raise ValueError(f"{args.runs}: runs missing for {missing} (re-run train_ppo)")
+        raise DataError(f"{args.runs}: runs missing for {missing} (re-run train_ppo)")
     runs = {s: [r for r in runs[s] if r[1]["seed"] in params.seeds] for s in params.active.ppo.schemes}
     summary = summarize(runs)
     write_json(
         args.summary,
-        {"env": params.env, "git_rev": git_revision(), "params": params.active.model_dump(),
-         "seeds": params.seeds, "schemes": summary},
+        {
+            "env": params.env,
+            "git_rev": git_revision(),
+            "params": params.active.model_dump(),
+            "seeds": params.seeds,
+            "schemes": summary,
+        },
     )
     write_text(args.table, markdown_table(params.env, summary))
     for scheme, items in runs.items():
         c = mean_curve(items)
-        rows = [{"timesteps": int(t), "success_rate": m, "success_std": s}
-                for t, m, s in zip(c["timesteps"], c["mean"], c["std"])]
+        rows = [
+            {"timesteps": int(t), "success_rate": m, "success_std": s}
+            for t, m, s in zip(c["timesteps"], c["mean"], c["std"])
+        ]
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
 
 
 def git_revision() -> str:
     """The commit the outputs were produced from, with ``-dirty`` for uncommitted changes."""
     try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True).stdout
+        rev = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True
+        ).stdout
         return rev + ("-dirty" if dirty.strip() else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -40,11 +40,22 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
     sizes = np.bincount(labels, minlength=cfg.cluster.k)
     write_json(
         args.metrics,
-        {"k": cfg.cluster.k, "sizes": sizes.tolist(), "goal_cluster_size": int(sizes[goal_cluster]),
-         "inertia": float(kmeans.inertia_)},
+        {
+            "k": cfg.cluster.k,
+            "sizes": sizes.tolist(),
+            "goal_cluster_size": int(sizes[goal_cluster]),
+            "inertia": float(kmeans.inertia_),
+        },
     )
     xy = tsne(z, cfg.cluster.tsne_perplexity, cfg.seed)
-    plot_clusters(maze, labels, xy, cfg.cluster.k, f"{params.env}: k-means (k={cfg.cluster.k}) of CPC embeddings", args.figure)
+    plot_clusters(
+        maze,
+        labels,
+        xy,
+        cfg.cluster.k,
+        f"{params.env}: k-means (k={cfg.cluster.k}) of CPC embeddings",
+        args.figure,
+    )
 
 
 def main() -> None:

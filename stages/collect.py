@@ -28,7 +28,12 @@ def collect(args: argparse.Namespace, params: Params) -> None:
         out / "trajectories.parquet", out / "trajectories.mcap", step_schema(cfg), meta
     ) as writer:
         random_exploration(
-            env, writer, cfg.collect.trajectories, cfg.collect.steps, cfg.seed, ground_truth,
+            env,
+            writer,
+            cfg.collect.trajectories,
+            cfg.collect.steps,
+            cfg.seed,
+            ground_truth,
             progress=not args.no_progress,
         )
         steps, goals = writer.n_rows, writer.n_rewarded

@@ -38,7 +38,9 @@ def distance(args: argparse.Namespace, params: Params) -> None:
             "spearman_gain": latent.spearman - euclidean.spearman,
         },
     )
-    plot_distances(pairs, latent, euclidean, f"{params.env}: true distance vs distance in representation", args.figure)
+    plot_distances(
+        pairs, latent, euclidean, f"{params.env}: true distance vs distance in representation", args.figure
+    )
 
 
 def main() -> None:

@@ -23,8 +23,10 @@ def plot(args: argparse.Namespace, params: Params) -> None:
         curves[scheme] = (c["timesteps"], c["success_rate"], c["success_std"])
     n = len(params.seeds)
     plot_learning_curves(
-        curves, f"{params.env}: success on the sparse task ({n} seed{'s' * (n > 1)}, ±1 std)",
-        "success rate", args.figure,
+        curves,
+        f"{params.env}: success on the sparse task ({n} seed{'s' * (n > 1)}, ±1 std)",
+        "success rate",
+        args.figure,
     )
 
 

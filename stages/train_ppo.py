@@ -19,19 +19,28 @@ from pathlib import Path
 from pcrl import cli
 from pcrl.atomic import write_json, write_tsv
 from pcrl.config import Params
-from pcrl.data import DataError
+from pcrl.errors import ConfigError, DataError
 from pcrl.ppo import Clusters, RunSpec, train_runs
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     if args.seed not in params.seeds:
-        raise ValueError(f"--seed {args.seed} is not in seeds {params.seeds}")
+        raise ConfigError(f"seeds: --seed {args.seed} is not one of {params.seeds}")
     clusters = read_clusters(args.clusters) if "cluster" in cfg.ppo.schemes else None
     models, metrics = Path(args.models), Path(args.metrics)
     shutil.rmtree(models, ignore_errors=True)
     specs = [
-        RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, progress_position=i, progress=not args.no_progress)
+        RunSpec(
+            cfg,
+            cfg.ppo,
+            scheme,
+            args.seed,
+            models,
+            clusters,
+            progress_position=i,
+            progress=not args.no_progress,
+        )
         for i, scheme in enumerate(cfg.ppo.schemes)
     ]
     results = train_runs(specs, cfg.ppo.workers)
@@ -41,8 +50,13 @@ def train(args: argparse.Namespace, params: Params) -> None:
             write_tsv(staging / f"{r.scheme}_curve.tsv", r.curve)
             write_json(
                 staging / f"{r.scheme}.json",
-                {"env": params.env, "scheme": r.scheme, "seed": r.seed, "final": r.final,
-                 "config": {"env": cfg.model_dump(exclude={"ppo"}), "ppo": cfg.ppo.model_dump()}},
+                {
+                    "env": params.env,
+                    "scheme": r.scheme,
+                    "seed": r.seed,
+                    "final": r.final,
+                    "config": {"env": cfg.model_dump(exclude={"ppo"}), "ppo": cfg.ppo.model_dump()},
+                },
             )
         shutil.rmtree(metrics, ignore_errors=True)
         staging.rename(metrics)

@@ -29,10 +29,26 @@ def tiny_cfg() -> EnvConfig:
         seed=3,
         gridworld=GridWorldConfig(maze=TINY_MAZE, max_steps=20),
         collect=CollectConfig(trajectories=12, steps=25),
-        cpc=CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
-                      epochs=1, batch_size=8),
-        ppo=PpoConfig(schemes=["sparse", "cluster"], timesteps=512, eval_every=256, eval_episodes=5,
-                      n_envs=2, n_steps=64, batch_size=64, n_epochs=2, workers=1),
+        cpc=CpcConfig(
+            hidden_dim=16,
+            embedding_dim=8,
+            context_dim=16,
+            context_length=4,
+            predict_length=3,
+            epochs=1,
+            batch_size=8,
+        ),
+        ppo=PpoConfig(
+            schemes=["sparse", "cluster"],
+            timesteps=512,
+            eval_every=256,
+            eval_episodes=5,
+            n_envs=2,
+            n_steps=64,
+            batch_size=64,
+            n_epochs=2,
+            workers=1,
+        ),
     )
 
 
@@ -41,8 +57,9 @@ def collect_to(cfg: EnvConfig, folder: Path) -> tuple[Path, Path]:
     parquet, mcap = folder / "t.parquet", folder / "t.mcap"
     env = make_env(cfg, max_steps=cfg.collect.steps, goal_terminates=False)
     with write_trajectories(parquet, mcap, step_schema(cfg), {"env": "tiny"}) as writer:
-        random_exploration(env, writer, cfg.collect.trajectories, cfg.collect.steps, cfg.seed, ground_truth,
-                           progress=False)
+        random_exploration(
+            env, writer, cfg.collect.trajectories, cfg.collect.steps, cfg.seed, ground_truth, progress=False
+        )
     return parquet, mcap
 
 

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from pcrl.cpc import CPC, TrainingError, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
-from pcrl.data import DataError, read_parquet
+from pcrl.cpc import CPC, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
+from pcrl.data import read_parquet
+from pcrl.errors import DataError, TrainingError
 
 
 def _embeddings(b=16, k=3, e=8, seed=0):

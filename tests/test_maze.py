@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from pcrl.maze import Maze, MazeError
+from pcrl.errors import MazeError
+from pcrl.maze import Maze
 
 
 def test_parse_finds_goal_and_free_cells():

@@ -14,7 +14,8 @@ import gymnasium as gym
 from pcrl.config import EnvConfig
 from pcrl.data import StepSchema
 from pcrl.envs.gridworld import GridWorld
-from pcrl.maze import Maze, MazeError
+from pcrl.errors import MazeError
+from pcrl.maze import Maze
 
 gym.register("pcrl/GridWorld-v0", entry_point="pcrl.envs.gridworld:GridWorld")
 

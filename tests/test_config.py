@@ -1,0 +1,110 @@
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pcrl.config import load_params
+from pcrl.errors import ConfigError
+
+PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+
+
+def write(tmp_path: Path, params: dict) -> Path:
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(params))
+    return path
+
+
+def with_change(key: str, value) -> dict:
+    params = yaml.safe_load(yaml.safe_dump(PARAMS))
+    *parents, last = key.split(".")
+    node = params
+    for p in parents:
+        node = node[p]
+    if value is KeyError:
+        del node[last]
+    else:
+        node[last] = value
+    return params
+
+
+def test_shipped_params_are_valid():
+    params = load_params(ROOT / "params.yaml")
+    assert params.env == "umaze"
+    assert set(params.envs) >= {"umaze", "four_rooms", "block_maze"}
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("env", "nosuch", "env: unknown environment 'nosuch'"),
+        ("envs.umaze.collect.trajectories", -5, "envs.umaze.collect.trajectories: .*greater than 0"),
+        ("envs.umaze.collect.steps", "many", "envs.umaze.collect.steps: .*integer"),
+        ("envs.umaze.cpc.epochs", 1.5, "envs.umaze.cpc.epochs"),
+        ("envs.umaze.cpc.encoder", "transformer", "envs.umaze.cpc.encoder"),
+        ("envs.umaze.cpc.leraning_rate", 0.1, "envs.umaze.cpc.leraning_rate: Extra inputs"),
+        ("envs.umaze.ppo.schemes", ["sparse", "magic"], "envs.umaze.ppo.schemes.1"),
+        ("envs.umaze.ppo.timesteps", KeyError, "envs.umaze.ppo.timesteps: Field required"),
+        ("envs.umaze.ppo.eval_every", 10**9, "eval_every .* exceeds timesteps"),
+        ("envs.umaze.gridworld.maze", "#####\n#...#\n#####", "envs.umaze.gridworld: .*exactly one goal"),
+        ("envs.umaze.gridworld.maze", "#######\n#.#.#G#\n#######", "envs.umaze.gridworld: .*disconnected"),
+        ("seeds", [], "seeds: .*at least 1"),
+    ],
+)
+def test_bad_params_name_the_key(tmp_path, key, value, message):
+    with pytest.raises(ConfigError, match=message) as err:
+        load_params(write(tmp_path, with_change(key, value)))
+    assert "\n" not in str(err.value) and str(err.value).startswith(str(tmp_path))
+
+
+def test_unreadable_params_file(tmp_path):
+    (tmp_path / "params.yaml").write_text("env: [unclosed")
+    with pytest.raises(ConfigError, match="cannot read params"):
+        load_params(tmp_path / "params.yaml")
+    with pytest.raises(ConfigError, match="cannot read params"):
+        load_params(tmp_path / "missing.yaml")
+
+
+LEAVES = [
+    "envs.umaze.seed",
+    "envs.umaze.collect.trajectories",
+    "envs.umaze.collect.steps",
+    "envs.umaze.cpc.epochs",
+    "envs.umaze.cpc.batch_size",
+    "envs.umaze.cpc.learning_rate",
+    "envs.umaze.cluster.k",
+    "envs.umaze.distance.pairs",
+    "envs.umaze.ppo.timesteps",
+    "envs.umaze.ppo.n_envs",
+    "envs.umaze.ppo.gamma",
+    "envs.umaze.ppo.schemes",
+    "envs.umaze.gridworld.max_steps",
+    "envs.umaze.gridworld.maze",
+    "seeds",
+    "env",
+]
+VALUES = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**6), 10**6),
+    st.floats(allow_nan=True),
+    st.text(max_size=30),
+    st.lists(st.integers(-3, 3), max_size=3),
+    st.dictionaries(st.text(max_size=5), st.integers(), max_size=2),
+)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(LEAVES), value=VALUES)
+def test_any_params_validate_or_fail_on_one_line_naming_the_key(tmp_path, key, value):
+    try:
+        load_params(write(tmp_path, with_change(key, value)))
+    except ConfigError as err:
+        text = str(err)
+        assert "\n" not in text
+        # the reported key is the changed one, or lies on its path
+        reported = text.split(": ")[1]
+        assert key.startswith(reported) or reported.startswith(key), (key, text)

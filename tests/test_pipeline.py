@@ -1,0 +1,109 @@
+"""End to end: `dvc repro` in a temporary git copy of the repo with tiny budgets."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT
+
+TINY = {
+    "collect": {"trajectories": 16, "steps": 30},
+    "cpc": {"epochs": 1, "batch_size": 16},
+    "cluster": {"tsne_perplexity": 5.0},
+    "distance": {"pairs": 200},
+    "ppo": {
+        "timesteps": 1024,
+        "eval_every": 512,
+        "eval_episodes": 10,
+        "n_envs": 2,
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 2,
+        "workers": 2,
+    },
+}
+
+
+def sh(*cmd: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    result = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, f"{' '.join(cmd)}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    return result
+
+
+@pytest.fixture(scope="module")
+def repo(tmp_path_factory) -> Path:
+    """A git copy of the tracked (and new, not ignored) files, with tiny budgets and 2 seeds."""
+    dest = tmp_path_factory.mktemp("repo")
+    files = subprocess.run(
+        ["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    for name in files:
+        if (ROOT / name).is_file() and not name.startswith(("metrics/", "dvc.lock")):
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, dest / name)
+    params = yaml.safe_load((dest / "params.yaml").read_text())
+    params["seeds"] = [0, 1]
+    for block, values in TINY.items():
+        params["envs"]["umaze"][block].update(values)
+    (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    sh("git", "init", "-q", cwd=dest)
+    sh("git", "add", "-A", cwd=dest)
+    sh("git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "copy", cwd=dest)
+    sh("dvc", "repro", cwd=dest)
+    return dest
+
+
+def test_repro_writes_every_output(repo):
+    m = repo / "metrics" / "umaze"
+    for name in [
+        "collect.json",
+        "cpc.json",
+        "cpc_curve.tsv",
+        "cluster.json",
+        "distance.json",
+        "summary.json",
+        "summary.md",
+        "curves/sparse.tsv",
+        "curves/cluster.tsv",
+        "figures/clusters.png",
+        "figures/distance.png",
+        "figures/learning_curves.png",
+    ]:
+        assert (m / name).is_file(), name
+    for seed in (0, 1):
+        assert {p.name for p in (m / "ppo" / f"seed{seed}").iterdir()} == {
+            "sparse.json",
+            "sparse_curve.tsv",
+            "cluster.json",
+            "cluster_curve.tsv",
+        }
+        assert {p.name for p in (repo / "models" / "umaze" / "ppo" / f"seed{seed}").iterdir()} == {
+            "sparse.zip",
+            "cluster_to_cluster.zip",
+            "cluster_to_goal.zip",
+        }
+    summary = json.loads((m / "summary.json").read_text())
+    assert set(summary["schemes"]) == {"sparse", "cluster"}
+    for s in summary["schemes"].values():
+        assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
+    assert summary["git_rev"] != "unknown" and summary["params"]["collect"]["trajectories"] == 16
+    assert (m / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_second_repro_has_nothing_to_do(repo):
+    out = sh("dvc", "repro", cwd=repo).stdout
+    assert "Running stage" not in out
+    assert "up to date" in out
+
+
+def test_metrics_show_and_switching_env(repo):
+    shown = sh("dvc", "metrics", "show", "--json", cwd=repo).stdout
+    assert "metrics/umaze/summary.json" in shown
+    status = sh("dvc", "status", cwd=repo).stdout
+    assert "up to date" in status

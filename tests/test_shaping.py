@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+
+from pcrl.envs.gridworld import GridWorld
+from pcrl.maze import Maze
+from pcrl.shaping import GoalClusterReached, GoalClusterReward, TwoStepPolicy
+
+MAZE = Maze.parse("#######\n#.....#\n#....G#\n#######")
+# left half cluster 0, right half (with the goal) cluster 1
+CLUSTERS = {(int(r), int(c)): int(c >= 4) for r, c in MAZE.free_cells}
+
+
+def test_entering_goal_cluster_pays_one_and_ends_the_episode():
+    env = GoalClusterReward(GridWorld(MAZE), CLUSTERS, goal_cluster=1)
+    env.reset(seed=0, options={"cell": (1, 2)})
+    assert env.step(1)[1:4] == (0.0, False, False)  # (1, 3): still cluster 0
+    assert env.step(1)[1:4] == (1.0, True, False)  # (1, 4): cluster 1
+
+
+def test_cluster_reward_replaces_env_reward_and_respects_truncation():
+    env = GoalClusterReward(GridWorld(MAZE, max_steps=2), CLUSTERS, goal_cluster=1)
+    env.reset(seed=0, options={"cell": (1, 1)})
+    assert env.step(3)[1:4] == (0.0, False, False)
+    assert env.step(3)[1:4] == (0.0, False, True)
+
+
+def test_unknown_goal_cluster_is_refused():
+    with pytest.raises(ValueError, match="goal_cluster=7 is none of the clusters"):
+        GoalClusterReward(GridWorld(MAZE), CLUSTERS, goal_cluster=7)
+
+
+def test_cell_without_cluster_names_the_fix():
+    env = GoalClusterReward(GridWorld(MAZE), {(1, 1): 0, (1, 2): 1}, goal_cluster=1)
+    env.reset(seed=0, options={"cell": (1, 1)})
+    with pytest.raises(KeyError, match="re-run the cluster stage"):
+        env.step(2)
+
+
+def test_reached_flag_is_sticky_and_resets():
+    env = GoalClusterReached(GridWorld(MAZE), CLUSTERS, goal_cluster=1)
+    _, info = env.reset(seed=0, options={"cell": (1, 3)})
+    assert not info["goal_cluster_reached"]
+    flags = [env.step(a)[4]["goal_cluster_reached"] for a in (1, 3, 3)]  # in, out, out
+    assert flags == [True, True, True]
+    assert not env.reset(seed=0, options={"cell": (1, 1)})[1]["goal_cluster_reached"]
+
+
+def test_two_step_policy_dispatches_per_episode():
+    policy = TwoStepPolicy(lambda obs: np.full(len(obs), 1), lambda obs: np.full(len(obs), 2))
+    infos = [{"goal_cluster_reached": f} for f in (False, True, True, False)]
+    assert policy(np.zeros((4, 3)), infos).tolist() == [1, 2, 2, 1]
+    assert policy(np.zeros((1, 3)), infos[1:2]).tolist() == [2]

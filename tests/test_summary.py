@@ -1,0 +1,50 @@
+import json
+
+import numpy as np
+import pytest
+
+from pcrl.errors import DataError
+from pcrl.summary import area_under_curve, collect_runs, mean_curve, mean_std, summarize
+
+
+def test_mean_std_uses_sample_std():
+    assert mean_std([0.5, 1.0, 0.0]) == {"mean": 0.5, "std": 0.5}
+    assert mean_std([0.7]) == {"mean": 0.7, "std": 0.0}
+
+
+def test_area_under_curve_is_the_mean_rate_over_training():
+    curve = {"timesteps": np.array([0.0, 10, 20]), "success_rate": np.array([0.0, 1.0, 1.0])}
+    assert area_under_curve(curve) == pytest.approx(0.75)
+
+
+def _write_run(folder, scheme, seed, rates):
+    run = folder / f"seed{seed}"
+    run.mkdir(parents=True, exist_ok=True)
+    final = {"success_rate": rates[-1], "sparse_return": rates[-1], "mean_steps": 10.0, "steps_to_goal": 5.0}
+    (run / f"{scheme}.json").write_text(json.dumps({"scheme": scheme, "seed": seed, "final": final}))
+    rows = ["timesteps\tsuccess_rate\tsparse_return\tmean_steps\tsteps_to_goal"]
+    rows += [f"{i * 100}\t{r}\t{r}\t10\t" for i, r in enumerate(rates)]
+    (run / f"{scheme}_curve.tsv").write_text("\n".join(rows) + "\n")
+
+
+def test_summary_over_seeds(tmp_path):
+    for seed, rates in enumerate([[0, 0.5, 1.0], [0, 0.5, 0.5], [0, 1.0, 0.0]]):
+        _write_run(tmp_path, "cluster", seed, rates)
+    runs = collect_runs(tmp_path)
+    s = summarize(runs)["cluster"]
+    assert s["success_rate"] == {"mean": 0.5, "std": 0.5}
+    assert s["seeds"] == [0, 1, 2] and len(s["runs"]) == 3
+    curve = mean_curve(runs["cluster"])
+    assert curve["mean"].tolist() == pytest.approx([0, 2 / 3, 0.5])
+
+
+def test_no_runs_is_an_error(tmp_path):
+    with pytest.raises(DataError, match="no PPO runs"):
+        collect_runs(tmp_path)
+
+
+def test_malformed_run_file_names_the_file(tmp_path):
+    _write_run(tmp_path, "sparse", 0, [0, 1])
+    (tmp_path / "seed0" / "sparse.json").write_text("{broken")
+    with pytest.raises(DataError, match="sparse.json"):
+        collect_runs(tmp_path)
