@@ -77,14 +77,19 @@ def plot_distances(pairs: DistancePairs, latent: Fit, euclidean: Fit, title: str
 
 
 def plot_learning_curves(
-    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]], title: str, ylabel: str, path: str | Path
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    title: str,
+    ylabel: str,
+    path: str | Path,
+    bounds: tuple[float, float] = (0.0, 1.0),
 ) -> None:
-    """Mean over seeds with a ±1 std band, one line per scheme: ``{scheme: (steps, mean, std)}``."""
+    """Mean over seeds with a ±1 std band (clipped to ``bounds``), one line per scheme:
+    ``{scheme: (steps, mean, std)}``."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for scheme, (x, mean, std) in curves.items():
         color = SCHEME_COLORS.get(scheme)
         ax.plot(x, mean, label=scheme, color=color, lw=2)
-        ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2)
+        ax.fill_between(x, np.clip(mean - std, *bounds), np.clip(mean + std, *bounds), color=color, alpha=0.2)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(ylabel)
     ax.set_title(title)

@@ -8,7 +8,11 @@ them over worker processes, one torch thread each.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -75,6 +79,8 @@ class RunResult:
     seed: int
     curve: list[dict[str, Any]] = field(default_factory=list)
     """One row per evaluation: timesteps (all learners together) and the evaluation numbers."""
+    learner_steps: dict[str, int] = field(default_factory=dict)
+    """Environment steps each learner trained for (the ``cluster`` scheme's split)."""
 
     @property
     def final(self) -> dict[str, Any]:
@@ -143,7 +149,7 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
         )
         to_goal = build_ppo(lambda: make_env(cfg, spawn_cells=inside), ppo, spec.seed + 1_000)
         policy = TwoStepPolicy(_greedy(to_cluster, det), _greedy(to_goal, det))
-        f = ppo.cluster_first_fraction
+        f = ppo.cluster_first_fraction or len(outside) / (len(outside) + len(inside))
         learners = [Learner("cluster_to_cluster", to_cluster, f), Learner("cluster_to_goal", to_goal, 1 - f)]
         return learners, policy, lambda: GoalClusterReached(make_env(cfg), cc, goal)
     raise ConfigError(f"ppo.schemes: unknown reward scheme {spec.scheme!r}")
@@ -182,6 +188,7 @@ def train_run(spec: RunSpec) -> RunResult:
                 )
         record()
     bar.close()
+    result.learner_steps = {learner.name: int(learner.model.num_timesteps) for learner in learners}
     spec.model_dir.mkdir(parents=True, exist_ok=True)
     for learner in learners:
         with atomic_path(spec.model_dir / f"{learner.name}.zip") as tmp, open(tmp, "wb") as f:
@@ -194,5 +201,16 @@ def train_runs(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:
     if workers <= 1 or len(specs) <= 1:
         return [train_run(s) for s in specs]
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(specs)), mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
+    )
+    with pool:
         return list(pool.map(train_run, specs))
+
+
+def _die_with_parent(parent: int) -> None:
+    """Linux: a worker gets SIGKILL when the stage process dies (e.g. killed), instead of running on."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the stage died while this worker was still starting
+        os._exit(1)

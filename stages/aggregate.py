@@ -50,16 +50,21 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
 
 
+SOURCES = ["pcrl", "stages", "params.yaml", "dvc.yaml", "requirements.lock"]
+
+
 def git_revision() -> str:
-    """The commit the outputs were produced from, with ``-dirty`` for uncommitted changes."""
+    """The commit the outputs were produced from, with ``-dirty`` when the code, params or pipeline
+    differ from it (the pipeline's own outputs, such as dvc.lock, do not count)."""
     try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", *SOURCES],
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout
-        return rev + ("-dirty" if dirty.strip() else "")
+        return rev.strip() + ("-dirty" if status.strip() else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 

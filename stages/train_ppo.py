@@ -5,19 +5,17 @@
 
 The schemes run side by side in ``ppo.workers`` processes. Per scheme it writes the policies
 (``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config)
-and ``<scheme>_curve.tsv`` (the learning curve). The metrics folder appears whole or not at all.
+and ``<scheme>_curve.tsv`` (the learning curve). Both folders appear whole, once every run is done.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 from pcrl import cli
-from pcrl.atomic import write_json, write_tsv
+from pcrl.atomic import atomic_dir, write_json, write_tsv
 from pcrl.config import Params
 from pcrl.errors import ConfigError, DataError
 from pcrl.ppo import Clusters, RunSpec, train_runs
@@ -28,40 +26,24 @@ def train(args: argparse.Namespace, params: Params) -> None:
     if args.seed not in params.seeds:
         raise ConfigError(f"seeds: --seed {args.seed} is not one of {params.seeds}")
     clusters = read_clusters(args.clusters) if "cluster" in cfg.ppo.schemes else None
-    models, metrics = Path(args.models), Path(args.metrics)
-    shutil.rmtree(models, ignore_errors=True)
-    specs = [
-        RunSpec(
-            cfg,
-            cfg.ppo,
-            scheme,
-            args.seed,
-            models,
-            clusters,
-            progress_position=i,
-            progress=not args.no_progress,
-        )
-        for i, scheme in enumerate(cfg.ppo.schemes)
-    ]
-    results = train_runs(specs, cfg.ppo.workers)
-    staging = Path(tempfile.mkdtemp(prefix=f".tmp-{metrics.name}.", dir=_parent(metrics)))
-    try:
-        for r in results:
-            write_tsv(staging / f"{r.scheme}_curve.tsv", r.curve)
+    with atomic_dir(args.models) as models, atomic_dir(args.metrics) as metrics:
+        specs = [
+            RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, i, progress=not args.no_progress)
+            for i, scheme in enumerate(cfg.ppo.schemes)
+        ]
+        for r in train_runs(specs, cfg.ppo.workers):
+            write_tsv(metrics / f"{r.scheme}_curve.tsv", r.curve)
             write_json(
-                staging / f"{r.scheme}.json",
+                metrics / f"{r.scheme}.json",
                 {
                     "env": params.env,
                     "scheme": r.scheme,
                     "seed": r.seed,
                     "final": r.final,
+                    "learner_steps": r.learner_steps,
                     "config": {"env": cfg.model_dump(exclude={"ppo"}), "ppo": cfg.ppo.model_dump()},
                 },
             )
-        shutil.rmtree(metrics, ignore_errors=True)
-        staging.rename(metrics)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
 
 
 def read_clusters(path: str) -> Clusters:
@@ -71,11 +53,6 @@ def read_clusters(path: str) -> Clusters:
         raise DataError(f"{path}: file not found (run the cluster stage)") from None
     except (ValueError, KeyError, TypeError) as err:
         raise DataError(f"{path}: not a cluster table ({err})") from None
-
-
-def _parent(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path.parent
 
 
 def main() -> None:

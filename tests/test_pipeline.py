@@ -107,3 +107,18 @@ def test_metrics_show_and_switching_env(repo):
     assert "metrics/umaze/summary.json" in shown
     status = sh("dvc", "status", cwd=repo).stdout
     assert "up to date" in status
+
+
+def test_forced_rerun_is_byte_identical(repo):
+    """Every stage again from scratch: the same bytes (PPO zips aside: zip entries carry the time)."""
+
+    def digest() -> dict[str, bytes]:
+        files = [*repo.glob("data/**/*"), *repo.glob("metrics/**/*"), *repo.glob("models/umaze/*.*")]
+        return {str(p.relative_to(repo)): p.read_bytes() for p in files if p.is_file()}
+
+    before = digest()
+    sh("dvc", "repro", "--force", cwd=repo)
+    after = digest()
+    assert before.keys() == after.keys()
+    changed = [name for name in before if before[name] != after[name]]
+    assert changed == []
