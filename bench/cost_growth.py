@@ -85,6 +85,8 @@ def dvc_noop() -> None:
     t0 = time.perf_counter()
     out = subprocess.run(["dvc", "repro"], cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        raise SystemExit(f"dvc repro failed: {out.stderr.strip().splitlines()[-1:]}")
     state = "nothing to reproduce" if "Running stage" not in out.stdout else "RAN STAGES (not up to date)"
     print(f"\n`dvc repro` with everything up to date: {wall:.1f} s ({state})")
 

@@ -41,7 +41,7 @@ from pcrl.errors import DataError
 META_KEY = "pcrl"
 ROWS_KEY = "pcrl.rows"  # known only once writing ends, so kept apart from the schema's metadata
 STEP_NS = 10_000_000
-ROWS_PER_GROUP = 8192
+ROWS_PER_GROUP = 4096
 CHANNELS = ("/observation", "/action", "/reward", "/ground_truth")
 
 
@@ -116,6 +116,7 @@ class TrajectoryWriter:
             for topic, s in _json_schemas(schema).items()
         }
         self._rows: list[dict[str, Any]] = []
+        self._obs: list[np.ndarray] = []
         self.n_rows = 0
         self.n_rewarded = 0
 
@@ -158,7 +159,10 @@ class TrajectoryWriter:
                 data=json.dumps(payload, separators=(",", ":")).encode(),
                 sequence=self.n_rows,
             )
-        self._rows.append(row)
+        # Buffer observations as float32 arrays: as Python lists, a row group of GridWorld states
+        # takes ~30x the memory.
+        self._obs.append(np.asarray(obs, np.float32).ravel().copy())
+        self._rows.append({k: v for k, v in row.items() if k != "obs"})
         self.n_rows += 1
         self.n_rewarded += row["reward"] > 0
         if len(self._rows) >= ROWS_PER_GROUP:
@@ -166,8 +170,11 @@ class TrajectoryWriter:
 
     def _flush(self) -> None:
         if self._rows:
-            self._parquet.write_table(pa.Table.from_pylist(self._rows, schema=self._arrow))
-            self._rows = []
+            columns = {name: [r[name] for r in self._rows] for name in self._rows[0]}
+            obs = pa.FixedSizeListArray.from_arrays(pa.array(np.concatenate(self._obs)), self.schema.obs_dim)
+            arrays = [obs if f.name == "obs" else pa.array(columns[f.name], f.type) for f in self._arrow]
+            self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self._arrow))
+            self._rows, self._obs = [], []
 
     def close(self) -> None:
         self._flush()
