@@ -50,12 +50,13 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
 
 
-SOURCES = ["pcrl", "stages", "params.yaml", "dvc.yaml", "requirements.lock"]
+SOURCES = ["pcrl", "stages", "dvc.yaml", "requirements.lock"]
 
 
 def git_revision() -> str:
-    """The commit the outputs were produced from, with ``-dirty`` when the code, params or pipeline
-    differ from it (the pipeline's own outputs, such as dvc.lock, do not count)."""
+    """The commit the outputs were produced from, with ``-dirty`` when the code or the pipeline
+    differ from it. Params do not count (``dvc exp run -S`` changes them by design): the summary
+    records the effective ones itself; nor do the pipeline's own outputs, such as dvc.lock."""
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout
         status = subprocess.run(

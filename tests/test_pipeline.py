@@ -122,3 +122,17 @@ def test_forced_rerun_is_byte_identical(repo):
     assert before.keys() == after.keys()
     changed = [name for name in before if before[name] != after[name]]
     assert changed == []
+
+
+def test_unknown_env_fails_before_any_work(repo):
+    params = repo / "params.yaml"
+    original = params.read_text()
+    try:
+        params.write_text(original.replace("env: umaze", "env: nosuch", 1))
+        env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+        result = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True, timeout=120)
+        assert result.returncode != 0
+        assert "envs.nosuch" in result.stderr + result.stdout
+        assert not (repo / "data" / "nosuch").exists() and not (repo / "metrics" / "nosuch").exists()
+    finally:
+        params.write_text(original)
