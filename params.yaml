@@ -54,7 +54,7 @@ envs:
       eval_deterministic: true
       n_envs: 8
       workers: 2
-      cluster_first_fraction: null  # share of spawn cells outside the goal cluster
+      cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025
@@ -115,7 +115,7 @@ envs:
       eval_deterministic: true
       n_envs: 8
       workers: 2
-      cluster_first_fraction: null  # share of spawn cells outside the goal cluster
+      cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025
@@ -176,7 +176,7 @@ envs:
       eval_deterministic: true
       n_envs: 8
       workers: 2
-      cluster_first_fraction: null  # share of spawn cells outside the goal cluster
+      cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025

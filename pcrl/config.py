@@ -95,10 +95,10 @@ class PpoConfig(Block):
     n_envs: PositiveInt = 8
     workers: PositiveInt = 2
     """Runs trained at once in separate processes, one torch thread each."""
-    cluster_first_fraction: Annotated[float, Field(gt=0, lt=1)] | None = None
+    cluster_first_fraction: Annotated[float, Field(gt=0, lt=1)] | None = 0.5
     """Share of ``timesteps`` the ``cluster`` scheme gives its first policy (to the goal's cluster).
-    None: the share of spawn cells outside the goal's cluster, so that each policy gets steps in
-    proportion to the start states it serves, as the sparse agent's steps spread over all spawns."""
+    None: the share of spawn cells outside the goal's cluster (each policy gets steps in proportion
+    to the start states it serves). An even split did as well or better on all three mazes (README)."""
     # Table A.4; the rest are stable-baselines3's PPO defaults.
     gamma: Probability = 0.99
     ent_coef: Annotated[float, Field(ge=0)] = 0.01
