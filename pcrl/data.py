@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 import pyarrow as pa
 import pyarrow.parquet as pq
 from mcap.reader import make_reader
@@ -105,7 +106,14 @@ class TrajectoryWriter:
             meta, obs_shape=list(schema.obs_shape), action_dim=schema.action_dim, truth=schema.truth
         )
         self._arrow = schema.arrow(self.meta)
-        self._parquet = pq.ParquetWriter(parquet, self._arrow, compression="zstd", write_page_checksum=True)
+        self._parquet = pq.ParquetWriter(
+            parquet,
+            self._arrow,
+            compression="zstd",
+            write_page_checksum=True,
+            # dictionary-encoding every float of every state costs more than it saves
+            use_dictionary=[f.name for f in self._arrow if f.name != "obs"],
+        )
         self._mcap_file = open(mcap, "wb")  # noqa: SIM115 - closed in close()
         self._mcap = Writer(self._mcap_file, compression=CompressionType.ZSTD)
         self._mcap.start(profile="", library="pcrl")
@@ -131,10 +139,10 @@ class TrajectoryWriter:
         truncated: bool,
         truth: dict[str, Any],
     ) -> None:
+        obs = np.asarray(obs, np.float32).ravel()
         row = {
             "episode": int(episode),
             "t": int(t),
-            "obs": np.asarray(obs, np.float32).ravel().tolist(),
             "action": int(action)
             if self.schema.action_dim is None
             else np.asarray(action, np.float32).ravel().tolist(),
@@ -146,7 +154,7 @@ class TrajectoryWriter:
         log_time = self.n_rows * STEP_NS
         key = {"episode": row["episode"], "t": row["t"]}
         payloads = {
-            "/observation": {**key, "obs": row["obs"]},
+            "/observation": {**key, "obs": obs},
             "/action": {**key, "action": row["action"]},
             "/reward": {**key, **{k: row[k] for k in ("reward", "terminated", "truncated")}},
             "/ground_truth": {**key, **{k: row[k] for k in self.schema.truth}},
@@ -156,13 +164,13 @@ class TrajectoryWriter:
                 self._channels[topic],
                 log_time=log_time,
                 publish_time=log_time,
-                data=json.dumps(payload, separators=(",", ":")).encode(),
+                data=orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY),
                 sequence=self.n_rows,
             )
         # Buffer observations as float32 arrays: as Python lists, a row group of GridWorld states
         # takes ~30x the memory.
-        self._obs.append(np.asarray(obs, np.float32).ravel().copy())
-        self._rows.append({k: v for k, v in row.items() if k != "obs"})
+        self._obs.append(obs.copy())
+        self._rows.append(row)
         self.n_rows += 1
         self.n_rewarded += row["reward"] > 0
         if len(self._rows) >= ROWS_PER_GROUP:
@@ -231,7 +239,7 @@ def read_mcap(path: str | Path) -> Trajectories:
         with open(path, "rb") as f:
             reader = make_reader(f, validate_crcs=True)
             for _, channel, message in reader.iter_messages(log_time_order=False):
-                streams[channel.topic].append(json.loads(message.data))
+                streams[channel.topic].append(orjson.loads(message.data))
             for record in reader.iter_metadata():
                 if record.name == META_KEY:
                     meta = json.loads(record.metadata["json"])
