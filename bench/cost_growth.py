@@ -13,6 +13,7 @@ Prints markdown tables (the numbers in bench/README.md come from this script):
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import tempfile
@@ -39,7 +40,8 @@ def collect_growth(env: str, base: int) -> list[tuple[int, Path]]:
         out = params.parent / "data"
         use = measure(["stages.collect", "--params", str(params), "--out", str(out), "--metrics",
                        str(out / "c.json"), "--no-progress"])
-        steps = len(read_parquet(out / "trajectories.parquet"))
+        # read the count, not the data: a large parent would inflate the children's peak RSS
+        steps = json.loads((out / "c.json").read_text())["steps"]
         print(f"| {n} | {steps} | {use.wall:.1f} | {1000 * use.wall / steps:.3f} | {use.peak_rss_mb:.0f} |")
         outputs.append((n, out / "trajectories.parquet"))
     return outputs
