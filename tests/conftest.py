@@ -29,26 +29,10 @@ def tiny_cfg() -> EnvConfig:
         seed=3,
         gridworld=GridWorldConfig(maze=TINY_MAZE, max_steps=20),
         collect=CollectConfig(trajectories=12, steps=25),
-        cpc=CpcConfig(
-            hidden_dim=16,
-            embedding_dim=8,
-            context_dim=16,
-            context_length=4,
-            predict_length=3,
-            epochs=1,
-            batch_size=8,
-        ),
-        ppo=PpoConfig(
-            schemes=["sparse", "cluster"],
-            timesteps=512,
-            eval_every=256,
-            eval_episodes=5,
-            n_envs=2,
-            n_steps=64,
-            batch_size=64,
-            n_epochs=2,
-            workers=1,
-        ),
+        cpc=CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
+                      epochs=1, batch_size=8),  # fmt: skip
+        ppo=PpoConfig(schemes=["sparse", "cluster"], timesteps=512, eval_every=256, eval_episodes=5, n_envs=2,
+                      n_steps=64, batch_size=64, n_epochs=2, workers=1),  # fmt: skip
     )
 
 

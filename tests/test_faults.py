@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from conftest import ROOT
-from test_stages import PARAMS, params_with
+from test_stages import PARAMS, collect_args, params_with
 
 from pcrl.maze import Maze
 
@@ -43,16 +43,7 @@ def run_to_end(args: list[str]) -> None:
 def test_killed_collect_leaves_no_trajectory_files(tmp_path):
     params = params_with(tmp_path, envs__umaze__collect__trajectories=400)
     out = tmp_path / "data"
-    args = [
-        "stages.collect",
-        "--params",
-        str(params),
-        "--out",
-        str(out),
-        "--metrics",
-        str(out / "c.json"),
-        "--no-progress",
-    ]
+    args = [*collect_args(params, out), "--no-progress"]
     kill_when(start(args), lambda: len(temporaries(out)) >= 2)  # both files are being written
     assert not (out / "trajectories.parquet").exists() and not (out / "trajectories.mcap").exists()
     run_to_end(args)
@@ -63,18 +54,7 @@ def test_killed_collect_leaves_no_trajectory_files(tmp_path):
 def test_killed_train_cpc_leaves_no_model(tmp_path):
     params = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=50)
     data = tmp_path / "data"
-    run_to_end(
-        [
-            "stages.collect",
-            "--params",
-            str(params),
-            "--out",
-            str(data),
-            "--metrics",
-            str(data / "c.json"),
-            "--no-progress",
-        ]
-    )
+    run_to_end([*collect_args(params, data), "--no-progress"])
     out = tmp_path / "models"
     args = [
         "stages.train_cpc",

@@ -28,6 +28,11 @@ def params_with(tmp_path: Path, **changes) -> Path:
     return path
 
 
+def collect_args(params: Path, out: Path) -> list[str]:
+    """The collect stage's command line, writing into ``out``."""
+    return ["stages.collect", "--params", str(params), "--out", str(out), "--metrics", str(out / "c.json")]
+
+
 def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
     assert result.returncode == 1, result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
@@ -54,16 +59,7 @@ def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) 
 def test_collect_refuses_bad_params_before_work(tmp_path, changes, fragments):
     params = params_with(tmp_path, **changes)
     out = tmp_path / "data"
-    result = run(
-        "stages.collect",
-        "--params",
-        str(params),
-        "--out",
-        str(out),
-        "--metrics",
-        str(out / "c.json"),
-        cwd=ROOT,
-    )
+    result = run(*collect_args(params, out), cwd=ROOT)
     assert_one_line_error(result, "collect: error:", *fragments)
     assert not out.exists() or not any(out.iterdir())
 
@@ -71,17 +67,7 @@ def test_collect_refuses_bad_params_before_work(tmp_path, changes, fragments):
 def small_data(tmp_path: Path) -> tuple[Path, Path]:
     params = params_with(tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=30)
     out = tmp_path / "data"
-    result = run(
-        "stages.collect",
-        "--params",
-        str(params),
-        "--out",
-        str(out),
-        "--metrics",
-        str(out / "c.json"),
-        "--no-progress",
-        cwd=ROOT,
-    )
+    result = run(*collect_args(params, out), "--no-progress", cwd=ROOT)
     assert result.returncode == 0, result.stderr
     return params, out
 
