@@ -26,6 +26,8 @@ jobs:
           touch .venv/.installed
       - name: Smoke reproduction (tiny budgets)
         run: |
+          git config user.name "metrics-diff"
+          git config user.email "metrics-diff@users.noreply.github.com"
           . .venv/bin/activate
           dvc exp run \
             -S envs.umaze.collect.trajectories=50 -S envs.umaze.cpc.epochs=1 \
