@@ -87,7 +87,13 @@ class PpoConfig(Block):
     timesteps: PositiveInt
     """Environment steps per run (the ``cluster`` scheme splits them between its two policies)."""
     eval_every: PositiveInt
-    """Environment steps between evaluations on the sparse task (the learning curve)."""
+    """Environment steps between evaluations on the sparse task (the learning curve); a value above
+    ``timesteps`` (e.g. a smoke run that only lowers ``timesteps``) evaluates at the start and the end."""
+
+    @property
+    def n_evals(self) -> int:
+        """Evaluations after the one at step 0."""
+        return max(1, self.timesteps // self.eval_every)
     eval_episodes: PositiveInt = 100
     """Episodes per evaluation, from a fixed set of random spawns."""
     eval_deterministic: bool = True
@@ -116,8 +122,6 @@ class PpoConfig(Block):
 
     @model_validator(mode="after")
     def _eval_fits_budget(self) -> PpoConfig:
-        if self.eval_every > self.timesteps:
-            raise ValueError(f"eval_every ({self.eval_every}) exceeds timesteps ({self.timesteps})")
         if (self.n_steps * self.n_envs) % self.batch_size:
             raise ValueError(
                 f"n_steps * n_envs ({self.n_steps * self.n_envs}) must be a multiple of batch_size ({self.batch_size})"

@@ -160,7 +160,7 @@ def train_run(spec: RunSpec) -> RunResult:
     torch.set_num_threads(1)
     learners, act, make_eval_env = scheme_learners(spec)
     cfg = spec.ppo
-    n_evals = cfg.timesteps // cfg.eval_every
+    n_evals = cfg.n_evals
     result = RunResult(spec.scheme, spec.seed)
 
     def record() -> None:

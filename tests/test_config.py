@@ -48,7 +48,7 @@ def test_shipped_params_are_valid():
         ("envs.umaze.cpc.leraning_rate", 0.1, "envs.umaze.cpc.leraning_rate: Extra inputs"),
         ("envs.umaze.ppo.schemes", ["sparse", "magic"], "envs.umaze.ppo.schemes.1"),
         ("envs.umaze.ppo.timesteps", KeyError, "envs.umaze.ppo.timesteps: Field required"),
-        ("envs.umaze.ppo.eval_every", 10**9, "eval_every .* exceeds timesteps"),
+        ("envs.umaze.ppo.batch_size", 1000, "n_steps \\* n_envs .* must be a multiple of batch_size"),
         ("envs.umaze.gridworld.maze", "#####\n#...#\n#####", "envs.umaze.gridworld: .*exactly one goal"),
         ("envs.umaze.gridworld.maze", "#######\n#.#.#G#\n#######", "envs.umaze.gridworld: .*disconnected"),
         ("seeds", [], "seeds: .*at least 1"),
@@ -108,3 +108,8 @@ def test_any_params_validate_or_fail_on_one_line_naming_the_key(tmp_path, key, v
         # the reported key is the changed one, or lies on its path
         reported = text.split(": ")[1]
         assert key.startswith(reported) or reported.startswith(key), (key, text)
+
+
+def test_a_smoke_run_may_lower_timesteps_alone(tmp_path):
+    ppo = load_params(write(tmp_path, with_change("envs.umaze.ppo.timesteps", 5000))).envs["umaze"].ppo
+    assert ppo.eval_every > ppo.timesteps and ppo.n_evals == 1
