@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from pcrl.errors import ConfigError, MazeError
+from pcrl.errors import ConfigError, MazeError, first_line
 from pcrl.maze import Maze
 
 PositiveInt = Annotated[int, Field(gt=0)]
@@ -169,7 +169,7 @@ def load_params(path: str | Path = "params.yaml") -> Params:
     try:
         raw = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"{path}: cannot read params: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"{path}: cannot read params: {first_line(err)}") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level")
     try:

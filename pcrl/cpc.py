@@ -23,7 +23,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from pcrl.config import CpcConfig
-from pcrl.errors import ConfigError, DataError, TrainingError
+from pcrl.errors import ConfigError, DataError, TrainingError, first_line
 
 
 class MlpEncoder(nn.Module):
@@ -261,7 +261,6 @@ def load_cpc(path: str | Path) -> CPC:
     except FileNotFoundError:
         raise DataError(f"{path}: file not found (run the train_cpc stage)") from None
     except Exception as err:
-        first = (str(err).strip().splitlines() or [type(err).__name__])[0][:160]
-        raise DataError(f"{path}: unreadable CPC checkpoint ({first})") from None
+        raise DataError(f"{path}: unreadable CPC checkpoint ({first_line(err)})") from None
     model.eval()
     return model

@@ -23,7 +23,7 @@ check it, the page/chunk checksums and the step sequence, so a truncated or corr
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +37,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from pcrl.atomic import atomic_paths
-from pcrl.errors import DataError
+from pcrl.errors import DataError, first_line
 
 META_KEY = "pcrl"
 ROWS_KEY = "pcrl.rows"  # known only once writing ends, so kept apart from the schema's metadata
@@ -222,7 +222,7 @@ def read_parquet(path: str | Path) -> Trajectories:
     except FileNotFoundError:
         raise DataError(f"{path}: file not found (run the collect stage)") from None
     except Exception as err:  # pyarrow raises many types for damaged bytes
-        raise DataError(f"{path}: corrupt or truncated Parquet file ({_first_line(err)})") from None
+        raise DataError(f"{path}: corrupt or truncated Parquet file ({first_line(err)})") from None
     return _checked(path, table, meta)
 
 
@@ -246,7 +246,7 @@ def read_mcap(path: str | Path) -> Trajectories:
     except FileNotFoundError:
         raise DataError(f"{path}: file not found (run the collect stage)") from None
     except Exception as err:
-        raise DataError(f"{path}: corrupt or truncated MCAP file ({_first_line(err)})") from None
+        raise DataError(f"{path}: corrupt or truncated MCAP file ({first_line(err)})") from None
     if meta is None:
         raise DataError(f"{path}: corrupt or truncated MCAP file (no '{META_KEY}' metadata)")
     lengths = {c: len(v) for c, v in streams.items()}
@@ -269,7 +269,7 @@ def read_mcap(path: str | Path) -> Trajectories:
         schema = _schema_from_meta(meta)
         table = pa.Table.from_pydict(columns, schema=schema)
     except Exception as err:
-        raise DataError(f"{path}: corrupt MCAP file ({_first_line(err)})") from None
+        raise DataError(f"{path}: corrupt MCAP file ({first_line(err)})") from None
     return _checked(path, table, meta)
 
 
@@ -340,14 +340,3 @@ def _json_schemas(schema: StepSchema) -> dict[str, bytes]:
 
 def _cast(value: Any, kind: str) -> int | float:
     return int(value) if kind.startswith("int") else float(np.float32(value))
-
-
-def _first_line(err: BaseException) -> str:
-    text = str(err).strip().splitlines()
-    return text[0][:200] if text else type(err).__name__
-
-
-def episodes(data: Trajectories) -> Iterable[slice]:
-    """Row ranges of each episode, in order."""
-    bounds = np.flatnonzero(np.r_[True, data.episode[1:] != data.episode[:-1], True])
-    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]

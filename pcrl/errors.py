@@ -23,3 +23,9 @@ class DataError(PipelineError, ValueError):
 
 class TrainingError(PipelineError, RuntimeError):
     """Training diverged: says where, and what to change."""
+
+
+def first_line(err: BaseException, limit: int = 200) -> str:
+    """The first line of an exception's message (its type name if it has none), for one-line errors."""
+    lines = str(err).strip().splitlines()
+    return lines[0][:limit] if lines else type(err).__name__
