@@ -14,7 +14,7 @@ stages:
       - env
       - envs.${env}.kind
       - envs.${env}.seed
-      - envs.${env}.gridworld
+      - envs.${env}.task
       - envs.${env}.collect
     outs:
       - data/${env}/trajectories.parquet
@@ -43,17 +43,19 @@ stages:
 
   cluster:
     cmd: >-
-      python -m stages.cluster --cpc models/${env}/cpc.pt --kmeans models/${env}/kmeans.pkl
+      python -m stages.cluster --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt --kmeans models/${env}/kmeans.pkl
       --clusters models/${env}/clusters.json --metrics metrics/${env}/cluster.json
       --figure metrics/${env}/figures/clusters.png
     deps:
       - stages/cluster.py
       - pcrl/analysis.py
       - pcrl/plotting.py
+      - pcrl/envs
+      - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
       - envs.${env}.seed
-      - envs.${env}.gridworld
+      - envs.${env}.task
       - envs.${env}.cluster
     outs:
       - models/${env}/kmeans.pkl
@@ -65,16 +67,18 @@ stages:
 
   distance:
     cmd: >-
-      python -m stages.distance --cpc models/${env}/cpc.pt --metrics metrics/${env}/distance.json
+      python -m stages.distance --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt --metrics metrics/${env}/distance.json
       --figure metrics/${env}/figures/distance.png
     deps:
       - stages/distance.py
       - pcrl/analysis.py
       - pcrl/plotting.py
+      - pcrl/envs
+      - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
       - envs.${env}.seed
-      - envs.${env}.gridworld
+      - envs.${env}.task
       - envs.${env}.distance
     outs:
       - metrics/${env}/distance.json:
@@ -87,15 +91,18 @@ stages:
       seed: ${seeds}
     cmd: >-
       python -m stages.train_ppo --seed ${item.seed} --clusters models/${env}/clusters.json
-      --models models/${env}/ppo/seed${item.seed} --metrics metrics/${env}/ppo/seed${item.seed}
+      --cpc models/${env}/cpc.pt --models models/${env}/ppo/seed${item.seed} --metrics metrics/${env}/ppo/seed${item.seed}
     deps:
       - stages/train_ppo.py
       - pcrl/ppo.py
       - pcrl/shaping.py
+      - pcrl/distance_rewards.py
       - pcrl/evaluation.py
+      - pcrl/envs
       - models/${env}/clusters.json
+      - models/${env}/cpc.pt
     params:
-      - envs.${env}.gridworld
+      - envs.${env}.task
       - envs.${env}.ppo
     outs:
       - models/${env}/ppo/seed${item.seed}
@@ -146,6 +153,15 @@ metrics:
   - metrics/block_maze/summary.json
   - metrics/block_maze/distance.json
   - metrics/block_maze/cpc.json
+  - metrics/pendulum/summary.json
+  - metrics/pendulum/distance.json
+  - metrics/pendulum/cpc.json
+  - metrics/reacher/summary.json
+  - metrics/reacher/distance.json
+  - metrics/reacher/cpc.json
+  - metrics/halfcheetah/summary.json
+  - metrics/halfcheetah/distance.json
+  - metrics/halfcheetah/cpc.json
 
 plots:
   - umaze success rate:
@@ -163,12 +179,39 @@ plots:
       y:
         metrics/block_maze/curves/sparse.tsv: success_rate
         metrics/block_maze/curves/cluster.tsv: success_rate
+  - pendulum success rate:
+      x: timesteps
+      y:
+        metrics/pendulum/curves/sparse.tsv: success_rate
+        metrics/pendulum/curves/hand.tsv: success_rate
+        metrics/pendulum/curves/raw.tsv: success_rate
+        metrics/pendulum/curves/embedding.tsv: success_rate
+  - reacher success rate:
+      x: timesteps
+      y:
+        metrics/reacher/curves/sparse.tsv: success_rate
+        metrics/reacher/curves/hand.tsv: success_rate
+        metrics/reacher/curves/raw.tsv: success_rate
+        metrics/reacher/curves/embedding.tsv: success_rate
+  - halfcheetah success rate:
+      x: timesteps
+      y:
+        metrics/halfcheetah/curves/sparse.tsv: success_rate
+        metrics/halfcheetah/curves/hand.tsv: success_rate
+        metrics/halfcheetah/curves/raw.tsv: success_rate
+        metrics/halfcheetah/curves/embedding.tsv: success_rate
   - CPC training loss:
       x: step
       y:
         metrics/umaze/cpc_curve.tsv: loss
         metrics/four_rooms/cpc_curve.tsv: loss
         metrics/block_maze/cpc_curve.tsv: loss
+        metrics/pendulum/cpc_curve.tsv: loss
+        metrics/reacher/cpc_curve.tsv: loss
+        metrics/halfcheetah/cpc_curve.tsv: loss
   - metrics/umaze/figures
   - metrics/four_rooms/figures
   - metrics/block_maze/figures
+  - metrics/pendulum/figures
+  - metrics/reacher/figures
+  - metrics/halfcheetah/figures

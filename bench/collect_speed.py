@@ -51,7 +51,7 @@ def main() -> None:
             Path(tmp) / "t.parquet", Path(tmp) / "t.mcap", step_schema(cfg), {"env": args.env}
         ) as w:
             n = random_exploration(
-                make(), w, args.trajectories, steps, cfg.seed, ground_truth, progress=False
+                make(), w, args.trajectories, steps, cfg.seed, ground_truth(cfg), progress=False
             )
         logged = n / (time.perf_counter() - t0)
     print("| env | steps | bare env steps/s | collect steps/s | collect / bare |")

@@ -32,8 +32,8 @@ def main() -> None:
         params = params_file(args.env, ppo={"workers": workers})
         out = params.parent
         use = measure(["stages.train_ppo", "--params", str(params), "--seed", str(args.seed), "--clusters",
-                       str(clusters), "--models", str(out / "models"), "--metrics", str(out / "metrics"),
-                       "--no-progress"])
+                       str(clusters), "--cpc", str(ROOT / "models" / args.env / "cpc.pt"),
+                       "--models", str(out / "models"), "--metrics", str(out / "metrics"), "--no-progress"])
         rows.append((workers, use))
     print(f"cores: {os.cpu_count()}, env {args.env}, schemes {cfg.ppo.schemes}, {cfg.ppo.timesteps} steps each\n")
     print("| workers | wall s | CPU s | CPU / wall |\n|---|---|---|---|")

@@ -1,7 +1,8 @@
-"""What the embeddings say about the maze: k-means clusters, t-SNE, and distances (paper §5.1)."""
+"""What the embeddings say about an env: k-means clusters, t-SNE, and distances (paper §5.1, §5.2)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,6 +10,7 @@ from scipy import stats
 from sklearn.cluster import KMeans
 from sklearn.manifold import TSNE
 
+from pcrl.envs.task import SparseGoalTask
 from pcrl.errors import ConfigError
 from pcrl.maze import Maze
 
@@ -48,12 +50,12 @@ class Fit:
 
 @dataclass(frozen=True)
 class DistancePairs:
-    """Random pairs of distinct free cells with three distances each."""
+    """Pairs of states with three distances each: two free cells of a maze, or a state and its goal."""
 
     first: np.ndarray
     second: np.ndarray
     path: np.ndarray
-    """Shortest-path length in moves (BFS over the maze graph)."""
+    """The true distance: shortest-path length in moves (maze), or the task's distance to the goal."""
     latent: np.ndarray
     """L2 distance of the two cells' embeddings."""
     euclidean: np.ndarray
@@ -72,4 +74,29 @@ def distance_pairs(maze: Maze, z: np.ndarray, n_pairs: int, seed: int) -> Distan
         path=maze.path_lengths()[first, second],
         latent=np.linalg.norm(z[first] - z[second], axis=1),
         euclidean=np.linalg.norm(cells[first] - cells[second], axis=1),
+    )
+
+
+def sample_rows(n_rows: int, n: int, seed: int) -> np.ndarray:
+    """``min(n, n_rows)`` distinct row indices, drawn with ``seed``, in increasing order."""
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(n_rows, size=min(n, n_rows), replace=False))
+
+
+def goal_distance_pairs(
+    task: SparseGoalTask, obs: np.ndarray, embed: Callable[[np.ndarray], np.ndarray]
+) -> DistancePairs:
+    """Each state ``obs (N, D)`` paired with its (nearest) goal state s_g: the task's true distance
+    to the goal, the L2 distance of the embeddings (what the ``embedding`` reward penalises) and the
+    raw Euclidean distance (the ``raw`` reward)."""
+    goals = task.goal_states(obs)  # (N, G, D)
+    n, g = goals.shape[:2]
+    z, z_goal = embed(obs), embed(goals.reshape(n * g, -1)).reshape(n, g, -1)
+    index = np.arange(n)
+    return DistancePairs(
+        first=index,
+        second=index,
+        path=task.goal_distance(obs),
+        latent=np.linalg.norm(z[:, None] - z_goal, axis=-1).min(axis=1),
+        euclidean=np.linalg.norm(obs[:, None] - goals, axis=-1).min(axis=1),
     )

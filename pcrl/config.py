@@ -8,7 +8,7 @@ into one :class:`ConfigError` line naming the key, e.g.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -40,6 +40,38 @@ class GridWorldConfig(Block):
         return self
 
 
+class PendulumConfig(Block):
+    max_steps: PositiveInt = 200
+    """Task horizon (Table A.1: 200)."""
+    goal_angle: PositiveFloat = 0.1
+    """The goal: |θ| at most this (radians, 0 = upright; Appendix A.1: 0.1) ..."""
+    hold_steps: PositiveInt = 5
+    """... for this many consecutive steps (§5.2: 5)."""
+    hand_alpha: Annotated[float, Field(ge=0)] = 0.1
+    """α of the hand-shaped reward -(θ² + α|ω| + β|a|): Pendulum-v1's own weight on ω."""
+    hand_beta: Annotated[float, Field(ge=0)] = 0.001
+    """β of the hand-shaped reward: Pendulum-v1's own weight on the torque."""
+
+
+class ReacherConfig(Block):
+    max_steps: PositiveInt = 50
+    """Task horizon (Table A.1: 50)."""
+    goal_radius: PositiveFloat = 0.02
+    """The goal: fingertip within this distance of the target (the two spheres touch)."""
+    hand_alpha: Annotated[float, Field(ge=0)] = 0.1
+    """α of the hand-shaped reward -(‖p - p_g‖ + α‖a‖): Reacher-v5's own control weight."""
+
+
+class HalfCheetahConfig(Block):
+    max_steps: PositiveInt = 1000
+    """Task horizon (Table A.1: 1000)."""
+    goal_x: PositiveFloat = 10.0
+    """The goal: x position at least this (Appendix A.1: 10)."""
+    hand_alpha: Annotated[float, Field(ge=0)] = 0.01
+    """α of the hand-shaped reward (x_{t+1} - x_t) - α‖a‖, and of the embedding scheme's control
+    penalty: full torque (‖a‖ = 2.45) costs half the progress of running at 1 m/s."""
+
+
 class CollectConfig(Block):
     trajectories: PositiveInt = 200
     """Random-exploration trajectories, each started from a fresh reset (Table A.2)."""
@@ -48,11 +80,17 @@ class CollectConfig(Block):
 
 
 class CpcConfig(Block):
-    encoder: Literal["mlp"] = "mlp"
-    """Encoder type: ``mlp`` = 2 fully connected layers (Table A.2, GridWorld)."""
+    encoder: Literal["mlp", "conv"] = "mlp"
+    """``mlp``: 2 fully connected layers (Table A.2, GridWorld). ``conv``: 2 convolutions, kernel 3,
+    stride 2 (Table A.2, the other envs), over the grid's layers or along a state vector, then a
+    linear layer to z. Every env defaults to ``mlp`` (README, 'Design choices')."""
     hidden_dim: PositiveInt = 64
     embedding_dim: PositiveInt = 64
     """Size of z, the encoder output (Table A.2: 64)."""
+    standardize: bool = False
+    """Scale every state entry by 1 / its std over the data set (after centring on the mean), so
+    that units do not decide what the encoder sees first. On for the control envs, whose entries
+    differ in scale by 100x; off for GridWorld's binary layers."""
     normalize_embedding: bool = True
     """Put z on the unit sphere. The bilinear score z^T W_k c can then express -||z - u||^2 up to a
     constant, so distances between embeddings follow the dynamics; without it the score can use
@@ -68,22 +106,29 @@ class CpcConfig(Block):
     batch_size: Annotated[int, Field(ge=2)] = 32
     """Windows per batch; the other windows of the batch are the negatives."""
     learning_rate: PositiveFloat = 1e-3
+    window_stride: PositiveInt = 1
+    """An epoch visits every ``window_stride``-th window start. Neighbouring windows overlap in all
+    but one step; HalfCheetah's 500k states use a stride to keep an epoch affordable."""
 
 
 class ClusterConfig(Block):
     k: Annotated[int, Field(ge=2)] = 4
     """Number of k-means clusters (the paper's figures show 4)."""
     tsne_perplexity: PositiveFloat = 30.0
+    states: Annotated[int, Field(ge=2)] = 3000
+    """Collected states embedded, clustered and drawn (control envs; a maze uses every free cell)."""
 
 
 class DistanceConfig(Block):
     pairs: PositiveInt = 2000
-    """Random pairs of distinct free cells compared."""
+    """Random pairs compared: two distinct free cells (maze), or a collected state and its goal
+    state (control envs)."""
 
 
 class PpoConfig(Block):
-    schemes: Annotated[list[Literal["sparse", "cluster"]], Field(min_length=1)]
-    """Reward schemes trained, one PPO run per scheme and seed."""
+    schemes: Annotated[list[Literal["sparse", "cluster", "hand", "raw", "embedding"]], Field(min_length=1)]
+    """Reward schemes trained, one PPO run per scheme and seed. GridWorld: ``sparse``, ``cluster``;
+    control envs: ``sparse``, ``hand``, ``raw`` (-‖s - s_g‖²), ``embedding`` (-‖z - z_g‖²)."""
     timesteps: PositiveInt
     """Environment steps per run (the ``cluster`` scheme splits them between its two policies)."""
     eval_every: PositiveInt
@@ -119,6 +164,11 @@ class PpoConfig(Block):
     gae_lambda: Probability = 0.95
     net_arch: list[PositiveInt] = [64, 64]
     """Actor and critic hidden layers (Table A.4: two layers of 64)."""
+    normalize_reward: bool = False
+    """Scale training rewards by a running std of the return (SB3 ``VecNormalize``, rewards only):
+    the shaped rewards of the control envs differ by orders of magnitude between schemes."""
+    log_std_init: float = 0.0
+    """Initial log std of a continuous action's Gaussian (SB3's default 0)."""
 
     @model_validator(mode="after")
     def _eval_fits_budget(self) -> PpoConfig:
@@ -129,16 +179,59 @@ class PpoConfig(Block):
         return self
 
 
-class EnvConfig(Block):
-    kind: Literal["gridworld"]
+class EnvBlock(Block):
+    """What every env block holds besides its ``kind`` and ``task``."""
+
+    schemes_allowed: ClassVar[tuple[str, ...]]
     seed: Annotated[int, Field(ge=0)] = 0
     """Drives collection, CPC training, clustering and the distance check."""
-    gridworld: GridWorldConfig
     collect: CollectConfig = CollectConfig()
     cpc: CpcConfig = CpcConfig()
     cluster: ClusterConfig = ClusterConfig()
     distance: DistanceConfig = DistanceConfig()
     ppo: PpoConfig
+
+    @model_validator(mode="after")
+    def _schemes_fit_kind(self) -> EnvBlock:
+        wrong = [s for s in self.ppo.schemes if s not in self.schemes_allowed]
+        if wrong:
+            raise ValueError(
+                f"ppo.schemes: {', '.join(wrong)} not available for kind {self.kind!r} "  # type: ignore[attr-defined]
+                f"(choose from {', '.join(self.schemes_allowed)})"
+            )
+        return self
+
+
+CONTROL_SCHEMES = ("sparse", "hand", "raw", "embedding")
+
+
+class GridWorldEnv(EnvBlock):
+    schemes_allowed = ("sparse", "cluster")
+    kind: Literal["gridworld"]
+    task: GridWorldConfig
+
+
+class PendulumEnv(EnvBlock):
+    schemes_allowed = CONTROL_SCHEMES
+    kind: Literal["pendulum"]
+    task: PendulumConfig = PendulumConfig()
+
+
+class ReacherEnv(EnvBlock):
+    schemes_allowed = CONTROL_SCHEMES
+    kind: Literal["reacher"]
+    task: ReacherConfig = ReacherConfig()
+
+
+class HalfCheetahEnv(EnvBlock):
+    schemes_allowed = CONTROL_SCHEMES
+    kind: Literal["halfcheetah"]
+    task: HalfCheetahConfig = HalfCheetahConfig()
+
+
+EnvConfig = Annotated[GridWorldEnv | PendulumEnv | ReacherEnv | HalfCheetahEnv, Field(discriminator="kind")]
+"""One env block of ``params.yaml``; ``kind`` picks the environment and the schema of ``task``."""
+KINDS = ("gridworld", "pendulum", "reacher", "halfcheetah")
 
 
 class Params(Block):
@@ -155,7 +248,7 @@ class Params(Block):
         return self
 
     @property
-    def active(self) -> EnvConfig:
+    def active(self) -> GridWorldEnv | PendulumEnv | ReacherEnv | HalfCheetahEnv:
         return self.envs[self.env]
 
 
@@ -178,14 +271,12 @@ def load_params(path: str | Path = "params.yaml") -> Params:
         raise ConfigError(f"{path}: {_first_problem(err, raw)}") from None
 
 
-def _first_problem(err: ValidationError, raw: dict) -> str:
-    problem = err.errors()[0]
-    loc = [str(p) for p in problem["loc"]]
+def _first_problem(err: ValidationError, raw: dict[str, Any]) -> str:
     # Errors inside the active env are the ones that matter; report those first.
     active = [e for e in err.errors() if e["loc"][:2] == ("envs", raw.get("env"))]
-    if active:
-        problem = active[0]
-        loc = [str(p) for p in problem["loc"]]
+    problem = (active or err.errors())[0]
+    # Pydantic puts the ``kind`` tag into the path of the env block (envs.X.<kind>.key): drop it.
+    loc = [str(p) for i, p in enumerate(problem["loc"]) if not (i == 2 and p in KINDS)]
     msg = problem["msg"].removeprefix("Value error, ")
     if not loc:  # a top-level check: its message starts with the key
         return msg

@@ -39,6 +39,39 @@ class MlpEncoder(nn.Module):
         return self.net(obs)
 
 
+class ConvEncoder(nn.Module):
+    """Two convolutions (kernel 3, stride 2, padding 1, ReLU) and a linear layer to z (Table A.2,
+    the envs other than GridWorld). A grid state ``(H, W, C)`` is convolved in 2-D over its C layers;
+    a state vector ``(D,)`` in 1-D along its entries, as one channel."""
+
+    def __init__(self, obs_shape: tuple[int, ...], hidden_dim: int, embedding_dim: int) -> None:
+        super().__init__()
+        if len(obs_shape) == 3:
+            conv, channels = nn.Conv2d, obs_shape[2]
+            self.to_image = lambda x: x.reshape(len(x), *obs_shape).permute(0, 3, 1, 2)
+        elif len(obs_shape) == 1:
+            conv, channels = nn.Conv1d, 1
+            self.to_image = lambda x: x.reshape(len(x), 1, obs_shape[0])
+        else:
+            raise ConfigError(f"cpc.encoder: conv takes a grid (H, W, C) or a vector state, not {obs_shape}")
+        self.convs = nn.Sequential(
+            conv(channels, hidden_dim, 3, stride=2, padding=1),
+            nn.ReLU(),
+            conv(hidden_dim, hidden_dim, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            flat = self.convs(self.to_image(torch.zeros(1, math.prod(obs_shape)))).shape[1]
+        self.head = nn.Linear(flat, embedding_dim)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.head(self.convs(self.to_image(obs)))
+
+
+ENCODERS = {"mlp": lambda shape, h, e: MlpEncoder(math.prod(shape), h, e), "conv": ConvEncoder}
+
+
 class CPC(nn.Module):
     """Encoder, GRU context and one linear predictor W_k per future step."""
 
@@ -48,11 +81,15 @@ class CPC(nn.Module):
         self.context_length = cfg.context_length
         self.predict_length = cfg.predict_length
         self.normalize = cfg.normalize_embedding
-        self.encoder = MlpEncoder(math.prod(obs_shape), cfg.hidden_dim, cfg.embedding_dim)
+        self.encoder = ENCODERS[cfg.encoder](self.obs_shape, cfg.hidden_dim, cfg.embedding_dim)
         # The data set's mean state, subtracted before encoding. GridWorld's wall and goal layers
         # are constant: uncentred, their large fixed input swamps the one-hot agent layer at
         # initialisation and training needs several times more steps.
         self.register_buffer("obs_mean", torch.zeros(math.prod(obs_shape)))
+        # With ``standardize``, 1 / the data set's std per entry (1 where it is constant), so that
+        # no entry outweighs the others by its units alone (Reacher's joint velocities span ±20,
+        # its target ±0.2); otherwise ones.
+        self.register_buffer("obs_scale", torch.ones(math.prod(obs_shape)))
         self.gru = nn.GRU(cfg.embedding_dim, cfg.context_dim, batch_first=True)
         self.predictors = nn.ModuleList(
             nn.Linear(cfg.context_dim, cfg.embedding_dim, bias=False) for _ in range(cfg.predict_length)
@@ -60,7 +97,7 @@ class CPC(nn.Module):
 
     def embed(self, obs: torch.Tensor) -> torch.Tensor:
         """z for a batch of states ``(B, *obs_shape)`` -> ``(B, embedding_dim)``."""
-        z = self.encoder(obs.reshape(len(obs), -1) - self.obs_mean)
+        z = self.encoder((obs.reshape(len(obs), -1) - self.obs_mean) * self.obs_scale)
         return nn.functional.normalize(z, dim=-1) if self.normalize else z
 
     def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -139,9 +176,9 @@ class CpcResult:
     curve: list[dict[str, float]]
     """One row every few steps: step, epoch, loss, accuracy (mean over k)."""
     loss: float
-    """InfoNCE over every window, after training."""
+    """InfoNCE after training, over as many random windows as an epoch has (all with stride 1)."""
     accuracy: list[float]
-    """Top-1 accuracy per k = 1..K over every window, after training."""
+    """Top-1 accuracy per k = 1..K after training, over the same windows."""
     windows: int
     """Number of window starts in the data set (one epoch visits each once)."""
 
@@ -154,7 +191,8 @@ def train_cpc(
     progress: bool = True,
     on_step: Callable[[int, float], None] | None = None,
 ) -> CpcResult:
-    """Trains CPC on trajectories (``obs`` ``(N, *shape)``, ``episode`` ``(N,)``) for ``cfg.epochs``.
+    """Trains CPC on trajectories (``obs`` ``(N, *shape)``, ``episode`` ``(N,)``) for ``cfg.epochs``;
+    an epoch takes ``1 / cfg.window_stride`` of the window starts, a fresh random share each time.
 
     Raises:
         TrainingError: the loss is not finite (names the step and the learning rate).
@@ -170,10 +208,14 @@ def train_cpc(
     length = cfg.context_length + cfg.predict_length
     data = torch.from_numpy(np.array(obs, dtype=np.float32))
     model = CPC(obs.shape[1:], cfg)
-    model.obs_mean.copy_(data.reshape(len(data), -1).mean(dim=0))
+    flat = data.reshape(len(data), -1)
+    model.obs_mean.copy_(flat.mean(dim=0))
+    if cfg.standardize:
+        std = flat.std(dim=0)
+        model.obs_scale.copy_(torch.where(std > 1e-6, 1 / std, torch.ones_like(std)))
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
     batch = min(cfg.batch_size, len(starts))
-    per_epoch = len(starts) // batch
+    per_epoch = max(1, len(starts) // cfg.window_stride // batch)
     curve: list[dict[str, float]] = []
     bar = tqdm(total=cfg.epochs * per_epoch, desc="train_cpc", unit="batch", disable=not progress)
     step = 0
@@ -202,7 +244,8 @@ def train_cpc(
                 )
                 bar.set_postfix(loss=f"{loss.item():.3f}")
     bar.close()
-    final_loss, final_accuracy = evaluate_cpc(model, data, episode, rng.permutation(starts), batch)
+    held = rng.permutation(starts)[: max(batch, len(starts) // cfg.window_stride)]  # one epoch's worth
+    final_loss, final_accuracy = evaluate_cpc(model, data, episode, held, batch)
     return CpcResult(model, curve, final_loss, final_accuracy, len(starts))
 
 

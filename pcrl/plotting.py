@@ -59,8 +59,44 @@ def plot_clusters(
     save(fig, path)
 
 
-def plot_distances(pairs: DistancePairs, latent: Fit, euclidean: Fit, title: str, path: str | Path) -> None:
-    """True (shortest-path) distance against latent and against Euclidean distance, with fits."""
+def plot_state_clusters(
+    truth: Mapping[str, np.ndarray],
+    labels: np.ndarray,
+    xy: np.ndarray,
+    k: int,
+    title: str,
+    path: str | Path,
+    goal: tuple[float, float] | None = None,
+) -> None:
+    """Sampled states at two ground-truth coordinates (left; e.g. the pendulum's angle and angular
+    velocity) and the t-SNE of their embeddings (right), both coloured by cluster."""
+    colors = np.array(_colors(k))[labels]
+    (x_name, x), (y_name, y) = list(truth.items())[:2]
+    fig, (ax_state, ax_tsne) = plt.subplots(1, 2, figsize=(10, 4.5))
+    ax_state.scatter(x, y, c=colors, s=6, alpha=0.6)
+    if goal is not None:
+        ax_state.scatter(*goal, marker="*", s=260, c="gold", edgecolors="black", zorder=3, label="goal s_g")
+        ax_state.legend(loc="upper right")
+    ax_state.set_xlabel(x_name)
+    ax_state.set_ylabel(y_name)
+    ax_state.set_title(f"states by {x_name} and {y_name}, coloured by cluster")
+    ax_tsne.scatter(xy[:, 0], xy[:, 1], c=colors, s=6, alpha=0.6)
+    ax_tsne.set_title("t-SNE of CPC embeddings")
+    ax_tsne.set_xticks([])
+    ax_tsne.set_yticks([])
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def plot_distances(
+    pairs: DistancePairs,
+    latent: Fit,
+    euclidean: Fit,
+    title: str,
+    path: str | Path,
+    xlabel: str = "true distance (shortest path, moves)",
+) -> None:
+    """True distance against latent and against Euclidean distance, with fits."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     for ax, y, fit, name in (
         (axes[0], pairs.latent, latent, "latent L2"),
@@ -69,7 +105,7 @@ def plot_distances(pairs: DistancePairs, latent: Fit, euclidean: Fit, title: str
         ax.scatter(pairs.path, y, s=6, alpha=0.35)
         xs = np.array([pairs.path.min(), pairs.path.max()])
         ax.plot(xs, fit.slope * xs + fit.intercept, color="black", lw=2)
-        ax.set_xlabel("true distance (shortest path, moves)")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(f"{name} distance")
         ax.set_title(f"{name}: Spearman {fit.spearman:.2f}, Pearson {fit.pearson:.2f}")
     fig.suptitle(title)

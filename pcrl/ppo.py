@@ -1,5 +1,7 @@
 """PPO runs under each reward scheme, evaluated on the original sparse task (paper Table A.4).
 
+Schemes: ``sparse`` (the task's own reward), ``cluster`` (GridWorld's two-step policy,
+``pcrl.shaping``), ``hand``, ``raw`` and ``embedding`` (control envs, ``pcrl.distance_rewards``).
 A run trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in
 alternating chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy
 after each chunk: that is the learning curve. Runs are independent, so :func:`train_runs` spreads
@@ -25,11 +27,13 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm.auto import tqdm
 
 from pcrl.atomic import atomic_path
 from pcrl.config import EnvConfig, PpoConfig
+from pcrl.cpc import load_cpc
+from pcrl.distance_rewards import ShapedReward, scheme_reward
 from pcrl.envs import make_env
 from pcrl.errors import ConfigError, DataError
 from pcrl.evaluation import Act, evaluate
@@ -61,6 +65,9 @@ class RunSpec:
     seed: int
     model_dir: Path
     clusters: Clusters | None = None
+    """The cluster table (the ``cluster`` scheme)."""
+    cpc: Path | None = None
+    """The CPC checkpoint (the ``embedding`` scheme)."""
     progress_position: int = 0
     progress: bool = True
 
@@ -99,9 +106,16 @@ class ProgressCallback(BaseCallback):
         return True
 
 
-def build_ppo(make: Callable[[], gym.Env], cfg: PpoConfig, seed: int) -> PPO:
-    """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()``."""
-    venv = make_vec_env(make, n_envs=cfg.n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+def build_ppo(
+    make: Callable[[], gym.Env], cfg: PpoConfig, seed: int, wrap: Callable[[VecEnv], VecEnv] | None = None
+) -> PPO:
+    """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()``, the batch
+    passed through ``wrap`` (e.g. a reward-shaping wrapper) and, if asked, reward normalisation."""
+    venv: VecEnv = make_vec_env(make, n_envs=cfg.n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+    if wrap is not None:
+        venv = wrap(venv)
+    if cfg.normalize_reward:
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
     return PPO(
         "MlpPolicy",
         venv,
@@ -114,7 +128,7 @@ def build_ppo(make: Callable[[], gym.Env], cfg: PpoConfig, seed: int) -> PPO:
         clip_range=cfg.clip_range,
         ent_coef=cfg.ent_coef,
         max_grad_norm=cfg.max_grad_norm,
-        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        policy_kwargs={"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init},
         seed=seed,
         device="cpu",
         verbose=0,
@@ -152,6 +166,13 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
         f = ppo.cluster_first_fraction or len(outside) / (len(outside) + len(inside))
         learners = [Learner("cluster_to_cluster", to_cluster, f), Learner("cluster_to_goal", to_goal, 1 - f)]
         return learners, policy, lambda: GoalClusterReached(make_env(cfg), cc, goal)
+    if spec.scheme in ("hand", "raw", "embedding"):
+        if spec.scheme == "embedding" and spec.cpc is None:
+            raise DataError("the embedding scheme needs the train_cpc stage's output (models/<env>/cpc.pt)")
+        reward = scheme_reward(spec.scheme, make_env(cfg), load_cpc(spec.cpc) if spec.scheme == "embedding" else None)
+        model = build_ppo(lambda: make_env(cfg), ppo, spec.seed, wrap=lambda venv: ShapedReward(venv, reward))
+        act = _greedy(model, det)
+        return [Learner(spec.scheme, model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg)
     raise ConfigError(f"ppo.schemes: unknown reward scheme {spec.scheme!r}")
 
 

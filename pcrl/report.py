@@ -1,9 +1,10 @@
-"""The README's results table, from the committed metrics of every maze.
+"""The README's results tables, from the committed metrics of every env.
 
     python -m pcrl.report [--metrics metrics]
 
-Our numbers (final success over seeds, area under the success curve, distance correlations) next
-to the paper's Table 'Success Rate in GridWorld Environments'.
+Mazes: our numbers (final success over seeds, area under the success curve, distance correlations)
+next to the paper's Table 'Success Rate in GridWorld Environments'. Control envs: final success
+and success AUC per reward scheme next to the paper's claims about its learning curves.
 """
 
 from __future__ import annotations
@@ -17,6 +18,14 @@ PAPER_SUCCESS = {  # paper, Table "Success Rate in GridWorld Environments": (wit
     "four_rooms": (0.71, 0.98),
     "block_maze": (0.98, 1.00),
 }
+
+
+PAPER_CLAIMS = {  # paper §5.2, Appendix A.5, A.6 (learning-curve figures; no numbers are given)
+    "pendulum": "embedding converges fastest, faster than hand; raw sub-optimal",
+    "reacher": "embedding near-perfect by 750k steps, steadier than hand",
+    "halfcheetah": "embedding, raw and hand similar",
+}
+CONTROL_SCHEMES = ("sparse", "hand", "raw", "embedding")
 
 
 def _pm(stat: dict[str, float], percent: bool = True) -> str:
@@ -46,10 +55,37 @@ def results_table(folder: Path) -> str:
     return "\n".join(lines)
 
 
+def control_table(folder: Path) -> str:
+    """Final success ± std (success AUC) per scheme, and how well ‖z - z_g‖ and ‖s - s_g‖ rank
+    states by their true distance to the goal (Spearman)."""
+    lines = [
+        "| env | paper's claim | PPO steps | " + " | ".join(CONTROL_SCHEMES) + " | Spearman ‖z−z_g‖ / ‖s−s_g‖ |",
+        "|---|---|---|" + "---|" * len(CONTROL_SCHEMES) + "---|",
+    ]
+    for env, claim in PAPER_CLAIMS.items():
+        summary_path, distance_path = folder / env / "summary.json", folder / env / "distance.json"
+        if not summary_path.exists() or not distance_path.exists():
+            lines.append(f"| {env} | {claim} | not run |" + " |" * (len(CONTROL_SCHEMES) + 1))
+            continue
+        summary = json.loads(summary_path.read_text())
+        d = json.loads(distance_path.read_text())
+        cells = [
+            f"{_pm(s['success_rate'])} ({s['success_auc']['mean']:.2f})" if (s := summary["schemes"].get(k)) else "—"
+            for k in CONTROL_SCHEMES
+        ]
+        steps = summary["params"]["ppo"]["timesteps"]
+        lines.append(
+            f"| {env} | {claim} | {steps // 1000}k | " + " | ".join(cells)
+            + f" | {d['latent']['spearman']:.2f} / {d['euclidean']['spearman']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--metrics", default="metrics", help="folder with one subfolder per env")
-    print(results_table(Path(p.parse_args().metrics)))
+    folder = Path(p.parse_args().metrics)
+    print(results_table(folder), control_table(folder), sep="\n\n")
 
 
 if __name__ == "__main__":

@@ -56,7 +56,8 @@ def collect_runs(folder: Path) -> dict[str, list[tuple[Path, dict[str, Any], dic
 
 
 def summarize(runs: dict[str, list]) -> dict[str, Any]:
-    """Per scheme: final success, sparse return and steps (mean, std over seeds), AUC, sources."""
+    """Per scheme: final success, sparse return, episode length and steps to goal (mean, std over
+    seeds; steps to goal over the seeds with a success, None without), AUC, sources."""
     out = {}
     for scheme, items in runs.items():
         finals = [run["final"] for _, run, _ in items]
@@ -66,6 +67,9 @@ def summarize(runs: dict[str, list]) -> dict[str, Any]:
             "success_auc": mean_std([area_under_curve(c) for _, _, c in items]),
             "sparse_return": mean_std([f["sparse_return"] for f in finals]),
             "mean_steps": mean_std([f["mean_steps"] for f in finals]),
+            "steps_to_goal": mean_std([f["steps_to_goal"] for f in finals if f["steps_to_goal"] is not None])
+            if any(f["steps_to_goal"] is not None for f in finals)
+            else None,
             "per_seed_success": {str(run["seed"]): run["final"]["success_rate"] for _, run, _ in items},
             "runs": [str(p) for p, _, _ in items],
         }

@@ -1,42 +1,71 @@
-"""Cluster CPC embeddings of every free cell with k-means (paper §4.2, Figures 'Clustering states',
-'CPC representation of GridWorld').
+"""Cluster CPC embeddings with k-means (paper §4.2; Figures 'Clustering states', 'CPC representation
+of GridWorld', and the embedding panels of the Pendulum, Reacher and HalfCheetah figures).
 
-    python -m stages.cluster --params params.yaml --cpc models/umaze/cpc.pt \\
-        --kmeans models/umaze/kmeans.pkl --clusters models/umaze/clusters.json \\
+    python -m stages.cluster --params params.yaml --data data/umaze/trajectories.parquet \\
+        --cpc models/umaze/cpc.pt --kmeans models/umaze/kmeans.pkl --clusters models/umaze/clusters.json \\
         --metrics metrics/umaze/cluster.json --figure metrics/umaze/figures/clusters.png
 
-``clusters.json`` maps each free cell to its cluster and names the goal's cluster: the ``cluster``
-reward scheme reads it.
+A maze clusters every free cell and draws the maze coloured by cluster; ``clusters.json`` maps
+each cell to its cluster and names the goal's cluster (the ``cluster`` reward scheme reads it).
+A control env clusters ``cluster.states`` collected states and draws them over two ground-truth
+coordinates (Pendulum: angle × angular velocity; Reacher: the two joint angles; HalfCheetah: x
+and height); ``clusters.json`` counts which clusters the goal states fall in. Both add a t-SNE.
 """
 
 from __future__ import annotations
 
 import argparse
 import pickle
+from typing import Any
 
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import fit_clusters, tsne
+from pcrl.analysis import fit_clusters, sample_rows, tsne
 from pcrl.atomic import atomic_path, write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc
-from pcrl.envs import maze_of
+from pcrl.data import read_parquet
+from pcrl.envs import make_env, maze_of
 from pcrl.envs.gridworld import observation_table
-from pcrl.plotting import plot_clusters
+from pcrl.plotting import plot_clusters, plot_state_clusters
 
 
 def cluster(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
-    maze = maze_of(cfg)
-    z = embed(load_cpc(args.cpc), observation_table(maze))
-    kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
-    labels = kmeans.labels_.astype(int)
-    goal_cluster = int(labels[maze.index[maze.goal]])
+    model = load_cpc(args.cpc)
+    title = f"{params.env}: k-means (k={cfg.cluster.k}) of CPC embeddings"
+    if cfg.kind == "gridworld":
+        maze = maze_of(cfg)
+        z = embed(model, observation_table(maze))
+        kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
+        labels = kmeans.labels_.astype(int)
+        goal_cluster = int(labels[maze.index[maze.goal]])
+        cells = [[int(r), int(c), int(k)] for (r, c), k in zip(maze.free_cells, labels)]
+        table: dict[str, Any] = {"goal_cluster": goal_cluster, "cells": cells}
+        draw = lambda xy: plot_clusters(maze, labels, xy, cfg.cluster.k, title, args.figure)  # noqa: E731
+    else:
+        data = read_parquet(args.data)
+        rows = sample_rows(len(data), cfg.cluster.states, cfg.seed)
+        obs = data.obs[rows]
+        z = embed(model, obs)
+        kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
+        labels = kmeans.labels_.astype(int)
+        task = make_env(cfg)
+        goals = task.goal_states(obs).reshape(-1, obs.shape[1])
+        goal_labels = kmeans.predict(embed(model, goals)).astype(int)
+        counts = np.bincount(goal_labels, minlength=cfg.cluster.k)
+        goal_cluster = int(counts.argmax())
+        table = {"goal_cluster": goal_cluster, "goal_states_per_cluster": counts.tolist(), "states": len(rows)}
+        truth = {name: data.truth[name][rows] for name in task.truth_fields}
+        one_goal = bool((goals == goals[0]).all())  # Pendulum, HalfCheetah; Reacher's moves with the target
+        goal_xy = tuple(task.truth(goals[0]).values())[:2] if one_goal else None
+        draw = lambda xy: plot_state_clusters(  # noqa: E731
+            truth, labels, xy, cfg.cluster.k, title, args.figure, goal=goal_xy
+        )
     with atomic_path(args.kmeans) as tmp:
         tmp.write_bytes(pickle.dumps(kmeans))
-    cells = [[int(r), int(c), int(k)] for (r, c), k in zip(maze.free_cells, labels)]
-    write_json(args.clusters, {"goal_cluster": goal_cluster, "cells": cells})
+    write_json(args.clusters, table)
     sizes = np.bincount(labels, minlength=cfg.cluster.k)
     write_json(
         args.metrics,
@@ -47,24 +76,17 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
             "inertia": float(kmeans.inertia_),
         },
     )
-    xy = tsne(z, cfg.cluster.tsne_perplexity, cfg.seed)
-    plot_clusters(
-        maze,
-        labels,
-        xy,
-        cfg.cluster.k,
-        f"{params.env}: k-means (k={cfg.cluster.k}) of CPC embeddings",
-        args.figure,
-    )
+    draw(tsne(z, cfg.cluster.tsne_perplexity, cfg.seed))
 
 
 def main() -> None:
     p = cli.parser(__doc__)
+    p.add_argument("--data", required=True, help="trajectory Parquet file (the states of a control env)")
     p.add_argument("--cpc", required=True, help="CPC weights from train_cpc")
     p.add_argument("--kmeans", required=True, help="output: fitted k-means (pickle)")
-    p.add_argument("--clusters", required=True, help="output: cell -> cluster table (JSON)")
+    p.add_argument("--clusters", required=True, help="output: cluster table (JSON)")
     p.add_argument("--metrics", required=True, help="output: cluster sizes (JSON)")
-    p.add_argument("--figure", required=True, help="output: maze and t-SNE coloured by cluster (PNG)")
+    p.add_argument("--figure", required=True, help="output: states and t-SNE coloured by cluster (PNG)")
     cli.run(cluster, p.parse_args())
 
 

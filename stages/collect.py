@@ -3,7 +3,8 @@
     python -m stages.collect --params params.yaml --out data/umaze
 
 Writes ``trajectories.parquet`` and ``trajectories.mcap`` into ``--out`` (both or neither) and the
-counts to ``--metrics``.
+counts to ``--metrics``. Trajectories are ``collect.steps`` long whatever the task's horizon (Table
+A.2: Pendulum 300 against its task's 200, Reacher 500 against 50), and walk through the goal.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def collect(args: argparse.Namespace, params: Params) -> None:
             cfg.collect.trajectories,
             cfg.collect.steps,
             cfg.seed,
-            ground_truth,
+            ground_truth(cfg),
             progress=not args.no_progress,
         )
         steps, goals = writer.n_rows, writer.n_rewarded

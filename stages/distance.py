@@ -1,11 +1,14 @@
-"""Check that CPC embeddings reflect true distances in the maze (paper Figure 'true distance vs
-distance in representation').
+"""Check that distances between CPC embeddings follow the true distances (paper Figure 'true
+distance vs distance in representation').
 
-    python -m stages.distance --params params.yaml --cpc models/umaze/cpc.pt \\
-        --metrics metrics/umaze/distance.json --figure metrics/umaze/figures/distance.png
+    python -m stages.distance --params params.yaml --data data/umaze/trajectories.parquet \\
+        --cpc models/umaze/cpc.pt --metrics metrics/umaze/distance.json --figure metrics/umaze/figures/distance.png
 
-Random pairs of distinct free cells: shortest-path length (BFS) against the L2 distance of their
-embeddings, and against plain Euclidean distance as the baseline; linear fit, Pearson, Spearman.
+A maze: random pairs of distinct free cells, shortest-path length (BFS) against the L2 distance of
+their embeddings, and against plain Euclidean distance as the baseline. A control env: collected
+states against their goal state s_g, the task's distance to the goal (Pendulum |θ|, Reacher
+fingertip to target, HalfCheetah 10 - x) against ‖z - z_g‖ (the ``embedding`` reward) and ‖s - s_g‖
+(the ``raw`` reward). Linear fit, Pearson and Spearman correlation for each.
 """
 
 from __future__ import annotations
@@ -14,37 +17,52 @@ import argparse
 from dataclasses import asdict
 
 from pcrl import cli
-from pcrl.analysis import Fit, distance_pairs
+from pcrl.analysis import Fit, distance_pairs, goal_distance_pairs, sample_rows
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc
-from pcrl.envs import maze_of
+from pcrl.data import read_parquet
+from pcrl.envs import make_env, maze_of
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_distances
+
+GOAL_DISTANCE = {
+    "pendulum": "true distance to the goal (|θ|, radians)",
+    "reacher": "true distance to the goal (fingertip to target)",
+    "halfcheetah": "true distance to the goal (goal_x - x)",
+}
 
 
 def distance(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
-    maze = maze_of(cfg)
-    z = embed(load_cpc(args.cpc), observation_table(maze))
-    pairs = distance_pairs(maze, z, cfg.distance.pairs, cfg.seed)
+    model = load_cpc(args.cpc)
+    if cfg.kind == "gridworld":
+        maze = maze_of(cfg)
+        pairs = distance_pairs(maze, embed(model, observation_table(maze)), cfg.distance.pairs, cfg.seed)
+        xlabel = "true distance (shortest path, moves)"
+    else:
+        data = read_parquet(args.data)
+        obs = data.obs[sample_rows(len(data), cfg.distance.pairs, cfg.seed)]
+        pairs = goal_distance_pairs(make_env(cfg), obs, lambda states: embed(model, states))
+        xlabel = GOAL_DISTANCE[cfg.kind]
     latent, euclidean = Fit.of(pairs.path, pairs.latent), Fit.of(pairs.path, pairs.euclidean)
     write_json(
         args.metrics,
         {
-            "pairs": cfg.distance.pairs,
+            "pairs": len(pairs.path),
             "latent": asdict(latent),
             "euclidean": asdict(euclidean),
             "spearman_gain": latent.spearman - euclidean.spearman,
         },
     )
     plot_distances(
-        pairs, latent, euclidean, f"{params.env}: true distance vs distance in representation", args.figure
+        pairs, latent, euclidean, f"{params.env}: true distance vs distance in representation", args.figure, xlabel
     )
 
 
 def main() -> None:
     p = cli.parser(__doc__)
+    p.add_argument("--data", required=True, help="trajectory Parquet file (the states of a control env)")
     p.add_argument("--cpc", required=True, help="CPC weights from train_cpc")
     p.add_argument("--metrics", required=True, help="output: fits and correlations (JSON)")
     p.add_argument("--figure", required=True, help="output: scatter with fitted lines (PNG)")

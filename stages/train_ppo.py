@@ -1,7 +1,7 @@
 """Train PPO under every reward scheme of the environment for one seed (paper §5, Table A.4).
 
     python -m stages.train_ppo --params params.yaml --seed 0 --clusters models/umaze/clusters.json \\
-        --models models/umaze/ppo/seed0 --metrics metrics/umaze/ppo/seed0
+        --cpc models/umaze/cpc.pt --models models/umaze/ppo/seed0 --metrics metrics/umaze/ppo/seed0
 
 The schemes run side by side in ``ppo.workers`` processes. Per scheme it writes the policies
 (``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config)
@@ -17,6 +17,7 @@ from pathlib import Path
 from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json, write_tsv
 from pcrl.config import Params
+from pcrl.cpc import load_cpc
 from pcrl.errors import ConfigError, DataError
 from pcrl.ppo import Clusters, RunSpec, train_runs
 
@@ -26,9 +27,12 @@ def train(args: argparse.Namespace, params: Params) -> None:
     if args.seed not in params.seeds:
         raise ConfigError(f"seeds: --seed {args.seed} is not one of {params.seeds}")
     clusters = read_clusters(args.clusters) if "cluster" in cfg.ppo.schemes else None
+    cpc = Path(args.cpc) if "embedding" in cfg.ppo.schemes else None
+    if cpc is not None:
+        load_cpc(cpc)  # a missing or damaged encoder fails here, before any training
     with atomic_dir(args.models) as models, atomic_dir(args.metrics) as metrics:
         specs = [
-            RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, i, progress=not args.no_progress)
+            RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, cpc, i, progress=not args.no_progress)
             for i, scheme in enumerate(cfg.ppo.schemes)
         ]
         for r in train_runs(specs, cfg.ppo.workers):
@@ -59,6 +63,7 @@ def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--seed", type=int, required=True, help="the PPO seed (one of params' seeds)")
     p.add_argument("--clusters", required=True, help="cell -> cluster table from the cluster stage")
+    p.add_argument("--cpc", required=True, help="CPC weights from train_cpc (the embedding scheme)")
     p.add_argument("--models", required=True, help="output folder: the trained policies")
     p.add_argument("--metrics", required=True, help="output folder: curves and final metrics")
     cli.run(train, p.parse_args())

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from pcrl.config import CollectConfig, CpcConfig, EnvConfig, GridWorldConfig, PpoConfig
+from pcrl.config import CollectConfig, CpcConfig, EnvConfig, GridWorldConfig, GridWorldEnv, PpoConfig
 from pcrl.data import write_trajectories
 from pcrl.envs import ground_truth, make_env, step_schema
 from pcrl.exploration import random_exploration
@@ -24,10 +24,10 @@ TINY_MAZE = """
 
 @pytest.fixture
 def tiny_cfg() -> EnvConfig:
-    return EnvConfig(
+    return GridWorldEnv(
         kind="gridworld",
         seed=3,
-        gridworld=GridWorldConfig(maze=TINY_MAZE, max_steps=20),
+        task=GridWorldConfig(maze=TINY_MAZE, max_steps=20),
         collect=CollectConfig(trajectories=12, steps=25),
         cpc=CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
                       epochs=1, batch_size=8),  # fmt: skip
@@ -42,7 +42,7 @@ def collect_to(cfg: EnvConfig, folder: Path) -> tuple[Path, Path]:
     env = make_env(cfg, max_steps=cfg.collect.steps, goal_terminates=False)
     with write_trajectories(parquet, mcap, step_schema(cfg), {"env": "tiny"}) as writer:
         random_exploration(
-            env, writer, cfg.collect.trajectories, cfg.collect.steps, cfg.seed, ground_truth, progress=False
+            env, writer, cfg.collect.trajectories, cfg.collect.steps, cfg.seed, ground_truth(cfg), progress=False
         )
     return parquet, mcap
 

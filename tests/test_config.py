@@ -34,7 +34,8 @@ def with_change(key: str, value) -> dict:
 def test_shipped_params_are_valid():
     params = load_params(ROOT / "params.yaml")
     assert params.env == "umaze"
-    assert set(params.envs) >= {"umaze", "four_rooms", "block_maze"}
+    assert set(params.envs) >= {"umaze", "four_rooms", "block_maze", "pendulum", "reacher", "halfcheetah"}
+    assert {params.envs[e].kind for e in params.envs} == {"gridworld", "pendulum", "reacher", "halfcheetah"}
 
 
 @pytest.mark.parametrize(
@@ -49,9 +50,17 @@ def test_shipped_params_are_valid():
         ("envs.umaze.ppo.schemes", ["sparse", "magic"], "envs.umaze.ppo.schemes.1"),
         ("envs.umaze.ppo.timesteps", KeyError, "envs.umaze.ppo.timesteps: Field required"),
         ("envs.umaze.ppo.batch_size", 1000, "n_steps \\* n_envs .* must be a multiple of batch_size"),
-        ("envs.umaze.gridworld.maze", "#####\n#...#\n#####", "envs.umaze.gridworld: .*exactly one goal"),
-        ("envs.umaze.gridworld.maze", "#######\n#.#.#G#\n#######", "envs.umaze.gridworld: .*disconnected"),
+        ("envs.umaze.task.maze", "#####\n#...#\n#####", "envs.umaze.task: .*exactly one goal"),
+        ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", "envs.umaze.task: .*disconnected"),
         ("seeds", [], "seeds: .*at least 1"),
+        ("envs.pendulum.kind", "cartpole", "envs.pendulum: .*does not match any of the expected tags"),
+        ("envs.pendulum.ppo.schemes", ["sparse", "cluster"], "envs.pendulum: ppo.schemes: cluster not available"),
+        ("envs.umaze.ppo.schemes", ["embedding"], "envs.umaze: ppo.schemes: embedding not available"),
+        ("envs.pendulum.task.goal_angle", -0.1, "envs.pendulum.task.goal_angle: .*greater than 0"),
+        ("envs.pendulum.task.maze", "#G#", "envs.pendulum.task.maze: Extra inputs"),
+        ("envs.reacher.task.goal_radius", "near", "envs.reacher.task.goal_radius"),
+        ("envs.halfcheetah.cpc.window_stride", 0, "envs.halfcheetah.cpc.window_stride: .*greater than 0"),
+        ("envs.halfcheetah.task.hand_alpha", -1.0, "envs.halfcheetah.task.hand_alpha"),
     ],
 )
 def test_bad_params_name_the_key(tmp_path, key, value, message):
@@ -81,8 +90,13 @@ LEAVES = [
     "envs.umaze.ppo.n_envs",
     "envs.umaze.ppo.gamma",
     "envs.umaze.ppo.schemes",
-    "envs.umaze.gridworld.max_steps",
-    "envs.umaze.gridworld.maze",
+    "envs.umaze.task.max_steps",
+    "envs.umaze.task.maze",
+    "envs.pendulum.task.hold_steps",
+    "envs.reacher.task.goal_radius",
+    "envs.halfcheetah.task.goal_x",
+    "envs.halfcheetah.cpc.window_stride",
+    "envs.reacher.ppo.log_std_init",
     "seeds",
     "env",
 ]

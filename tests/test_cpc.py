@@ -107,3 +107,30 @@ def test_damaged_checkpoint_names_the_file(tiny_cfg, tmp_path, damage):
         path.write_bytes(blob[: len(blob) // 2] if damage == "truncated" else b"not a checkpoint" * 10)
     with pytest.raises(DataError, match=str(path)):
         load_cpc(path)
+
+
+@pytest.mark.parametrize("obs_shape", [(5, 7, 3), (3,), (18,), (1,)])
+def test_conv_encoder_takes_grids_and_state_vectors(tiny_cfg, obs_shape, tmp_path):
+    cfg = tiny_cfg.cpc.model_copy(update={"encoder": "conv"})
+    model = CPC(obs_shape, cfg)
+    z_future, predicted = model(torch.zeros(4, 7, *obs_shape))
+    assert z_future.shape == predicted.shape == (4, 3, 8)
+    assert sum(isinstance(m, (torch.nn.Conv1d, torch.nn.Conv2d)) for m in model.encoder.modules()) == 2
+    save_cpc(model, cfg, str(tmp_path / "cpc.pt"))
+    x = np.random.default_rng(0).random((6, *obs_shape), dtype=np.float32)
+    assert np.array_equal(embed(model, x), embed(load_cpc(tmp_path / "cpc.pt"), x))
+
+
+def test_conv_encoder_learns_on_the_maze(tiny_cfg, tiny_data):
+    data = read_parquet(tiny_data[0])
+    cfg = tiny_cfg.cpc.model_copy(update={"encoder": "conv", "epochs": 3})
+    assert train_cpc(data.obs, data.episode, cfg, seed=0, progress=False).loss < math.log(cfg.batch_size)
+
+
+def test_window_stride_shortens_an_epoch(tiny_cfg, tiny_data):
+    data = read_parquet(tiny_data[0])
+    full = train_cpc(data.obs, data.episode, tiny_cfg.cpc, seed=0, progress=False)
+    cfg = tiny_cfg.cpc.model_copy(update={"window_stride": 3})
+    strided = train_cpc(data.obs, data.episode, cfg, seed=0, progress=False)
+    steps = lambda r: r.curve[-1]["step"]  # noqa: E731
+    assert steps(strided) == max(1, full.windows // 3 // cfg.batch_size) < steps(full)

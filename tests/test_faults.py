@@ -79,7 +79,7 @@ def test_killed_train_cpc_leaves_no_model(tmp_path):
 
 
 def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
-    maze = Maze.parse(PARAMS["envs"]["umaze"]["gridworld"]["maze"])
+    maze = Maze.parse(PARAMS["envs"]["umaze"]["task"]["maze"])
     quadrants = [[int(r), int(c), int(r > 8) * 2 + int(c > 8)] for r, c in maze.free_cells]
     goal_cluster = next(k for r, c, k in quadrants if (r, c) == maze.goal)
     clusters = tmp_path / "clusters.json"
@@ -102,6 +102,8 @@ def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
         "0",
         "--clusters",
         str(clusters),
+        "--cpc",
+        str(tmp_path / "unused_cpc.pt"),
         "--models",
         str(models),
         "--metrics",

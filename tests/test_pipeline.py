@@ -49,8 +49,12 @@ def repo(tmp_path_factory) -> Path:
             shutil.copy2(ROOT / name, dest / name)
     params = yaml.safe_load((dest / "params.yaml").read_text())
     params["seeds"] = [0, 1]
-    for block, values in TINY.items():
-        params["envs"]["umaze"][block].update(values)
+    for env in params["envs"].values():
+        for block, values in TINY.items():
+            env[block].update(values)
+        if env["kind"] != "gridworld":  # trajectories of 30 steps: shorter windows
+            env["cpc"].update(context_length=4, predict_length=4, window_stride=2)
+            env["cluster"]["states"] = 200
     (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     sh("git", "init", "-q", cwd=dest)
     sh("git", "add", "-A", cwd=dest)
@@ -136,3 +140,19 @@ def test_unknown_env_fails_before_any_work(repo):
         assert not (repo / "data" / "nosuch").exists() and not (repo / "metrics" / "nosuch").exists()
     finally:
         params.write_text(original)
+
+
+@pytest.mark.parametrize("env", ["pendulum"])
+def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
+    """``dvc exp run -S env=...`` switches the whole pipeline (runs last: it leaves the copy on ``env``)."""
+    sh("dvc", "exp", "run", "-S", f"env={env}", cwd=repo)
+    m = repo / "metrics" / env
+    summary = json.loads((m / "summary.json").read_text())
+    assert set(summary["schemes"]) == {"sparse", "hand", "raw", "embedding"}
+    for s in summary["schemes"].values():
+        assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
+    for name in ["figures/clusters.png", "figures/distance.png", "figures/learning_curves.png"]:
+        assert (m / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    distance = json.loads((m / "distance.json").read_text())
+    assert -1 <= distance["latent"]["spearman"] <= 1
+    assert (repo / "metrics" / "umaze" / "summary.json").is_file()  # the other env's results stay

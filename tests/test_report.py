@@ -1,6 +1,6 @@
 import json
 
-from pcrl.report import results_table
+from pcrl.report import control_table, results_table
 
 
 def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
@@ -13,3 +13,17 @@ def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
     table = results_table(tmp_path)
     assert "| umaze | 61% → 98% | 50% ± 25% | 50% ± 25% | 0.50 ± 0.25 / 0.50 ± 0.25 | 0.80 / 0.80 |" in table
     assert "| four_rooms | 71% → 98% | not run |" in table
+
+
+def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
+    (tmp_path / "reacher").mkdir()
+    rate, auc = {"mean": 0.9, "std": 0.1}, {"mean": 0.6, "std": 0.0}
+    schemes = {s: {"success_rate": rate, "success_auc": auc} for s in ("sparse", "hand", "embedding")}
+    summary = {"schemes": schemes, "params": {"ppo": {"timesteps": 300_000}}}
+    (tmp_path / "reacher" / "summary.json").write_text(json.dumps(summary))
+    fits = {"latent": {"spearman": 0.81}, "euclidean": {"spearman": 0.42}}
+    (tmp_path / "reacher" / "distance.json").write_text(json.dumps(fits))
+    table = control_table(tmp_path)
+    row = next(line for line in table.splitlines() if line.startswith("| reacher"))
+    assert "| 300k | 90% ± 10% (0.60) | 90% ± 10% (0.60) | — | 90% ± 10% (0.60) | 0.81 / 0.42 |" in row
+    assert "| pendulum |" in table and "not run" in next(r for r in table.splitlines() if r.startswith("| pendulum"))

@@ -47,12 +47,12 @@ def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) 
         ({"env": "nosuch"}, ("env: unknown environment 'nosuch'",)),
         ({"envs__umaze__collect__trajectories": -3}, ("envs.umaze.collect.trajectories", "greater than 0")),
         (
-            {"envs__umaze__gridworld__maze": "#####\n#...#\n#####"},
-            ("envs.umaze.gridworld", "exactly one goal"),
+            {"envs__umaze__task__maze": "#####\n#...#\n#####"},
+            ("envs.umaze.task", "exactly one goal"),
         ),
         (
-            {"envs__umaze__gridworld__maze": "#######\n#.#..G#\n#######"},
-            ("envs.umaze.gridworld", "cannot reach"),
+            {"envs__umaze__task__maze": "#######\n#.#..G#\n#######"},
+            ("envs.umaze.task", "cannot reach"),
         ),
     ],
 )

@@ -1,0 +1,74 @@
+"""HalfCheetah running to a sparse goal: Gymnasium ``HalfCheetah-v5`` (paper Appendix A.1, A.5).
+
+## Observation
+``Box((18,))``: HalfCheetah-v5 with the x position kept (``exclude_current_positions_from_observation
+=False``): ``x``, the other 8 joint positions, the 9 joint velocities.
+
+## Action
+``Box(-1, 1, (6,))``: the torques on the six leg joints.
+
+## Reward (sparse)
+1 on the step x first reaches ``goal_x`` (10), 0 otherwise.
+
+## Start state
+HalfCheetah-v5's: the rest pose at x = 0 with small noise.
+
+## Episode end
+Terminated on reaching the goal; truncated after ``max_steps`` (1000).
+
+## Goal state s_g
+The rest pose moved to x = ``goal_x``, at rest.
+
+## Hand-shaped reward (Appendix A.3)
+``(x_{t+1} - x_t) - α‖a_t‖``, α = ``hand_alpha``. The default 0.01 keeps the full-torque penalty
+(0.0245) below the progress of running at 1 m/s (0.05 per 0.05 s step). The ``embedding`` scheme
+adds the same control penalty (paper §5.2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pcrl.envs.task import SparseGoalTask
+
+
+class HalfCheetah(SparseGoalTask):
+    env_id = "HalfCheetah-v5"
+    env_kwargs = {"exclude_current_positions_from_observation": False}
+    truth_fields = ("x", "z")
+
+    def __init__(
+        self, max_steps: int = 1000, goal_terminates: bool = True, goal_x: float = 10.0, hand_alpha: float = 0.01
+    ) -> None:
+        super().__init__(max_steps, goal_terminates)
+        self.goal_x, self.hand_alpha = goal_x, hand_alpha
+        rest = self.unwrapped.init_qpos.copy()
+        rest[0] = goal_x
+        self.goal_state = np.concatenate([rest, np.zeros(self.unwrapped.model.nv)]).astype(np.float32)
+
+    def at_goal(self, obs: np.ndarray) -> bool:
+        return bool(obs[0] >= self.goal_x)
+
+    def truth(self, obs: np.ndarray) -> dict[str, float]:
+        return {"x": float(obs[0]), "z": float(obs[1])}
+
+    def goal_states(self, obs: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(self.goal_state, (len(obs), 1, len(self.goal_state))).copy()
+
+    def hand_reward(self, obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        return halfcheetah_hand_reward(obs[:, 0], next_obs[:, 0], action, self.hand_alpha)
+
+    def goal_distance(self, obs: np.ndarray) -> np.ndarray:
+        return np.maximum(self.goal_x - obs[:, 0], 0.0)
+
+    def action_penalty(self, action: np.ndarray) -> np.ndarray:
+        return -self.hand_alpha * np.linalg.norm(action, axis=-1)
+
+
+def halfcheetah_hand_reward(x: np.ndarray, next_x: np.ndarray, action: np.ndarray, alpha: float) -> np.ndarray:
+    """``(x_{t+1} - x_t) - α‖a_t‖`` per transition.
+
+    >>> halfcheetah_hand_reward(np.array([1.0]), np.array([1.5]), np.array([[0.6, 0.8]]), 0.1)
+    array([0.4])
+    """
+    return next_x - x - alpha * np.linalg.norm(action, axis=-1)

@@ -1,0 +1,87 @@
+"""The sparse-goal task shared by the continuous-control environments (paper §5.2, Appendix A.1).
+
+A :class:`SparseGoalTask` wraps a Gymnasium control env and replaces its dense reward with the
+sparse one: 1 on the step the goal is reached, 0 otherwise, and the episode terminates there
+(unless ``goal_terminates=False``, as in random exploration for CPC, where the goal is an ordinary
+state). It also states what the reward schemes need, as pure batched functions of observations,
+so that a vectorised wrapper can shape the rewards of all parallel envs at once:
+
+- :meth:`goal_states` — the goal states s_g each observation's episode aims at (one for Pendulum
+  and HalfCheetah; Reacher's two arm poses that put the fingertip on the target); a distance to
+  the goal is the distance to the nearest of them;
+- :meth:`hand_reward` — the hand-shaped reward of Appendix A.3;
+- :meth:`goal_distance` — the task's true distance to the goal (what the distance check ranks by).
+
+``info`` carries the ground truth (e.g. ``theta``, ``omega``) and ``is_success``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+
+class SparseGoalTask(gym.Wrapper):
+    env_id: ClassVar[str]
+    """The Gymnasium env this task wraps."""
+    env_kwargs: ClassVar[dict[str, Any]] = {}
+    truth_fields: ClassVar[tuple[str, ...]]
+    """Ground-truth fields written with every collected step; the first two are the axes of the
+    cluster figure."""
+
+    def __init__(self, max_steps: int, goal_terminates: bool = True) -> None:
+        super().__init__(
+            gym.make(self.env_id, max_episode_steps=max_steps, disable_env_checker=True, **self.env_kwargs)
+        )
+        self.goal_terminates = goal_terminates
+        space = self.env.observation_space  # MuJoCo's are float64; states are stored as float32
+        self.observation_space = gym.spaces.Box(
+            space.low.astype(np.float32), space.high.astype(np.float32), space.shape, np.float32
+        )
+
+    # What a subclass defines -------------------------------------------------------------------
+    def at_goal(self, obs: np.ndarray) -> bool:
+        """Whether this step reaches the goal (may keep state, e.g. a hold counter)."""
+        raise NotImplementedError
+
+    def truth(self, obs: np.ndarray) -> dict[str, float]:
+        raise NotImplementedError
+
+    def goal_states(self, obs: np.ndarray) -> np.ndarray:
+        """The goal states for a batch of observations ``(N, D)`` -> ``(N, G, D)``."""
+        raise NotImplementedError
+
+    def hand_reward(self, obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """Appendix A.3's reward for a batch of transitions ``s_t, a_t -> s_{t+1}`` -> ``(N,)``."""
+        raise NotImplementedError
+
+    def goal_distance(self, obs: np.ndarray) -> np.ndarray:
+        """The true distance of each observation to its goal ``(N,)``."""
+        raise NotImplementedError
+
+    def action_penalty(self, action: np.ndarray) -> np.ndarray:
+        """Added to the embedding reward (HalfCheetah's control penalty); 0 by default."""
+        return np.zeros(len(action))
+
+    # The task ----------------------------------------------------------------------------------
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._on_reset()
+        return obs.astype(np.float32), {**info, **self.truth(obs), "is_success": False}
+
+    def _on_reset(self) -> None:
+        """Clears per-episode state."""
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, _, terminated, truncated, info = self.env.step(action)
+        reached = self.at_goal(obs)
+        terminated = terminated or (reached and self.goal_terminates)
+        info = {**info, **self.truth(obs), "is_success": reached}
+        return obs.astype(np.float32), float(reached), terminated, truncated and not terminated, info
+
+
+def angle_of(cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """The angle in (-π, π] from its cosine and sine."""
+    return np.arctan2(sin, cos)
