@@ -318,7 +318,7 @@ envs:
       pairs: 2000
     ppo:
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 300000
+      timesteps: 400000
       eval_every: 20000
       eval_episodes: 10
       eval_deterministic: true
