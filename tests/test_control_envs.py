@@ -165,3 +165,25 @@ def test_same_seed_same_episode(task):
         return np.stack([obs] + [env.step(env.action_space.sample())[0] for _ in range(20)])
 
     np.testing.assert_array_equal(rollout(), rollout())
+
+
+@pytest.mark.parametrize(
+    ("env", "obs_dim", "action_dim", "horizon"),
+    [("pendulum", 3, 1, 200), ("reacher", 10, 2, 50), ("halfcheetah", 18, 6, 1000)],
+)
+def test_shipped_env_blocks_build_the_paper_envs(env, obs_dim, action_dim, horizon):
+    """Table A.1's dimensions and horizons (Reacher-v5 has 10 dims: v2's constant z offset is gone)."""
+    from conftest import ROOT
+
+    from pcrl.config import load_params
+    from pcrl.envs import make_env, step_schema
+
+    cfg = load_params(ROOT / "params.yaml").envs[env]
+    task = make_env(cfg)
+    assert task.observation_space.shape == (obs_dim,) and task.action_space.shape == (action_dim,)
+    assert task.env.spec.max_episode_steps == horizon
+    schema = step_schema(cfg)
+    assert schema.obs_shape == (obs_dim,) and schema.action_dim == action_dim
+    assert list(schema.truth) == list(type(task).truth_fields)
+    collect = make_env(cfg, max_steps=cfg.collect.steps, goal_terminates=False)
+    assert collect.env.spec.max_episode_steps == cfg.collect.steps and not collect.goal_terminates

@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from conftest import ROOT
@@ -108,3 +109,55 @@ def test_inspect_names_a_truncated_mcap_file(tmp_path):
     assert ok.returncode == 0 and "6 trajectories, 180 steps" in ok.stdout
     mcap.write_bytes(mcap.read_bytes()[:-200])
     assert_one_line_error(run("pcrl.inspect", str(mcap), cwd=ROOT), "inspect: error:", str(mcap))
+
+
+def pendulum_data(tmp_path: Path) -> tuple[Path, Path]:
+    params = params_with(
+        tmp_path, env="pendulum", envs__pendulum__collect__trajectories=4, envs__pendulum__collect__steps=40
+    )
+    out = tmp_path / "data"
+    result = run(*collect_args(params, out), "--no-progress", cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    return params, out / "trajectories.parquet"
+
+
+def test_control_collect_logs_the_ground_truth_and_the_collection_horizon(tmp_path):
+    from pcrl.data import read_parquet
+
+    _, parquet = pendulum_data(tmp_path)
+    data = read_parquet(parquet)
+    assert len(data) == 160 and data.obs.shape == (160, 3) and data.action.shape == (160, 1)
+    assert set(data.truth) == {"theta", "omega"}
+    np.testing.assert_allclose(data.truth["theta"], np.arctan2(data.obs[:, 1], data.obs[:, 0]), atol=1e-6)
+    assert data.t.max() == 39  # the collection horizon (40), not the task's (200)
+
+
+@pytest.mark.parametrize("stage", ["cluster", "distance"])
+def test_control_analysis_stages_name_a_damaged_parquet_file(tmp_path, stage):
+    params, parquet = pendulum_data(tmp_path)
+    parquet.write_bytes(parquet.read_bytes()[:-300])
+    outputs = {
+        "cluster": ["--kmeans", "k.pkl", "--clusters", "c.json", "--metrics", "m.json", "--figure", "f.png"],
+        "distance": ["--metrics", "m.json", "--figure", "f.png"],
+    }[stage]
+    outputs = [str(tmp_path / o) if i % 2 else o for i, o in enumerate(outputs)]
+    cpc = tmp_path / "cpc.pt"
+    from pcrl.config import load_params
+    from pcrl.cpc import CPC, save_cpc
+
+    cfg = load_params(params).active.cpc
+    save_cpc(CPC((3,), cfg), cfg, str(cpc))
+    result = run(f"stages.{stage}", "--params", str(params), "--data", str(parquet), "--cpc", str(cpc), *outputs,
+                 cwd=ROOT)  # fmt: skip
+    assert_one_line_error(result, f"{stage}: error:", str(parquet))
+    assert not any((tmp_path / name).exists() for name in ("k.pkl", "c.json", "m.json", "f.png"))
+
+
+def test_embedding_scheme_without_an_encoder_fails_before_training(tmp_path):
+    params = params_with(tmp_path, env="pendulum")
+    models, metrics = tmp_path / "models", tmp_path / "metrics"
+    missing = tmp_path / "nosuch" / "cpc.pt"
+    result = run("stages.train_ppo", "--params", str(params), "--seed", "0", "--clusters", str(tmp_path / "c.json"),
+                 "--cpc", str(missing), "--models", str(models), "--metrics", str(metrics), cwd=ROOT)  # fmt: skip
+    assert_one_line_error(result, "train_ppo: error:", str(missing), "train_cpc")
+    assert not models.exists() and not metrics.exists()
