@@ -187,3 +187,10 @@ def test_shipped_env_blocks_build_the_paper_envs(env, obs_dim, action_dim, horiz
     assert list(schema.truth) == list(type(task).truth_fields)
     collect = make_env(cfg, max_steps=cfg.collect.steps, goal_terminates=False)
     assert collect.env.spec.max_episode_steps == cfg.collect.steps and not collect.goal_terminates
+
+
+def test_halfcheetah_keeps_mujocos_known_model_warning_quiet(capfd, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    HalfCheetah()
+    assert "settotalmass" not in capfd.readouterr().out
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -27,9 +27,21 @@ adds the same control penalty (paper §5.2).
 
 from __future__ import annotations
 
+import warnings
+
+import mujoco
 import numpy as np
 
 from pcrl.envs.task import SparseGoalTask
+
+KNOWN_MODEL_WARNING = "compiler attribute 'settotalmass' is deprecated"
+"""HalfCheetah-v5's model file still uses ``settotalmass``; MuJoCo prints this (and appends it to
+``MUJOCO_LOG.TXT`` in the working directory) every time the model is compiled, i.e. per env."""
+
+
+def _mujoco_warning(message: str) -> None:
+    if KNOWN_MODEL_WARNING not in message:
+        warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
 
 
 class HalfCheetah(SparseGoalTask):
@@ -40,6 +52,7 @@ class HalfCheetah(SparseGoalTask):
     def __init__(
         self, max_steps: int = 1000, goal_terminates: bool = True, goal_x: float = 10.0, hand_alpha: float = 0.01
     ) -> None:
+        mujoco.set_mju_user_warning(_mujoco_warning)  # other MuJoCo warnings become Python warnings
         super().__init__(max_steps, goal_terminates)
         self.goal_x, self.hand_alpha = goal_x, hand_alpha
         rest = self.unwrapped.init_qpos.copy()
