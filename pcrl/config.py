@@ -154,6 +154,9 @@ class PpoConfig(Block):
     gamma: Probability = 0.99
     ent_coef: Annotated[float, Field(ge=0)] = 0.01
     learning_rate: PositiveFloat = 2.5e-4
+    learning_rate_decay: bool = False
+    """Decay the learning rate linearly to 0 over each learner's share of ``timesteps`` (rl-zoo's
+    ``lin_`` schedules): the final policies stop drifting. Off: constant (Table A.4)."""
     clip_range: PositiveFloat = 0.2
     max_grad_norm: PositiveFloat = 0.5
     batch_size: PositiveInt = 128

@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm.auto import tqdm
@@ -103,6 +103,32 @@ class ProgressCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         self.bar.update(self.training_env.num_envs)
+        return True
+
+
+class LinearDecay:
+    """A learning rate falling linearly from ``initial`` to 0 over ``budget`` environment steps of
+    one learner. SB3's own schedules run on the progress of the current ``learn`` call, and a run
+    calls ``learn`` once per evaluation interval; :class:`DecayCallback` keeps ``steps`` current."""
+
+    def __init__(self, initial: float, budget: int) -> None:
+        self.initial, self.budget, self.steps = initial, max(1, budget), 0
+
+    def __call__(self, _progress_remaining: float) -> float:
+        return self.initial * max(0.0, 1.0 - self.steps / self.budget)
+
+
+class DecayCallback(BaseCallback):
+    """Tells a :class:`LinearDecay` how many steps its learner has taken, before each update."""
+
+    def __init__(self, schedule: LinearDecay) -> None:
+        super().__init__()
+        self.schedule = schedule
+
+    def _on_rollout_end(self) -> None:
+        self.schedule.steps = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
         return True
 
 
@@ -198,14 +224,19 @@ def train_run(spec: RunSpec) -> RunResult:
         disable=not spec.progress,
         leave=True,
     )
-    callback = ProgressCallback(bar)
+    callbacks = {learner.name: ProgressCallback(bar) for learner in learners}
+    if cfg.learning_rate_decay:
+        for learner in learners:
+            schedule = LinearDecay(cfg.learning_rate, round(learner.share * cfg.timesteps))
+            learner.model.lr_schedule = schedule
+            callbacks[learner.name] = CallbackList([callbacks[learner.name], DecayCallback(schedule)])
     record()
     for i in range(1, n_evals + 1):
         for learner in learners:
             target = round(learner.share * cfg.timesteps * i / n_evals)
             if target > learner.model.num_timesteps:
                 learner.model.learn(
-                    target - learner.model.num_timesteps, callback=callback, reset_num_timesteps=False
+                    target - learner.model.num_timesteps, callback=callbacks[learner.name], reset_num_timesteps=False
                 )
         record()
     bar.close()
