@@ -229,6 +229,7 @@ envs:
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
+      learning_rate_decay: true  # see README, "Design choices for the control envs"
       clip_range: 0.2
       max_grad_norm: 0.5
       batch_size: 128
@@ -278,6 +279,7 @@ envs:
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
+      learning_rate_decay: false
       clip_range: 0.2
       max_grad_norm: 0.5
       batch_size: 128
@@ -327,6 +329,7 @@ envs:
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
+      learning_rate_decay: false
       clip_range: 0.2
       max_grad_norm: 0.5
       batch_size: 128
