@@ -3,7 +3,9 @@
     python bench/embedding_reward_speed.py [--envs pendulum reacher halfcheetah] [--timesteps 20480]
 
 Both variants use the env's PPO params, one torch thread, the same seed and budget, in one process,
-alternating ``--repeats`` times (the best of each is kept, against noise from the other core). The
+in ``--repeats`` pairs of alternating order (plain first, then embedding first, ...); the table shows
+the median fps of each and the median of the pairs' ratios (this VM's throughput drifts by ±20 %
+between runs). It also times the embedding reward alone: one batched call for all ``n_envs``. The
 encoder is the trained ``models/<env>/cpc.pt`` when present, otherwise an untrained CPC of the env's
 config: the cost is the same. The ratio is what the ``embedding`` scheme costs (target >= 0.9).
 """
@@ -11,9 +13,11 @@ config: the cost is the same. The ratio is what the ``embedding`` scheme costs (
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from pcrl.config import load_params
@@ -36,24 +40,42 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", nargs="+", default=["pendulum", "reacher", "halfcheetah"])
     p.add_argument("--timesteps", type=int, default=20_480)
-    p.add_argument("--repeats", type=int, default=2)
+    p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args()
     torch.set_num_threads(1)
     params = load_params(ROOT / "params.yaml")
-    print("| env | encoder | timesteps | plain PPO fps | embedding-reward PPO fps | embedding / plain |")
-    print("|---|---|---|---|---|---|")
+    print("| env | encoder | timesteps | plain PPO fps | embedding-reward PPO fps | embedding / plain "
+          "| reward call µs |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
     for env in args.envs:
         cfg = params.envs[env]
         make = lambda cfg=cfg: make_env(cfg)  # noqa: E731
         checkpoint = ROOT / "models" / env / "cpc.pt"
         cpc = load_cpc(checkpoint) if checkpoint.exists() else CPC(make().observation_space.shape, cfg.cpc)
         reward = embedding_distance_reward(make(), cpc)
-        plain, shaped = 0.0, 0.0
-        for _ in range(args.repeats):
-            plain = max(plain, fps(make, cfg.ppo, args.timesteps))
-            shaped = max(shaped, fps(make, cfg.ppo, args.timesteps, wrap=lambda v, r=reward: ShapedReward(v, r)))
+        plain, shaped = [], []
+        for i in range(args.repeats):
+            runs = [(plain, None), (shaped, lambda v, r=reward: ShapedReward(v, r))]
+            for out, wrap in runs if i % 2 == 0 else runs[::-1]:
+                out.append(fps(make, cfg.ppo, args.timesteps, wrap=wrap))
+        ratio = statistics.median(s / p for p, s in zip(plain, shaped))
         encoder = "trained" if checkpoint.exists() else "untrained"
-        print(f"| {env} | {encoder} | {args.timesteps} | {plain:,.0f} | {shaped:,.0f} | {shaped / plain:.3f} |")
+        print(
+            f"| {env} | {encoder} | {args.timesteps} | {statistics.median(plain):,.0f} | "
+            f"{statistics.median(shaped):,.0f} | {ratio:.3f} | {reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} |"
+        )
+
+
+def reward_call_us(reward, env, n_envs: int, calls: int = 2000) -> float:
+    """Microseconds per batched embedding-reward call for ``n_envs`` transitions."""
+    rng = np.random.default_rng(0)
+    obs = np.stack([env.observation_space.sample() for _ in range(n_envs)]).clip(-5, 5).astype(np.float32)
+    actions = rng.uniform(-1, 1, (n_envs, env.action_space.shape[0])).astype(np.float32)
+    reward(obs, actions, obs)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        reward(obs, actions, obs)
+    return (time.perf_counter() - t0) / calls * 1e6
 
 
 if __name__ == "__main__":
