@@ -26,7 +26,7 @@ report: $(VENV_STAMP)
 	. .venv/bin/activate && dvc metrics diff main --md
 
 bench: $(VENV_STAMP)
-	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py
+	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py
 
 lint: $(VENV_STAMP)
 	. .venv/bin/activate && ruff check pcrl stages tests bench

@@ -5,7 +5,11 @@
 Both variants use the env's PPO params, one torch thread, the same seed and budget, in one process,
 in ``--repeats`` pairs of alternating order (plain first, then embedding first, ...); the table shows
 the median fps of each and the median of the pairs' ratios (this VM's throughput drifts by ±20 %
-between runs). It also times the embedding reward alone: one batched call for all ``n_envs``. The
+between runs). The embedding scheme also learns differently from plain PPO, so a third variant
+computes the embedding reward at every step but hands PPO the sparse one: the same learning, bit for
+bit, and the wrapper's cost alone. The last column needs no second run: the share of the embedding
+scheme's own training time spent in the wrapper's step (reward included), timed inside the run; one
+minus it is the throughput ratio free of drift. The
 encoder is the trained ``models/<env>/cpc.pt`` when present, otherwise an untrained CPC of the env's
 config: the cost is the same. The ratio is what the ``embedding`` scheme costs (target >= 0.9).
 """
@@ -29,11 +33,51 @@ from pcrl.ppo import build_ppo
 ROOT = Path(__file__).resolve().parents[1]
 
 
+class TimedShapedReward(ShapedReward):
+    """Adds up the seconds spent in this wrapper's own part of each step (the batched reward)."""
+
+    seconds = 0.0
+
+    def step_wait(self):
+        t0 = time.perf_counter()
+        self.venv.step_wait = self._timed(self.venv.step_wait)
+        out = super().step_wait()
+        del self.venv.step_wait
+        TimedShapedReward.seconds += time.perf_counter() - t0 - self._inner
+        return out
+
+    def _timed(self, inner):
+        def wrapped():
+            t0 = time.perf_counter()
+            out = inner()
+            self._inner = time.perf_counter() - t0
+            return out
+
+        return wrapped
+
+
+class CostOnly(ShapedReward):
+    """Computes the shaped rewards (all the cost) but returns the sparse ones (plain PPO's learning)."""
+
+    def step_wait(self):
+        obs, _, dones, infos = super().step_wait()
+        return obs, np.array([info["sparse_reward"] for info in infos], dtype=np.float32), dones, infos
+
+
 def fps(make, cfg, timesteps: int, wrap=None) -> float:
     model = build_ppo(make, cfg, seed=0, wrap=wrap)
     t0 = time.perf_counter()
     model.learn(timesteps)
     return model.num_timesteps / (time.perf_counter() - t0)
+
+
+def wrapper_share(make, cfg, timesteps: int, reward) -> float:
+    """Share of an embedding-scheme training run spent in the wrapper's own step."""
+    TimedShapedReward.seconds = 0.0
+    model = build_ppo(make, cfg, seed=0, wrap=lambda v: TimedShapedReward(v, reward))
+    t0 = time.perf_counter()
+    model.learn(timesteps)
+    return TimedShapedReward.seconds / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -44,25 +88,32 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(1)
     params = load_params(ROOT / "params.yaml")
-    print("| env | encoder | timesteps | plain PPO fps | embedding-reward PPO fps | embedding / plain "
-          "| reward call µs |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|")
+    print("| env | encoder | timesteps | plain PPO fps | embedding scheme fps | embedding / plain "
+          "| wrapper cost only: fps | cost only / plain | reward call µs | 1 − in-run wrapper share |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for env in args.envs:
         cfg = params.envs[env]
         make = lambda cfg=cfg: make_env(cfg)  # noqa: E731
         checkpoint = ROOT / "models" / env / "cpc.pt"
         cpc = load_cpc(checkpoint) if checkpoint.exists() else CPC(make().observation_space.shape, cfg.cpc)
         reward = embedding_distance_reward(make(), cpc)
-        plain, shaped = [], []
+        plain, shaped, cost = [], [], []
         for i in range(args.repeats):
-            runs = [(plain, None), (shaped, lambda v, r=reward: ShapedReward(v, r))]
+            runs = [
+                (plain, None),
+                (shaped, lambda v, r=reward: ShapedReward(v, r)),
+                (cost, lambda v, r=reward: CostOnly(v, r)),
+            ]
             for out, wrap in runs if i % 2 == 0 else runs[::-1]:
                 out.append(fps(make, cfg.ppo, args.timesteps, wrap=wrap))
         ratio = statistics.median(s / p for p, s in zip(plain, shaped))
+        cost_ratio = statistics.median(c / p for p, c in zip(plain, cost))
+        share = wrapper_share(make, cfg.ppo, args.timesteps, reward)
         encoder = "trained" if checkpoint.exists() else "untrained"
         print(
             f"| {env} | {encoder} | {args.timesteps} | {statistics.median(plain):,.0f} | "
-            f"{statistics.median(shaped):,.0f} | {ratio:.3f} | {reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} |"
+            f"{statistics.median(shaped):,.0f} | {ratio:.3f} | {statistics.median(cost):,.0f} | {cost_ratio:.3f} | "
+            f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | {1 - share:.3f} |"
         )
 
 
