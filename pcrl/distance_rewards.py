@@ -20,10 +20,11 @@ from collections.abc import Callable
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from pcrl.cpc import CPC
+from pcrl.cpc import CPC, MlpEncoder
 from pcrl.envs.task import SparseGoalTask
 
 TransitionReward = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -88,17 +89,38 @@ def raw_distance_reward(task: SparseGoalTask) -> TransitionReward:
     return reward
 
 
+def frozen_embedding(cpc: CPC) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``cpc.embed`` for inference, as plain tensor functions on the frozen weights.
+
+    For a 16-row batch the arithmetic is cheap and ``nn.Module`` dispatch is half the time; this
+    does the same operations on the same tensors (bit-identical results, tested) without it. Other
+    encoders than the MLP fall back to ``cpc.embed``.
+    """
+    cpc.eval()
+    if not isinstance(cpc.encoder, MlpEncoder):
+        return cpc.embed
+    first, second = cpc.encoder.net[1], cpc.encoder.net[3]
+    mean, scale, normalize = cpc.obs_mean, cpc.obs_scale, cpc.normalize
+
+    def embed(obs: torch.Tensor) -> torch.Tensor:
+        hidden = torch.relu(F.linear((obs.reshape(len(obs), -1) - mean) * scale, first.weight, first.bias))
+        z = F.linear(hidden, second.weight, second.bias)
+        return F.normalize(z, dim=-1) if normalize else z
+
+    return embed
+
+
 def embedding_distance_reward(task: SparseGoalTask, cpc: CPC) -> TransitionReward:
     """``-‖g_enc(s_{t+1}) - g_enc(s_g)‖²`` plus the task's control penalty: states and goals of
     the whole batch go through the encoder in one forward pass."""
-    cpc.eval()
+    embed = frozen_embedding(cpc)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def reward(obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         goals = task.goal_states(next_obs)  # (N, G, D)
         n, g = goals.shape[:2]
         states = np.concatenate([next_obs, goals.reshape(n * g, -1)]).astype(np.float32)
-        z = cpc.embed(torch.from_numpy(states)).numpy()
+        z = embed(torch.from_numpy(states)).numpy()
         z_goal = z[n:].reshape(n, g, -1)
         return -np.square(z[:n, None] - z_goal).sum(axis=-1).min(axis=1) + task.action_penalty(action)
 

@@ -141,3 +141,21 @@ def test_reacher_rewards_take_the_nearer_of_the_two_arm_poses():
         assert raw_distance_reward(env)(state, np.zeros((1, 2)), state)[0] == pytest.approx(0.0, abs=1e-6)
         fn = embedding_distance_reward(env, encoder(10))
         assert fn(state, np.zeros((1, 2)), state)[0] == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("normalize", [True, False])
+@pytest.mark.parametrize("encoder_kind", ["mlp", "conv"])
+def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind):
+    from pcrl.distance_rewards import frozen_embedding
+
+    torch.manual_seed(3)
+    cfg = CpcConfig(encoder=encoder_kind, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize,
+                    context_dim=8, context_length=2, predict_length=2)  # fmt: skip
+    cpc = CPC((18,), cfg)
+    cpc.obs_mean.normal_()
+    cpc.obs_scale.uniform_(0.1, 3.0)
+    states = torch.randn(16, 18) * 4
+    with torch.no_grad():
+        expected = cpc.embed(states)
+    with torch.inference_mode():
+        assert torch.equal(frozen_embedding(cpc)(states), expected)
