@@ -38,22 +38,11 @@ class TimedShapedReward(ShapedReward):
 
     seconds = 0.0
 
-    def step_wait(self):
+    def shape(self, *step):
         t0 = time.perf_counter()
-        self.venv.step_wait = self._timed(self.venv.step_wait)
-        out = super().step_wait()
-        del self.venv.step_wait
-        TimedShapedReward.seconds += time.perf_counter() - t0 - self._inner
+        out = super().shape(*step)
+        TimedShapedReward.seconds += time.perf_counter() - t0
         return out
-
-    def _timed(self, inner):
-        def wrapped():
-            t0 = time.perf_counter()
-            out = inner()
-            self._inner = time.perf_counter() - t0
-            return out
-
-        return wrapped
 
 
 class CostOnly(ShapedReward):

@@ -64,7 +64,10 @@ class ShapedReward(VecEnvWrapper):
     def step_wait(self) -> VecEnvStepReturn:
         if self.last_obs is None:
             raise RuntimeError("ShapedReward: call reset() before step()")
-        obs, sparse, dones, infos = self.venv.step_wait()
+        return self.shape(*self.venv.step_wait())
+
+    def shape(self, obs: np.ndarray, sparse: np.ndarray, dones: np.ndarray, infos: list[dict]) -> VecEnvStepReturn:
+        """The wrapper's own work on one step of the wrapped envs: the shaped rewards of the batch."""
         next_obs = np.array(obs)
         for i in np.flatnonzero(dones):
             next_obs[i] = infos[i]["terminal_observation"]
