@@ -98,6 +98,7 @@ stages:
       - pcrl/shaping.py
       - pcrl/distance_rewards.py
       - pcrl/evaluation.py
+      - pcrl/summary.py
       - pcrl/envs
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
@@ -111,16 +112,21 @@ stages:
 
   aggregate:
     cmd: >-
-      python -m stages.aggregate --runs metrics/${env}/ppo --summary metrics/${env}/summary.json
-      --table metrics/${env}/summary.md --curves metrics/${env}/curves
+      python -m stages.aggregate --runs metrics/${env}/ppo --cpc-metrics metrics/${env}/cpc.json
+      --distance-metrics metrics/${env}/distance.json --headline metrics/${env}/headline.json
+      --summary metrics/${env}/summary.json --table metrics/${env}/summary.md --curves metrics/${env}/curves
     deps:
       - stages/aggregate.py
       - pcrl/summary.py
       - metrics/${env}/ppo
+      - metrics/${env}/cpc.json
+      - metrics/${env}/distance.json
     params:
       - seeds
       - envs.${env}.ppo.schemes
     outs:
+      - metrics/${env}/headline.json:
+          cache: false
       - metrics/${env}/summary.json:
           cache: false
       - metrics/${env}/summary.md:
@@ -142,26 +148,16 @@ stages:
       - metrics/${env}/figures/learning_curves.png:
           cache: false
 
-# Every env's results stay on main as committed files, so `dvc metrics show` lists them all.
+# Every env's headline numbers stay on main as committed files, so `dvc metrics show` and
+# `dvc exp show` list them all and `dvc metrics diff` fits a PR comment. The details (summary.json,
+# cpc.json, distance.json, cluster.json, collect.json, per-seed runs) are committed beside them.
 metrics:
-  - metrics/umaze/summary.json
-  - metrics/umaze/distance.json
-  - metrics/umaze/cpc.json
-  - metrics/four_rooms/summary.json
-  - metrics/four_rooms/distance.json
-  - metrics/four_rooms/cpc.json
-  - metrics/block_maze/summary.json
-  - metrics/block_maze/distance.json
-  - metrics/block_maze/cpc.json
-  - metrics/pendulum/summary.json
-  - metrics/pendulum/distance.json
-  - metrics/pendulum/cpc.json
-  - metrics/reacher/summary.json
-  - metrics/reacher/distance.json
-  - metrics/reacher/cpc.json
-  - metrics/halfcheetah/summary.json
-  - metrics/halfcheetah/distance.json
-  - metrics/halfcheetah/cpc.json
+  - metrics/umaze/headline.json
+  - metrics/four_rooms/headline.json
+  - metrics/block_maze/headline.json
+  - metrics/pendulum/headline.json
+  - metrics/reacher/headline.json
+  - metrics/halfcheetah/headline.json
 
 plots:
   - umaze success rate:

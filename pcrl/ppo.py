@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -88,6 +89,8 @@ class RunResult:
     """One row per evaluation: timesteps (all learners together) and the evaluation numbers."""
     learner_steps: dict[str, int] = field(default_factory=dict)
     """Environment steps each learner trained for (the ``cluster`` scheme's split)."""
+    seconds: float = 0.0
+    """Wall time of the run, training and evaluations (the one number that is not reproducible)."""
 
     @property
     def final(self) -> dict[str, Any]:
@@ -205,6 +208,7 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
 def train_run(spec: RunSpec) -> RunResult:
     """Trains and evaluates one (scheme, seed) run; saves each learner to ``spec.model_dir``."""
     torch.set_num_threads(1)
+    start = time.perf_counter()
     learners, act, make_eval_env = scheme_learners(spec)
     cfg = spec.ppo
     n_evals = cfg.n_evals
@@ -245,6 +249,7 @@ def train_run(spec: RunSpec) -> RunResult:
     for learner in learners:
         with atomic_path(spec.model_dir / f"{learner.name}.zip") as tmp, open(tmp, "wb") as f:
             learner.model.save(f)
+    result.seconds = time.perf_counter() - start
     return result
 
 

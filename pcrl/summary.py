@@ -1,4 +1,5 @@
-"""Aggregating PPO runs over seeds: final success, area under the success curve, mean curves."""
+"""Aggregating PPO runs over seeds: final success, area under the success curve, mean curves, and
+the env's headline metrics (the few numbers ``dvc exp show`` and ``dvc metrics diff`` display)."""
 
 from __future__ import annotations
 
@@ -40,10 +41,17 @@ def area_under_curve(curve: dict[str, np.ndarray], key: str = "success_rate") ->
     return float(np.trapezoid(y, x) / (x[-1] - x[0])) if x[-1] > x[0] else float(y[-1])
 
 
+TIMING = "timing.json"
+"""Per seed folder: the wall time of the ``train_ppo`` stage and of each run (not reproducible, so
+kept out of the run files)."""
+
+
 def collect_runs(folder: Path) -> dict[str, list[tuple[Path, dict[str, Any], dict[str, np.ndarray]]]]:
     """Every ``seed*/<scheme>.json`` with its curve, grouped by scheme, sorted by seed."""
     runs: dict[str, list] = defaultdict(list)
     for path in sorted(folder.glob("seed*/*.json")):
+        if path.name == TIMING:
+            continue
         try:
             run = json.loads(path.read_text())
             scheme = run["scheme"]
@@ -74,6 +82,57 @@ def summarize(runs: dict[str, list]) -> dict[str, Any]:
             "runs": [str(p) for p, _, _ in items],
         }
     return out
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """A stage's metrics JSON; a missing or damaged one is a :class:`DataError` naming it."""
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found") from None
+    except (ValueError, UnicodeDecodeError) as err:
+        raise DataError(f"{path}: not valid JSON ({err})") from None
+    if not isinstance(data, dict):
+        raise DataError(f"{path}: expected a JSON object")
+    return data
+
+
+def read_timings(folder: Path, seeds: list[int]) -> list[dict[str, Any]]:
+    """The ``timing.json`` of each seed that has one (runs from before timing was recorded have none)."""
+    out = []
+    for seed in seeds:
+        path = folder / f"seed{seed}" / TIMING
+        if path.is_file():
+            try:
+                out.append({"seed": seed, "stage_seconds": float(json.loads(path.read_text())["stage_seconds"])})
+            except (ValueError, KeyError, TypeError) as err:
+                raise DataError(f"{path}: not a timing file ({err})") from None
+    return out
+
+
+def headline(
+    summary: dict[str, Any], cpc: dict[str, Any], distance: dict[str, Any], timings: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
+    final success and success AUC (mean and std over seeds), latent vs Euclidean Spearman of the
+    distance check, CPC's mean top-1 accuracy, and the PPO stages' wall time in minutes when it was
+    recorded. Rounded to 4 decimals so that tables stay narrow."""
+    out: dict[str, Any] = {}
+    for name, key in (("success", "success_rate"), ("auc", "success_auc")):
+        out[name] = {scheme: _round(s[key]["mean"]) for scheme, s in summary.items()}
+        out[f"{name}_std"] = {scheme: _round(s[key]["std"]) for scheme, s in summary.items()}
+    out["spearman"] = {
+        "latent": _round(distance["latent"]["spearman"]),
+        "euclidean": _round(distance["euclidean"]["spearman"]),
+    }
+    out["cpc_accuracy"] = _round(cpc["accuracy_mean"])
+    if timings:
+        out["ppo_minutes"] = round(sum(t["stage_seconds"] for t in timings) / 60, 1)
+    return out
+
+
+def _round(value: float) -> float:
+    return round(float(value), 4)
 
 
 def mean_curve(items: list, key: str = "success_rate") -> dict[str, np.ndarray]:

@@ -1,11 +1,15 @@
-"""Aggregate the PPO runs of every seed into a summary per reward scheme.
+"""Aggregate the PPO runs of every seed into a summary per reward scheme, and the env's headline.
 
     python -m stages.aggregate --params params.yaml --runs metrics/umaze/ppo \\
-        --summary metrics/umaze/summary.json --table metrics/umaze/summary.md --curves metrics/umaze/curves
+        --cpc-metrics metrics/umaze/cpc.json --distance-metrics metrics/umaze/distance.json \\
+        --headline metrics/umaze/headline.json --summary metrics/umaze/summary.json \\
+        --table metrics/umaze/summary.md --curves metrics/umaze/curves
 
-``summary.json``: per scheme, final success rate (mean and std over seeds), area under the success
-curve, sparse return and steps, and the run files it came from; plus the env's params and the git
-revision. ``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
+``headline.json`` (the env's one DVC metrics file): per scheme final success and success AUC, mean
+and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; PPO wall time.
+``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse
+return and steps, per-seed success, the run files — plus the env's params and the git revision.
+``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from pcrl import cli
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import Params
 from pcrl.errors import DataError
-from pcrl.summary import collect_runs, markdown_table, mean_curve, summarize
+from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, read_timings, summarize
 
 
 def aggregate(args: argparse.Namespace, params: Params) -> None:
@@ -40,6 +44,14 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
             "schemes": summary,
         },
     )
+    timings = read_timings(Path(args.runs), params.seeds)
+    complete = timings if len(timings) == len(params.seeds) else []  # a partial sum would mislead
+    cpc, distance = read_json(Path(args.cpc_metrics)), read_json(Path(args.distance_metrics))
+    try:
+        numbers = headline(summary, cpc, distance, complete)
+    except (KeyError, TypeError) as err:
+        raise DataError(f"{args.cpc_metrics} or {args.distance_metrics}: missing field {err}") from None
+    write_json(args.headline, numbers)
     write_text(args.table, markdown_table(params.env, summary))
     for scheme, items in runs.items():
         c = mean_curve(items)
@@ -73,6 +85,9 @@ def git_revision() -> str:
 def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--runs", required=True, help="folder of train_ppo metrics (seed*/...)")
+    p.add_argument("--cpc-metrics", required=True, help="train_cpc's metrics JSON")
+    p.add_argument("--distance-metrics", required=True, help="the distance stage's metrics JSON")
+    p.add_argument("--headline", required=True, help="output: the headline metrics JSON")
     p.add_argument("--summary", required=True, help="output: summary JSON")
     p.add_argument("--table", required=True, help="output: summary as a markdown table")
     p.add_argument("--curves", required=True, help="output folder: mean success curve per scheme (TSV)")

@@ -5,13 +5,16 @@
 
 The schemes run side by side in ``ppo.workers`` processes. Per scheme it writes the policies
 (``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config)
-and ``<scheme>_curve.tsv`` (the learning curve). Both folders appear whole, once every run is done.
+and ``<scheme>_curve.tsv`` (the learning curve); ``timing.json`` holds the wall time of the stage and
+of each run, the one output that differs between two runs of the same params. Both folders appear
+whole, once every run is done.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 
 from pcrl import cli
@@ -20,6 +23,7 @@ from pcrl.config import Params
 from pcrl.cpc import load_cpc
 from pcrl.errors import ConfigError, DataError
 from pcrl.ppo import Clusters, RunSpec, train_runs
+from pcrl.summary import TIMING
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -30,12 +34,14 @@ def train(args: argparse.Namespace, params: Params) -> None:
     cpc = Path(args.cpc) if "embedding" in cfg.ppo.schemes else None
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training
+    start = time.perf_counter()
     with atomic_dir(args.models) as models, atomic_dir(args.metrics) as metrics:
         specs = [
             RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, cpc, i, progress=not args.no_progress)
             for i, scheme in enumerate(cfg.ppo.schemes)
         ]
-        for r in train_runs(specs, cfg.ppo.workers):
+        results = train_runs(specs, cfg.ppo.workers)
+        for r in results:
             write_tsv(metrics / f"{r.scheme}_curve.tsv", r.curve)
             write_json(
                 metrics / f"{r.scheme}.json",
@@ -48,6 +54,13 @@ def train(args: argparse.Namespace, params: Params) -> None:
                     "config": {"env": cfg.model_dump(exclude={"ppo"}), "ppo": cfg.ppo.model_dump()},
                 },
             )
+        write_json(
+            metrics / TIMING,
+            {
+                "stage_seconds": round(time.perf_counter() - start, 1),
+                "run_seconds": {r.scheme: round(r.seconds, 1) for r in results},
+            },
+        )
 
 
 def read_clusters(path: str) -> Clusters:

@@ -71,6 +71,7 @@ def test_repro_writes_every_output(repo):
         "cpc_curve.tsv",
         "cluster.json",
         "distance.json",
+        "headline.json",
         "summary.json",
         "summary.md",
         "curves/sparse.tsv",
@@ -86,6 +87,7 @@ def test_repro_writes_every_output(repo):
             "sparse_curve.tsv",
             "cluster.json",
             "cluster_curve.tsv",
+            "timing.json",
         }
         assert {p.name for p in (repo / "models" / "umaze" / "ppo" / f"seed{seed}").iterdir()} == {
             "sparse.zip",
@@ -97,6 +99,9 @@ def test_repro_writes_every_output(repo):
     for s in summary["schemes"].values():
         assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
     assert summary["git_rev"] != "unknown" and summary["params"]["collect"]["trajectories"] == 16
+    headline = json.loads((m / "headline.json").read_text())
+    assert headline["success"] == {s: round(v["success_rate"]["mean"], 4) for s, v in summary["schemes"].items()}
+    assert headline["ppo_minutes"] > 0
     assert (m / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -106,19 +111,27 @@ def test_second_repro_has_nothing_to_do(repo):
     assert "up to date" in out
 
 
-def test_metrics_show_and_switching_env(repo):
-    shown = sh("dvc", "metrics", "show", "--json", cwd=repo).stdout
-    assert "metrics/umaze/summary.json" in shown
+def test_dvc_shows_the_headline_metrics_only(repo):
+    shown = json.loads(sh("dvc", "metrics", "show", "--json", cwd=repo).stdout)
+    files = next(iter(shown.values()))["data"]
+    assert "metrics/umaze/headline.json" in files
+    assert not any(name.endswith(("summary.json", "cpc.json", "distance.json")) for name in files)
+    assert len(sh("dvc", "metrics", "show", "--md", cwd=repo).stdout) < 20_000
     status = sh("dvc", "status", cwd=repo).stdout
     assert "up to date" in status
 
 
 def test_forced_rerun_is_byte_identical(repo):
-    """Every stage again from scratch: the same bytes (PPO zips aside: zip entries carry the time)."""
+    """Every stage again from scratch: the same bytes (PPO zips aside: zip entries carry the time;
+    and wall times, which are kept in ``timing.json`` and the headline's ``ppo_minutes``)."""
 
     def digest() -> dict[str, bytes]:
         files = [*repo.glob("data/**/*"), *repo.glob("metrics/**/*"), *repo.glob("models/umaze/*.*")]
-        return {str(p.relative_to(repo)): p.read_bytes() for p in files if p.is_file()}
+        out = {str(p.relative_to(repo)): p.read_bytes() for p in files if p.is_file() and p.name != "timing.json"}
+        for name, data in out.items():
+            if name.endswith("headline.json"):
+                out[name] = json.dumps({k: v for k, v in json.loads(data).items() if k != "ppo_minutes"}).encode()
+        return out
 
     before = digest()
     sh("dvc", "repro", "--force", cwd=repo)
