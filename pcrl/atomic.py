@@ -67,10 +67,11 @@ def atomic_paths(*targets: str | Path) -> Iterator[list[Path]]:
         yield [stack.enter_context(atomic_path(t)) for t in targets]
 
 
-def write_json(target: str | Path, data: Any) -> None:
-    """Writes ``data`` as indented, key-sorted JSON (stable bytes for stable inputs)."""
+def write_json(target: str | Path, data: Any, sort_keys: bool = True) -> None:
+    """Writes ``data`` as indented JSON, keys sorted unless ``sort_keys=False`` keeps their order
+    (either way, stable bytes for stable inputs)."""
     with atomic_path(target) as tmp:
-        tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=sort_keys) + "\n")
 
 
 def write_text(target: str | Path, text: str) -> None:

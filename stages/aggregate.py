@@ -51,7 +51,7 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         numbers = headline(summary, cpc, distance, complete)
     except (KeyError, TypeError) as err:
         raise DataError(f"{args.cpc_metrics} or {args.distance_metrics}: missing field {err}") from None
-    write_json(args.headline, numbers)
+    write_json(args.headline, numbers, sort_keys=False)  # in the order a reader compares them
     write_text(args.table, markdown_table(params.env, summary))
     for scheme, items in runs.items():
         c = mean_curve(items)
