@@ -21,9 +21,10 @@ repro: $(VENV_STAMP)
 test: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pytest -q
 
-# The markdown a PR comment shows: metrics of the working tree against main.
+# The markdown a PR comment shows: headline metrics of the working tree against main, changed
+# ones first, cut to fit a GitHub comment (pcrl/metrics_diff.py).
 report: $(VENV_STAMP)
-	. .venv/bin/activate && dvc metrics diff main --md
+	. .venv/bin/activate && python -m pcrl.metrics_diff --base main
 
 bench: $(VENV_STAMP)
 	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py

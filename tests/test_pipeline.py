@@ -116,7 +116,8 @@ def test_dvc_shows_the_headline_metrics_only(repo):
     files = next(iter(shown.values()))["data"]
     assert "metrics/umaze/headline.json" in files
     assert not any(name.endswith(("summary.json", "cpc.json", "distance.json")) for name in files)
-    assert list(json.loads((repo / "metrics" / "umaze" / "headline.json").read_text()))[:2] == ["success", "success_std"]
+    headline = json.loads((repo / "metrics" / "umaze" / "headline.json").read_text())
+    assert list(headline)[:2] == ["success", "success_std"]  # in the order a reader compares
     assert len(sh("dvc", "metrics", "show", "--md", cwd=repo).stdout) < 20_000
     status = sh("dvc", "status", cwd=repo).stdout
     assert "up to date" in status
