@@ -1,15 +1,34 @@
 # The pipeline, templated on ${env} (params.yaml): `dvc repro` runs the default env,
 # `dvc exp run -S env=four_rooms` another one. Each stage is a short CLI in stages/.
 stages:
+  # AntMaze's frozen walker. Every other env has `walker: null`: the stage then only writes that
+  # (DVC stages cannot be conditional), so `dvc repro` on them trains nothing.
+  train_walker:
+    cmd: >-
+      python -m stages.train_walker --out models/${env}/walker --metrics metrics/${env}/walker.json
+    deps:
+      - stages/train_walker.py
+      - pcrl/walker.py
+      - pcrl/config.py
+    params:
+      - envs.${env}.kind
+      - envs.${env}.walker
+    outs:
+      - models/${env}/walker
+      - metrics/${env}/walker.json:
+          cache: false
+
   collect:
     cmd: >-
-      python -m stages.collect --out data/${env} --metrics metrics/${env}/collect.json
+      python -m stages.collect --walker models/${env}/walker --out data/${env} --metrics metrics/${env}/collect.json
     deps:
       - stages/collect.py
       - pcrl/exploration.py
       - pcrl/data.py
       - pcrl/envs
       - pcrl/maze.py
+      - pcrl/walker.py
+      - models/${env}/walker
     params:
       - env
       - envs.${env}.kind
@@ -51,6 +70,7 @@ stages:
       - pcrl/analysis.py
       - pcrl/plotting.py
       - pcrl/envs
+      - pcrl/walker.py
       - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
@@ -74,6 +94,7 @@ stages:
       - pcrl/analysis.py
       - pcrl/plotting.py
       - pcrl/envs
+      - pcrl/walker.py
       - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
@@ -91,7 +112,8 @@ stages:
       seed: ${seeds}
     cmd: >-
       python -m stages.train_ppo --seed ${item.seed} --clusters models/${env}/clusters.json
-      --cpc models/${env}/cpc.pt --models models/${env}/ppo/seed${item.seed} --metrics metrics/${env}/ppo/seed${item.seed}
+      --cpc models/${env}/cpc.pt --walker models/${env}/walker --models models/${env}/ppo/seed${item.seed}
+      --metrics metrics/${env}/ppo/seed${item.seed}
     deps:
       - stages/train_ppo.py
       - pcrl/ppo.py
@@ -100,8 +122,10 @@ stages:
       - pcrl/evaluation.py
       - pcrl/summary.py
       - pcrl/envs
+      - pcrl/walker.py
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
+      - models/${env}/walker
     params:
       - envs.${env}.task
       - envs.${env}.ppo
@@ -113,7 +137,7 @@ stages:
   aggregate:
     cmd: >-
       python -m stages.aggregate --runs metrics/${env}/ppo --cpc-metrics metrics/${env}/cpc.json
-      --distance-metrics metrics/${env}/distance.json --headline metrics/${env}/headline.json
+      --distance-metrics metrics/${env}/distance.json --walker-metrics metrics/${env}/walker.json --headline metrics/${env}/headline.json
       --summary metrics/${env}/summary.json --table metrics/${env}/summary.md --curves metrics/${env}/curves
     deps:
       - stages/aggregate.py
@@ -121,6 +145,7 @@ stages:
       - metrics/${env}/ppo
       - metrics/${env}/cpc.json
       - metrics/${env}/distance.json
+      - metrics/${env}/walker.json
     params:
       - seeds
       - envs.${env}.ppo.schemes
@@ -158,6 +183,7 @@ metrics:
   - metrics/pendulum/headline.json
   - metrics/reacher/headline.json
   - metrics/halfcheetah/headline.json
+  - metrics/antmaze/headline.json
 
 plots:
   - umaze success rate:
@@ -196,6 +222,13 @@ plots:
         metrics/halfcheetah/curves/hand.tsv: success_rate
         metrics/halfcheetah/curves/raw.tsv: success_rate
         metrics/halfcheetah/curves/embedding.tsv: success_rate
+  - antmaze success rate:
+      x: timesteps
+      y:
+        metrics/antmaze/curves/sparse.tsv: success_rate
+        metrics/antmaze/curves/hand.tsv: success_rate
+        metrics/antmaze/curves/raw.tsv: success_rate
+        metrics/antmaze/curves/embedding.tsv: success_rate
   - CPC training loss:
       x: step
       y:
@@ -205,9 +238,11 @@ plots:
         metrics/pendulum/cpc_curve.tsv: loss
         metrics/reacher/cpc_curve.tsv: loss
         metrics/halfcheetah/cpc_curve.tsv: loss
+        metrics/antmaze/cpc_curve.tsv: loss
   - metrics/umaze/figures
   - metrics/four_rooms/figures
   - metrics/block_maze/figures
   - metrics/pendulum/figures
   - metrics/reacher/figures
   - metrics/halfcheetah/figures
+  - metrics/antmaze/figures

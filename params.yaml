@@ -7,6 +7,7 @@ envs:
   umaze:
     kind: gridworld
     seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       maze: |
@@ -68,6 +69,7 @@ envs:
   four_rooms:
     kind: gridworld
     seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       maze: |
@@ -129,6 +131,7 @@ envs:
   block_maze:
     kind: gridworld
     seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       maze: |
@@ -190,6 +193,7 @@ envs:
   pendulum:
     kind: pendulum
     seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 200
       goal_angle: 0.1
@@ -242,6 +246,7 @@ envs:
   reacher:
     kind: reacher
     seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 50
       goal_radius: 0.02
@@ -292,6 +297,7 @@ envs:
   halfcheetah:
     kind: halfcheetah
     seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 1000
       goal_x: 10.0
@@ -335,6 +341,102 @@ envs:
       batch_size: 128
       n_steps: 256
       n_epochs: 5
+      gae_lambda: 0.95
+      net_arch: [64, 64]
+      normalize_reward: true
+      log_std_init: 0.0
+  antmaze:
+    kind: antmaze
+    seed: 0
+    task:
+      # HIRO's U at its 8 m scale; G the goal cell (its centre is (0, 0), the goal the 2 m square
+      # around it), S the start cell. A thin wall replaces the U's inner wall: it leaves a passage at
+      # the right only, so the start is 8 m from the goal in a straight line and ~27 m along the maze.
+      maze: |
+        #####
+        #S..#
+        #G..#
+        #####
+      thin_walls: [[[-4.0, 4.0], [12.0, 4.0]]]
+      cell_size: 8.0
+      thin_wall_thickness: 0.2
+      goal_size: 2.0
+      ant_radius: 0.5
+      resolution: 0.25
+      keep_clear: 1.5
+      clear_cost: 4.0
+      start_noise: 1.5
+      low_level_steps: 10
+      max_steps: 600
+      contact_forces: true
+      wall_height: 1.5
+      recover_fallen: true
+    walker:
+      seed: 0
+      timesteps: 800000
+      n_envs: 8
+      learning_rate: 0.0003
+      n_steps: 512
+      batch_size: 256
+      n_epochs: 10
+      gamma: 0.99
+      gae_lambda: 0.95
+      clip_range: 0.2
+      ent_coef: 0.0
+      max_grad_norm: 0.5
+      log_std_init: -0.5
+      net_arch: [256, 256]
+      norm_obs: true
+      norm_reward: true
+      clip_obs: 10.0
+      command_every: 50
+      episode_steps: 1000
+      ctrl_cost: 0.5
+      healthy_reward: 1.0
+      healthy_z: [0.2, 1.0]
+      min_up: 0.0
+      quality_steps: 1000
+      quality_switch_every: 10
+    collect:
+      trajectories: 500
+      steps: 1000
+      hold_steps: 10
+    cpc:
+      encoder: mlp
+      hidden_dim: 64
+      embedding_dim: 64
+      standardize: true
+      normalize_embedding: true
+      context_dim: 256
+      context_length: 30
+      predict_length: 30
+      epochs: 5
+      batch_size: 32
+      learning_rate: 0.001
+      window_stride: 20
+    cluster:
+      k: 4
+      tsne_perplexity: 30.0
+      states: 3000
+    distance:
+      pairs: 2000
+    ppo:
+      schemes: [sparse, hand, raw, embedding]
+      timesteps: 100000
+      eval_every: 10000
+      eval_episodes: 20
+      eval_deterministic: true
+      n_envs: 8
+      workers: 2
+      gamma: 0.99
+      ent_coef: 0.0
+      learning_rate: 0.001
+      learning_rate_decay: false
+      clip_range: 0.2
+      max_grad_norm: 0.5
+      batch_size: 128
+      n_steps: 256
+      n_epochs: 10
       gae_lambda: 0.95
       net_arch: [64, 64]
       normalize_reward: true

@@ -100,3 +100,27 @@ def goal_distance_pairs(
         latent=np.linalg.norm(z[:, None] - z_goal, axis=-1).min(axis=1),
         euclidean=np.linalg.norm(obs[:, None] - goals, axis=-1).min(axis=1),
     )
+
+
+def state_pairs(
+    obs: np.ndarray,
+    xy: np.ndarray,
+    path_distance: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    embed: Callable[[np.ndarray], np.ndarray],
+    n_pairs: int,
+    seed: int,
+) -> DistancePairs:
+    """Random pairs of distinct collected states of a continuous maze (AntMaze): the shortest path
+    between their positions ``xy (N, 2)`` through the maze, the L2 distance of their embeddings and
+    the straight-line distance between the positions (the baseline a thin wall fools)."""
+    rng = np.random.default_rng(seed)
+    first = rng.integers(len(obs), size=n_pairs)
+    second = (first + rng.integers(1, len(obs), size=n_pairs)) % len(obs)  # never equal
+    z = embed(obs)
+    return DistancePairs(
+        first=first,
+        second=second,
+        path=path_distance(xy[first], xy[second]),
+        latent=np.linalg.norm(z[first] - z[second], axis=1),
+        euclidean=np.linalg.norm(xy[first] - xy[second], axis=1),
+    )

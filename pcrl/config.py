@@ -19,6 +19,8 @@ from pcrl.maze import Maze
 PositiveInt = Annotated[int, Field(gt=0)]
 PositiveFloat = Annotated[float, Field(gt=0)]
 Probability = Annotated[float, Field(ge=0, le=1)]
+Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
+"""Two numbers, e.g. a point ``[x, y]`` (a list: YAML has no tuples)."""
 
 
 class Block(BaseModel):
@@ -72,11 +74,112 @@ class HalfCheetahConfig(Block):
     penalty: full torque (‖a‖ = 2.45) costs half the progress of running at 1 m/s."""
 
 
+class AntMazeConfig(Block):
+    """The AntMaze task (paper §5.2, Appendix A.1): see :mod:`pcrl.envs.antmaze`."""
+
+    maze: str
+    """The ASCII layout: ``#`` wall, ``.`` free, ``G`` the goal cell (its centre is (0, 0)), ``S``
+    the start cells."""
+    thin_walls: list[Annotated[list[Pair], Field(min_length=2, max_length=2)]]
+    """Thin walls as ``[[x0, y0], [x1, y1]]`` endpoints in metres: what blocks the direct passage."""
+    cell_size: PositiveFloat = 4.0
+    """Metres per maze cell (Gymnasium-Robotics' scale)."""
+    thin_wall_thickness: PositiveFloat = 0.2
+    goal_size: PositiveFloat = 2.0
+    """Side of the goal square around (0, 0) (Appendix A.1: 2)."""
+    ant_radius: Annotated[float, Field(ge=0)] = 0.5
+    """How far the torso's centre keeps from walls in the path-distance grid."""
+    keep_clear: Annotated[float, Field(ge=0)] = 1.5
+    """The hand-shaped reward's direction field prefers paths this far from walls (metres): a walker
+    that brushes a wall tends to flip."""
+    clear_cost: Annotated[float, Field(ge=0)] = 4.0
+    """How much dearer a metre right at a wall is for that field (1 + clear_cost times)."""
+    resolution: PositiveFloat = 0.25
+    """Spacing of the grid over free space for path distances and the direction field, metres."""
+    start_noise: Annotated[float, Field(ge=0)] = 0.75
+    """Half-width of the uniform xy noise around a start cell's centre, metres."""
+    low_level_steps: PositiveInt = 10
+    """K: walker steps (0.05 s each) per high-level direction."""
+    max_steps: PositiveInt = 600
+    """High-level steps per episode (Table A.1: 600)."""
+    contact_forces: bool = True
+    """Observation with Ant-v5's 78 contact-force entries (107 numbers) or without (29)."""
+    wall_height: PositiveFloat = 1.5
+    recover_fallen: bool = True
+    """Put a flipped ant back on its feet where it lies (a fall does not end an episode)."""
+
+    def geometry(self) -> Any:
+        from pcrl.envs.antmaze import MazeGeometry
+
+        return MazeGeometry(
+            layout=self.maze,
+            cell_size=self.cell_size,
+            thin_walls=tuple((tuple(a), tuple(b)) for a, b in self.thin_walls),
+            thin_wall_thickness=self.thin_wall_thickness,
+            goal_size=self.goal_size,
+            ant_radius=self.ant_radius,
+            resolution=self.resolution,
+            keep_clear=self.keep_clear,
+            clear_cost=self.clear_cost,
+        )
+
+    @model_validator(mode="after")
+    def _maze_is_valid(self) -> AntMazeConfig:
+        try:
+            self.geometry()
+        except MazeError as err:
+            raise ValueError(str(err)) from None
+        return self
+
+
+class WalkerSettings(Block):
+    """Pre-training of AntMaze's direction-conditioned walker (Appendix A.1; :mod:`pcrl.walker`)."""
+
+    seed: Annotated[int, Field(ge=0)] = 0
+    timesteps: PositiveInt = 800_000
+    """800k steps (≈ 8 min on one core) reached 1.6 m/s, 15° heading error, 0.3 falls / 1000 steps
+    (seed 0); 1M was no better (1.57 m/s, 19°, 1.6); at 400k it barely moved."""
+    n_envs: PositiveInt = 8
+    learning_rate: PositiveFloat = 3e-4
+    n_steps: PositiveInt = 512
+    """Rollout length per env per update (so ``n_envs * n_steps`` samples per update)."""
+    batch_size: PositiveInt = 256
+    n_epochs: PositiveInt = 10
+    gamma: Probability = 0.99
+    gae_lambda: Probability = 0.95
+    clip_range: PositiveFloat = 0.2
+    ent_coef: Annotated[float, Field(ge=0)] = 0.0
+    max_grad_norm: PositiveFloat = 0.5
+    log_std_init: float = -0.5
+    net_arch: list[PositiveInt] = [256, 256]
+    """Hidden sizes of both the actor and the critic (tanh)."""
+    norm_obs: bool = True
+    norm_reward: bool = True
+    clip_obs: PositiveFloat = 10.0
+    command_every: PositiveInt = 50
+    """Steps between redraws of the commanded direction, so that it learns to turn."""
+    episode_steps: PositiveInt = 1000
+    ctrl_cost: Annotated[float, Field(ge=0)] = 0.5
+    healthy_reward: Annotated[float, Field(ge=0)] = 1.0
+    healthy_z: Pair = [0.2, 1.0]
+    """Torso heights that count as healthy; outside them a training episode ends."""
+    min_up: Annotated[float, Field(ge=-1, le=1)] = 0.0
+    """Also a fall: the torso's up axis below this z component (0: tilted past 90°, e.g. flipped at
+    a healthy height, which Ant-v5's height test misses)."""
+    quality_steps: PositiveInt = 1000
+    """Steps per direction of the quality check (8 fixed directions)."""
+    quality_switch_every: PositiveInt = 10
+    """The quality check also counts falls when the command changes this often (AntMaze's K)."""
+
+
 class CollectConfig(Block):
     trajectories: PositiveInt = 200
     """Random-exploration trajectories, each started from a fresh reset (Table A.2)."""
     steps: PositiveInt = 100
     """Steps per trajectory (Table A.2). Exploration walks through the goal: it does not end them."""
+    hold_steps: PositiveInt = 1
+    """Each random action is repeated for this many steps (AntMaze: a memoryless direction per
+    step covers a few metres only)."""
 
 
 class CpcConfig(Block):
@@ -139,6 +242,7 @@ class PpoConfig(Block):
     def n_evals(self) -> int:
         """Evaluations after the one at step 0."""
         return max(1, self.timesteps // self.eval_every)
+
     eval_episodes: PositiveInt = 100
     """Episodes per evaluation, from a fixed set of random spawns."""
     eval_deterministic: bool = True
@@ -185,6 +289,9 @@ class PpoConfig(Block):
 class EnvBlock(Block):
     """What every env block holds besides its ``kind`` and ``task``."""
 
+    walker: WalkerSettings | None = None
+    """AntMaze's pre-trained walker; ``null`` for every other kind."""
+
     schemes_allowed: ClassVar[tuple[str, ...]]
     seed: Annotated[int, Field(ge=0)] = 0
     """Drives collection, CPC training, clustering and the distance check."""
@@ -193,6 +300,12 @@ class EnvBlock(Block):
     cluster: ClusterConfig = ClusterConfig()
     distance: DistanceConfig = DistanceConfig()
     ppo: PpoConfig
+
+    @model_validator(mode="after")
+    def _walker_only_for_antmaze(self) -> EnvBlock:
+        if self.walker is not None and self.kind != "antmaze":  # type: ignore[attr-defined]
+            raise ValueError(f"walker: only antmaze has one; set it to null for kind {self.kind!r}")  # type: ignore[attr-defined]
+        return self
 
     @model_validator(mode="after")
     def _schemes_fit_kind(self) -> EnvBlock:
@@ -232,9 +345,18 @@ class HalfCheetahEnv(EnvBlock):
     task: HalfCheetahConfig = HalfCheetahConfig()
 
 
-EnvConfig = Annotated[GridWorldEnv | PendulumEnv | ReacherEnv | HalfCheetahEnv, Field(discriminator="kind")]
+class AntMazeEnv(EnvBlock):
+    schemes_allowed = CONTROL_SCHEMES
+    kind: Literal["antmaze"]
+    task: AntMazeConfig
+    walker: WalkerSettings
+
+
+EnvConfig = Annotated[
+    GridWorldEnv | PendulumEnv | ReacherEnv | HalfCheetahEnv | AntMazeEnv, Field(discriminator="kind")
+]
 """One env block of ``params.yaml``; ``kind`` picks the environment and the schema of ``task``."""
-KINDS = ("gridworld", "pendulum", "reacher", "halfcheetah")
+KINDS = ("gridworld", "pendulum", "reacher", "halfcheetah", "antmaze")
 
 
 class Params(Block):
@@ -251,7 +373,7 @@ class Params(Block):
         return self
 
     @property
-    def active(self) -> GridWorldEnv | PendulumEnv | ReacherEnv | HalfCheetahEnv:
+    def active(self) -> GridWorldEnv | PendulumEnv | ReacherEnv | HalfCheetahEnv | AntMazeEnv:
         return self.envs[self.env]
 
 

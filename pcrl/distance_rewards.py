@@ -3,7 +3,7 @@
 | scheme | reward of the transition ``s_t, a_t -> s_{t+1}`` |
 |---|---|
 | ``hand`` | the env's hand-shaped reward (Appendix A.3) |
-| ``raw`` | ``-‖s_{t+1} - s_g‖²`` |
+| ``raw`` | ``-‖s_{t+1} - s_g‖²``, + the sparse reward for AntMaze ("for AntMaze only", §5.2) |
 | ``embedding`` | ``-‖z_{t+1} - z_g‖²``, ``z = g_enc(s)``, ``z_g = g_enc(s_g)``, + control penalty (HalfCheetah) |
 
 Where an env has several goal states (Reacher's two arm poses), the nearest one counts.
@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from pcrl.cpc import CPC, MlpEncoder
+from pcrl.envs.antmaze import AntMaze
 from pcrl.envs.task import SparseGoalTask
 
 TransitionReward = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -83,11 +84,15 @@ def hand_reward(task: SparseGoalTask) -> TransitionReward:
     return task.hand_reward
 
 
-def raw_distance_reward(task: SparseGoalTask) -> TransitionReward:
-    """``-‖s_{t+1} - s_g‖²`` in the raw state space."""
+def raw_distance_reward(task: SparseGoalTask | AntMaze) -> TransitionReward:
+    """``-‖s_{t+1} - s_g‖²`` in the raw state space; AntMaze adds its sparse reward (1 in the goal
+    square), as the paper does for AntMaze only."""
+    with_goal = isinstance(task, AntMaze)
 
     def reward(obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
-        return -np.square(next_obs[:, None] - task.goal_states(next_obs)).sum(axis=-1).min(axis=1)
+        distance = np.square(next_obs[:, None] - task.goal_states(next_obs)).sum(axis=-1).min(axis=1)
+        bonus = task.geometry.in_goal(next_obs[:, :2]).astype(float) if with_goal else 0.0
+        return bonus - distance
 
     return reward
 

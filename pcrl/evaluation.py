@@ -33,8 +33,19 @@ class Evaluation:
         return asdict(self)
 
 
-def evaluate(act: Act, make_env: Callable[[], gym.Env], episodes: int, seed: int) -> Evaluation:
-    """Runs ``episodes`` episodes in lock step, one batched ``act`` call per step."""
+StepMany = Callable[[Sequence[gym.Env], np.ndarray], list[tuple[Any, float, bool, bool, dict[str, Any]]]]
+"""Steps several envs, one action each, and returns their Gymnasium step results."""
+
+
+def step_each(envs: Sequence[gym.Env], actions: np.ndarray) -> list[tuple[Any, float, bool, bool, dict[str, Any]]]:
+    """One ``env.step`` after the other (AntMaze batches its walker instead: ``antmaze.step_batch``)."""
+    return [env.step(action) for env, action in zip(envs, actions, strict=True)]
+
+
+def evaluate(
+    act: Act, make_env: Callable[[], gym.Env], episodes: int, seed: int, step_many: StepMany = step_each
+) -> Evaluation:
+    """Runs ``episodes`` episodes in lock step, one batched ``act`` and one ``step_many`` call per step."""
     envs = [make_env() for _ in range(episodes)]
     obs, infos = map(list, zip(*(env.reset(seed=seed + i) for i, env in enumerate(envs))))
     returns = np.zeros(episodes)
@@ -44,8 +55,8 @@ def evaluate(act: Act, make_env: Callable[[], gym.Env], episodes: int, seed: int
     while active.any():
         idx = np.flatnonzero(active)
         actions = act(np.stack([obs[i] for i in idx]), [infos[i] for i in idx])
-        for i, action in zip(idx, actions):
-            obs[i], reward, terminated, truncated, infos[i] = envs[i].step(action)
+        results = step_many([envs[i] for i in idx], actions)
+        for i, (obs[i], reward, terminated, truncated, infos[i]) in zip(idx, results, strict=True):
             returns[i] += reward
             lengths[i] += 1
             if terminated or truncated:

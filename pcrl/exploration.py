@@ -19,8 +19,10 @@ def random_exploration(
     seed: int,
     ground_truth: Callable[[dict[str, Any]], dict[str, Any]],
     progress: bool = True,
+    hold_steps: int = 1,
 ) -> int:
-    """Writes ``trajectories`` episodes of uniformly random actions, each at most ``steps`` long.
+    """Writes ``trajectories`` episodes of uniformly random actions, each at most ``steps`` long,
+    each action held for ``hold_steps`` steps.
 
     The env is seeded once, so the whole data set follows from ``seed``. A trajectory ends early
     when the env terminates (e.g. the agent steps on the goal). Returns the number of steps written.
@@ -31,7 +33,8 @@ def random_exploration(
         if episode:
             obs, info = env.reset()
         for t in range(steps):
-            action = env.action_space.sample()
+            if t % hold_steps == 0:
+                action = env.action_space.sample()
             next_obs, reward, terminated, truncated, next_info = env.step(action)
             truncated = (truncated or t == steps - 1) and not terminated
             writer.add(episode, t, obs, action, reward, terminated, truncated, ground_truth(info))

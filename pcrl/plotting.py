@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
 
 from pcrl.analysis import DistancePairs, Fit  # noqa: E402
 from pcrl.atomic import atomic_path  # noqa: E402
@@ -36,9 +37,7 @@ def _colors(k: int) -> list[str]:
     return [PALETTE[i % len(PALETTE)] for i in range(k)]
 
 
-def plot_clusters(
-    maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title: str, path: str | Path
-) -> None:
+def plot_clusters(maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title: str, path: str | Path) -> None:
     """Maze cells coloured by cluster (left) and the t-SNE of the embeddings, same colours (right)."""
     colors = _colors(k)
     fig, (ax_maze, ax_tsne) = plt.subplots(1, 2, figsize=(9.5, 4.5))
@@ -67,12 +66,25 @@ def plot_state_clusters(
     title: str,
     path: str | Path,
     goal: tuple[float, float] | None = None,
+    walls: Sequence[tuple[np.ndarray, np.ndarray, float]] = (),
+    limits: tuple[float, float, float, float] | None = None,
 ) -> None:
     """Sampled states at two ground-truth coordinates (left; e.g. the pendulum's angle and angular
-    velocity) and the t-SNE of their embeddings (right), both coloured by cluster."""
+    velocity, or AntMaze's x, y top-down with its ``walls``: ``(centre, half sizes, yaw)`` boxes, in
+    ``limits`` ``(x0, x1, y0, y1)``) and the t-SNE of their embeddings (right), both coloured by cluster."""
     colors = np.array(_colors(k))[labels]
     (x_name, x), (y_name, y) = list(truth.items())[:2]
     fig, (ax_state, ax_tsne) = plt.subplots(1, 2, figsize=(10, 4.5))
+    for centre, half, yaw in walls:
+        corner = centre - _rotate(half, yaw)
+        ax_state.add_patch(
+            Rectangle(tuple(corner), 2 * half[0], 2 * half[1], angle=np.degrees(yaw), color="0.25", zorder=0)
+        )
+    if len(walls):
+        ax_state.set_aspect("equal")
+    if limits is not None:
+        ax_state.set_xlim(*limits[:2])
+        ax_state.set_ylim(*limits[2:])
     ax_state.scatter(x, y, c=colors, s=6, alpha=0.6)
     if goal is not None:
         ax_state.scatter(*goal, marker="*", s=260, c="gold", edgecolors="black", zorder=3, label="goal s_g")
@@ -86,6 +98,11 @@ def plot_state_clusters(
     ax_tsne.set_yticks([])
     fig.suptitle(title)
     save(fig, path)
+
+
+def _rotate(v: np.ndarray, yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
 def plot_distances(

@@ -11,6 +11,7 @@ them over worker processes, one torch thread each.
 from __future__ import annotations
 
 import ctypes
+import functools
 import multiprocessing
 import os
 import signal
@@ -28,17 +29,19 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 from tqdm.auto import tqdm
 
 from pcrl.atomic import atomic_path
 from pcrl.config import EnvConfig, PpoConfig
 from pcrl.cpc import load_cpc
 from pcrl.distance_rewards import ShapedReward, scheme_reward
-from pcrl.envs import make_env
+from pcrl.envs import load_walker, make_env
+from pcrl.envs.antmaze import batched_vec_env, step_batch
 from pcrl.errors import ConfigError, DataError
-from pcrl.evaluation import Act, evaluate
+from pcrl.evaluation import Act, evaluate, step_each
 from pcrl.shaping import GoalClusterReached, GoalClusterReward, TwoStepPolicy
+from pcrl.walker import Policy
 
 EVAL_SEED = 10_000
 """Evaluation episode i starts from ``reset(seed=EVAL_SEED + i)``: apart from training seeds."""
@@ -69,6 +72,8 @@ class RunSpec:
     """The cluster table (the ``cluster`` scheme)."""
     cpc: Path | None = None
     """The CPC checkpoint (the ``embedding`` scheme)."""
+    walker: Path | None = None
+    """The train_walker stage's output folder (AntMaze: the frozen walker that executes actions)."""
     progress_position: int = 0
     progress: bool = True
 
@@ -135,12 +140,33 @@ class DecayCallback(BaseCallback):
         return True
 
 
+def dummy_vec_env(make: Callable[[], gym.Env], n_envs: int, seed: int) -> VecEnv:
+    """SB3's ``DummyVecEnv`` of ``n_envs`` monitored copies, seeded ``seed + i``."""
+    return make_vec_env(make, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+
+
+def walker_vec_env(walker: Policy) -> Callable[[Callable[[], gym.Env], int, int], VecEnv]:
+    """AntMaze's vector env: one walker forward pass per low-level step for all envs together."""
+
+    def build(make: Callable[[], gym.Env], n_envs: int, seed: int) -> VecEnv:
+        venv = batched_vec_env([make() for _ in range(n_envs)], walker)
+        venv.seed(seed)
+        return VecMonitor(venv)
+
+    return build
+
+
 def build_ppo(
-    make: Callable[[], gym.Env], cfg: PpoConfig, seed: int, wrap: Callable[[VecEnv], VecEnv] | None = None
+    make: Callable[[], gym.Env],
+    cfg: PpoConfig,
+    seed: int,
+    wrap: Callable[[VecEnv], VecEnv] | None = None,
+    vec_env: Callable[[Callable[[], gym.Env], int, int], VecEnv] = dummy_vec_env,
 ) -> PPO:
-    """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()``, the batch
-    passed through ``wrap`` (e.g. a reward-shaping wrapper) and, if asked, reward normalisation."""
-    venv: VecEnv = make_vec_env(make, n_envs=cfg.n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+    """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()`` (stepped
+    together by ``vec_env``), the batch passed through ``wrap`` (e.g. a reward-shaping wrapper)
+    and, if asked, reward normalisation."""
+    venv: VecEnv = vec_env(make, cfg.n_envs, seed)
     if wrap is not None:
         venv = wrap(venv)
     if cfg.normalize_reward:
@@ -172,24 +198,22 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
     """The learners of ``spec.scheme``, the policy that acts on the sparse task, and the sparse
     task's env as that policy needs to see it (rewards and termination unchanged)."""
     cfg, ppo, det = spec.env, spec.ppo, spec.ppo.eval_deterministic
+    walker = load_walker(spec.walker) if spec.walker is not None else None
+    vec_env = walker_vec_env(walker) if walker is not None else dummy_vec_env
     if spec.scheme == "sparse":
-        model = build_ppo(lambda: make_env(cfg), ppo, spec.seed)
+        model = build_ppo(lambda: make_env(cfg, walker), ppo, spec.seed, vec_env=vec_env)
         act = _greedy(model, det)
-        return [Learner("sparse", model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg)
+        return [Learner("sparse", model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg, walker)
     if spec.scheme == "cluster":
         if spec.clusters is None:
-            raise DataError(
-                "the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)"
-            )
+            raise DataError("the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)")
         cc, goal = spec.clusters.cell_cluster, spec.clusters.goal_cluster
         goal_cell = tuple(make_env(cfg).maze.goal)
         outside = [c for c, k in cc.items() if k != goal]
         inside = [c for c, k in cc.items() if k == goal and c != goal_cell]
         if not outside or not inside:
             raise ConfigError("cluster.k: the goal's cluster holds every cell or only the goal; change k")
-        to_cluster = build_ppo(
-            lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), ppo, spec.seed
-        )
+        to_cluster = build_ppo(lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), ppo, spec.seed)
         to_goal = build_ppo(lambda: make_env(cfg, spawn_cells=inside), ppo, spec.seed + 1_000)
         policy = TwoStepPolicy(_greedy(to_cluster, det), _greedy(to_goal, det))
         f = ppo.cluster_first_fraction or len(outside) / (len(outside) + len(inside))
@@ -199,9 +223,15 @@ def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym
         if spec.scheme == "embedding" and spec.cpc is None:
             raise DataError("the embedding scheme needs the train_cpc stage's output (models/<env>/cpc.pt)")
         reward = scheme_reward(spec.scheme, make_env(cfg), load_cpc(spec.cpc) if spec.scheme == "embedding" else None)
-        model = build_ppo(lambda: make_env(cfg), ppo, spec.seed, wrap=lambda venv: ShapedReward(venv, reward))
+        model = build_ppo(
+            lambda: make_env(cfg, walker),
+            ppo,
+            spec.seed,
+            wrap=lambda venv: ShapedReward(venv, reward),
+            vec_env=vec_env,
+        )
         act = _greedy(model, det)
-        return [Learner(spec.scheme, model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg)
+        return [Learner(spec.scheme, model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg, walker)
     raise ConfigError(f"ppo.schemes: unknown reward scheme {spec.scheme!r}")
 
 
@@ -214,8 +244,11 @@ def train_run(spec: RunSpec) -> RunResult:
     n_evals = cfg.n_evals
     result = RunResult(spec.scheme, spec.seed)
 
+    walker = load_walker(spec.walker) if spec.walker is not None else None
+    step_many = functools.partial(step_batch, walker=walker) if walker is not None else step_each
+
     def record() -> None:
-        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED)
+        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many)
         steps = sum(int(learner.model.num_timesteps) for learner in learners)
         result.curve.append({"timesteps": steps, **ev.as_dict()})
         bar.set_postfix(success=f"{ev.success_rate:.2f}")

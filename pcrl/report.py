@@ -24,6 +24,7 @@ PAPER_CLAIMS = {  # paper §5.2, Appendix A.5, A.6 (learning-curve figures; no n
     "pendulum": "embedding converges fastest, faster than hand; raw sub-optimal",
     "reacher": "embedding near-perfect by 750k steps, steadier than hand",
     "halfcheetah": "embedding, raw and hand similar",
+    "antmaze": "embedding on par with hand, similar variance",
 }
 CONTROL_SCHEMES = ("sparse", "hand", "raw", "embedding")
 

@@ -111,12 +111,17 @@ def read_timings(folder: Path, seeds: list[int]) -> list[dict[str, Any]]:
 
 
 def headline(
-    summary: dict[str, Any], cpc: dict[str, Any], distance: dict[str, Any], timings: list[dict[str, Any]]
+    summary: dict[str, Any],
+    cpc: dict[str, Any],
+    distance: dict[str, Any],
+    timings: list[dict[str, Any]],
+    walker: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
     final success and success AUC (mean and std over seeds), latent vs Euclidean Spearman of the
     distance check, CPC's mean top-1 accuracy, and the PPO stages' wall time in minutes when it was
-    recorded. Rounded to 4 decimals so that tables stay narrow."""
+    recorded, and the walker's speed, heading error and falls for an env that has one. Rounded to 4
+    decimals so that tables stay narrow."""
     out: dict[str, Any] = {}
     for name, key in (("success", "success_rate"), ("auc", "success_auc")):
         out[name] = {scheme: _round(s[key]["mean"]) for scheme, s in summary.items()}
@@ -126,6 +131,8 @@ def headline(
         "euclidean": _round(distance["euclidean"]["spearman"]),
     }
     out["cpc_accuracy"] = _round(cpc["accuracy_mean"])
+    if walker is not None:
+        out["walker"] = {key: _round(walker[key]) for key in ("speed", "heading_error_deg", "falls_per_1000")}
     if timings:
         out["ppo_minutes"] = round(sum(t["stage_seconds"] for t in timings) / 60, 1)
     return out

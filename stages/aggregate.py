@@ -2,11 +2,13 @@
 
     python -m stages.aggregate --params params.yaml --runs metrics/umaze/ppo \\
         --cpc-metrics metrics/umaze/cpc.json --distance-metrics metrics/umaze/distance.json \\
+        --walker-metrics metrics/umaze/walker.json \\
         --headline metrics/umaze/headline.json --summary metrics/umaze/summary.json \\
         --table metrics/umaze/summary.md --curves metrics/umaze/curves
 
 ``headline.json`` (the env's one DVC metrics file): per scheme final success and success AUC, mean
-and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; PPO wall time.
+and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; PPO wall time; and
+AntMaze's walker quality (speed, heading error, falls).
 ``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse
 return and steps, per-seed success, the run files — plus the env's params and the git revision.
 ``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
@@ -47,10 +49,13 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
     timings = read_timings(Path(args.runs), params.seeds)
     complete = timings if len(timings) == len(params.seeds) else []  # a partial sum would mislead
     cpc, distance = read_json(Path(args.cpc_metrics)), read_json(Path(args.distance_metrics))
+    walker = read_json(Path(args.walker_metrics))
     try:
-        numbers = headline(summary, cpc, distance, complete)
+        numbers = headline(summary, cpc, distance, complete, None if walker == {"walker": None} else walker)
     except (KeyError, TypeError) as err:
-        raise DataError(f"{args.cpc_metrics} or {args.distance_metrics}: missing field {err}") from None
+        raise DataError(
+            f"{args.cpc_metrics}, {args.distance_metrics} or {args.walker_metrics}: missing field {err}"
+        ) from None
     write_json(args.headline, numbers, sort_keys=False)  # in the order a reader compares them
     write_text(args.table, markdown_table(params.env, summary))
     for scheme, items in runs.items():
@@ -87,6 +92,7 @@ def main() -> None:
     p.add_argument("--runs", required=True, help="folder of train_ppo metrics (seed*/...)")
     p.add_argument("--cpc-metrics", required=True, help="train_cpc's metrics JSON")
     p.add_argument("--distance-metrics", required=True, help="the distance stage's metrics JSON")
+    p.add_argument("--walker-metrics", required=True, help="the train_walker stage's metrics JSON")
     p.add_argument("--headline", required=True, help="output: the headline metrics JSON")
     p.add_argument("--summary", required=True, help="output: summary JSON")
     p.add_argument("--table", required=True, help="output: summary as a markdown table")

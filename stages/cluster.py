@@ -23,10 +23,10 @@ import numpy as np
 from pcrl import cli
 from pcrl.analysis import fit_clusters, sample_rows, tsne
 from pcrl.atomic import atomic_path, write_json
-from pcrl.config import Params
+from pcrl.config import AntMazeEnv, Params
 from pcrl.cpc import embed, load_cpc
 from pcrl.data import read_parquet
-from pcrl.envs import make_env, maze_of
+from pcrl.envs import geometry_of, make_env, maze_of
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_clusters, plot_state_clusters
 
@@ -60,8 +60,9 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         truth = {name: data.truth[name][rows] for name in task.truth_fields}
         one_goal = bool((goals == goals[0]).all())  # Pendulum, HalfCheetah; Reacher's moves with the target
         goal_xy = tuple(task.truth(goals[0]).values())[:2] if one_goal else None
+        walls, limits = maze_view(cfg) if cfg.kind == "antmaze" else ((), None)
         draw = lambda xy: plot_state_clusters(  # noqa: E731
-            truth, labels, xy, cfg.cluster.k, title, args.figure, goal=goal_xy
+            truth, labels, xy, cfg.cluster.k, title, args.figure, goal=goal_xy, walls=walls, limits=limits
         )
     with atomic_path(args.kmeans) as tmp:
         tmp.write_bytes(pickle.dumps(kmeans))
@@ -77,6 +78,15 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         },
     )
     draw(tsne(z, cfg.cluster.tsne_perplexity, cfg.seed))
+
+
+def maze_view(cfg: AntMazeEnv) -> tuple[list[Any], tuple[float, float, float, float]]:
+    """AntMaze from above: its wall boxes, and the free cells with half a cell of wall around them."""
+    geometry = geometry_of(cfg)
+    centres = geometry.cell_center(geometry.maze.free_cells)
+    margin = cfg.task.cell_size
+    (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
+    return geometry.boxes, (float(x0), float(x1), float(y0), float(y1))
 
 
 def main() -> None:

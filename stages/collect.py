@@ -16,18 +16,17 @@ from pcrl import cli
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.data import write_trajectories
-from pcrl.envs import ground_truth, make_env, step_schema
+from pcrl.envs import ground_truth, make_env, step_schema, walker_for
 from pcrl.exploration import random_exploration
 
 
 def collect(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     out = Path(args.out)
-    env = make_env(cfg, max_steps=cfg.collect.steps, goal_terminates=False)
+    explore = {"start_anywhere": True} if cfg.kind == "antmaze" else {}  # walks from every free cell
+    env = make_env(cfg, walker_for(cfg, args.walker), max_steps=cfg.collect.steps, goal_terminates=False, **explore)
     meta = {"env": params.env, "seed": cfg.seed, "collect": cfg.collect.model_dump()}
-    with write_trajectories(
-        out / "trajectories.parquet", out / "trajectories.mcap", step_schema(cfg), meta
-    ) as writer:
+    with write_trajectories(out / "trajectories.parquet", out / "trajectories.mcap", step_schema(cfg), meta) as writer:
         random_exploration(
             env,
             writer,
@@ -36,6 +35,7 @@ def collect(args: argparse.Namespace, params: Params) -> None:
             cfg.seed,
             ground_truth(cfg),
             progress=not args.no_progress,
+            hold_steps=cfg.collect.hold_steps,
         )
         steps, goals = writer.n_rows, writer.n_rewarded
     write_json(args.metrics, {"steps": steps, "trajectories": cfg.collect.trajectories, "goal_visits": goals})
@@ -43,6 +43,7 @@ def collect(args: argparse.Namespace, params: Params) -> None:
 
 def main() -> None:
     p = cli.parser(__doc__)
+    p.add_argument("--walker", default=None, help="the train_walker stage's output folder (AntMaze only)")
     p.add_argument("--out", required=True, help="folder for the trajectory files")
     p.add_argument("--metrics", required=True, help="JSON file for the collection counts")
     cli.run(collect, p.parse_args())

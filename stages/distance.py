@@ -8,7 +8,9 @@ A maze: random pairs of distinct free cells, shortest-path length (BFS) against 
 their embeddings, and against plain Euclidean distance as the baseline. A control env: collected
 states against their goal state s_g, the task's distance to the goal (Pendulum |θ|, Reacher
 fingertip to target, HalfCheetah 10 - x) against ‖z - z_g‖ (the ``embedding`` reward) and ‖s - s_g‖
-(the ``raw`` reward). Linear fit, Pearson and Spearman correlation for each.
+(the ``raw`` reward). AntMaze: random pairs of collected states, the shortest path between their
+positions around the walls against the L2 distance of their embeddings and the straight-line
+distance. Linear fit, Pearson and Spearman correlation for each.
 """
 
 from __future__ import annotations
@@ -16,13 +18,15 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 
+import numpy as np
+
 from pcrl import cli
-from pcrl.analysis import Fit, distance_pairs, goal_distance_pairs, sample_rows
+from pcrl.analysis import Fit, distance_pairs, goal_distance_pairs, sample_rows, state_pairs
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc
 from pcrl.data import read_parquet
-from pcrl.envs import make_env, maze_of
+from pcrl.envs import geometry_of, make_env, maze_of
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_distances
 
@@ -40,6 +44,15 @@ def distance(args: argparse.Namespace, params: Params) -> None:
         maze = maze_of(cfg)
         pairs = distance_pairs(maze, embed(model, observation_table(maze)), cfg.distance.pairs, cfg.seed)
         xlabel = "true distance (shortest path, moves)"
+    elif cfg.kind == "antmaze":
+        data = read_parquet(args.data)
+        rows = sample_rows(len(data), 2 * cfg.distance.pairs, cfg.seed)
+        xy = np.stack([data.truth["x"][rows], data.truth["y"][rows]], axis=1).astype(np.float64)
+        geometry = geometry_of(cfg)
+        pairs = state_pairs(
+            data.obs[rows], xy, geometry.path_distance, lambda s: embed(model, s), cfg.distance.pairs, cfg.seed
+        )
+        xlabel = "true distance (shortest path through the maze, m)"
     else:
         data = read_parquet(args.data)
         obs = data.obs[sample_rows(len(data), cfg.distance.pairs, cfg.seed)]

@@ -21,6 +21,7 @@ from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json, write_tsv
 from pcrl.config import Params
 from pcrl.cpc import load_cpc
+from pcrl.envs import walker_for
 from pcrl.errors import ConfigError, DataError
 from pcrl.ppo import Clusters, RunSpec, train_runs
 from pcrl.summary import TIMING
@@ -34,10 +35,11 @@ def train(args: argparse.Namespace, params: Params) -> None:
     cpc = Path(args.cpc) if "embedding" in cfg.ppo.schemes else None
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training
+    walker = Path(args.walker) if walker_for(cfg, args.walker) is not None else None  # fails early too
     start = time.perf_counter()
     with atomic_dir(args.models) as models, atomic_dir(args.metrics) as metrics:
         specs = [
-            RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, cpc, i, progress=not args.no_progress)
+            RunSpec(cfg, cfg.ppo, scheme, args.seed, models, clusters, cpc, walker, i, progress=not args.no_progress)
             for i, scheme in enumerate(cfg.ppo.schemes)
         ]
         results = train_runs(specs, cfg.ppo.workers)
@@ -77,6 +79,7 @@ def main() -> None:
     p.add_argument("--seed", type=int, required=True, help="the PPO seed (one of params' seeds)")
     p.add_argument("--clusters", required=True, help="cell -> cluster table from the cluster stage")
     p.add_argument("--cpc", required=True, help="CPC weights from train_cpc (the embedding scheme)")
+    p.add_argument("--walker", default=None, help="the train_walker stage's output folder (AntMaze only)")
     p.add_argument("--models", required=True, help="output folder: the trained policies")
     p.add_argument("--metrics", required=True, help="output folder: curves and final metrics")
     cli.run(train, p.parse_args())

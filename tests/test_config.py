@@ -35,7 +35,7 @@ def test_shipped_params_are_valid():
     params = load_params(ROOT / "params.yaml")
     assert params.env == "umaze"
     assert set(params.envs) >= {"umaze", "four_rooms", "block_maze", "pendulum", "reacher", "halfcheetah"}
-    assert {params.envs[e].kind for e in params.envs} == {"gridworld", "pendulum", "reacher", "halfcheetah"}
+    assert {params.envs[e].kind for e in params.envs} == {"gridworld", "pendulum", "reacher", "halfcheetah", "antmaze"}
 
 
 @pytest.mark.parametrize(

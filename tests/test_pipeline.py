@@ -55,6 +55,11 @@ def repo(tmp_path_factory) -> Path:
         if env["kind"] != "gridworld":  # trajectories of 30 steps: shorter windows
             env["cpc"].update(context_length=4, predict_length=4, window_stride=2)
             env["cluster"]["states"] = 200
+        if env["kind"] == "antmaze":  # a walker of a few updates, 2 walker steps per direction
+            env["walker"].update(timesteps=512, n_envs=2, n_steps=256, batch_size=64, n_epochs=1, quality_steps=40)
+            env["task"].update(low_level_steps=2, max_steps=20)
+            env["collect"].update(trajectories=8, hold_steps=5)
+            env["ppo"].update(eval_episodes=4)
     (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     sh("git", "init", "-q", cwd=dest)
     sh("git", "add", "-A", cwd=dest)
@@ -102,6 +107,8 @@ def test_repro_writes_every_output(repo):
     headline = json.loads((m / "headline.json").read_text())
     assert headline["success"] == {s: round(v["success_rate"]["mean"], 4) for s, v in summary["schemes"].items()}
     assert headline["ppo_minutes"] > 0
+    assert [p.name for p in (repo / "models" / "umaze" / "walker").iterdir()] == ["none.json"]  # trained nothing
+    assert json.loads((m / "walker.json").read_text()) == {"walker": None}
     assert (m / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -157,7 +164,7 @@ def test_unknown_env_fails_before_any_work(repo):
         params.write_text(original)
 
 
-@pytest.mark.parametrize("env", ["pendulum"])
+@pytest.mark.parametrize("env", ["pendulum", "antmaze"])
 def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
     """``dvc exp run -S env=...`` switches the whole pipeline (runs last: it leaves the copy on ``env``)."""
     sh("dvc", "exp", "run", "-S", f"env={env}", cwd=repo)
@@ -171,3 +178,11 @@ def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
     distance = json.loads((m / "distance.json").read_text())
     assert -1 <= distance["latent"]["spearman"] <= 1
     assert (repo / "metrics" / "umaze" / "summary.json").is_file()  # the other env's results stay
+    walker = json.loads((m / "walker.json").read_text())
+    headline = json.loads((m / "headline.json").read_text())
+    if env == "antmaze":  # the walker was trained, measured and reported
+        assert set(walker) >= {"speed", "heading_error_deg", "falls_per_1000", "per_direction"}
+        assert len(walker["per_direction"]) == 8 and (repo / "models" / env / "walker" / "walker.pt").is_file()
+        assert headline["walker"]["speed"] == round(walker["speed"], 4)
+    else:
+        assert walker == {"walker": None} and "walker" not in headline

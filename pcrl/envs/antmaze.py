@@ -1,0 +1,519 @@
+"""AntMaze: the Ant in a maze with a thin wall, driven by a frozen walker (paper §5.2, Appendix A.1).
+
+Our own MuJoCo build (no gymnasium-robotics): Gymnasium's ``ant.xml`` plus box geoms for the
+maze's wall cells and for *thin walls*, stepped with raw ``mj_step`` (frame skip 5, as Ant-v5).
+
+## Map
+An ASCII layout (:mod:`pcrl.maze`'s, plus ``S``): ``#`` wall, ``.`` free, ``G`` the goal cell
+(exactly one), ``S`` a start cell (free; the start region unless ``start_cells`` is given).
+Cells outside the rectangle are walls (a border is added). Each cell is ``cell_size`` metres
+(default 4, Gymnasium-Robotics' scale; HIRO used 8); walls are ``wall_height`` tall. Rows run
+down the page and y up, and the map is placed so that the goal cell's centre is (0, 0).
+
+A thin wall is a box ``thin_wall_thickness`` thick between two endpoints in world metres
+(``thin_walls``). The default map (:data:`DEFAULT_LAYOUT`, :data:`DEFAULT_THIN_WALLS`) is a U:
+two 4 m corridors, one above the other, joined at the right; a thin wall between them from the left
+border to the right column leaves a 4 m passage at the right. The start (top-left cell, centre
+(0, 4)) is 4 m from the goal as the crow flies but ≈ 14 m along the maze — "a state on the other
+side of the wall may appear close to the agent, but is in reality very far".
+
+All walls collide with the ant (``contype = conaffinity = 1``).
+
+## Observation
+``Box((107,), float32)``: ``qpos (15, x and y first) ‖ qvel (14) ‖ contact forces (78)`` — Ant-v5's
+105-dim observation with contact forces plus x, y (the paper's 113 was Gym Ant-v2's 111 + x, y).
+``contact_forces=False`` gives the 29-dim ``qpos ‖ qvel``.
+
+## Action
+``Box(-1, 1, (2,))``: a direction vector; its angle ``atan2(a₁, a₀)`` (0 for the zero vector) is
+executed by the walker for ``low_level_steps`` (K) Ant steps of 0.05 s. The walker acts on
+``(state, angle)`` for a batch of ants (:class:`pcrl.walker.FrozenWalker` or any
+:data:`pcrl.walker.Policy`).
+
+## Reward (sparse)
+1 when, after a high-level step, the torso's xy lies in the goal square (side ``goal_size`` = 2,
+centred at (0, 0)), else 0. ``info["is_success"]`` says the same.
+
+## Start state
+A start cell drawn uniformly from ``self.np_random``, the torso at its centre plus uniform
+±``start_noise`` in x and y, plus Ant-v5's joint noise. ``reset(seed=…)`` is deterministic.
+
+## Episode end
+Terminated on reaching the goal (unless ``goal_terminates=False``, for random exploration);
+truncated after ``max_steps`` (600) high-level steps. A fall does **not** end an episode (as in
+Gymnasium-Robotics). ``info["fallen"]`` is True when, after a high-level step, the ant is not
+healthy (:func:`pcrl.walker.is_healthy`: torso z outside (0.2, 1) or tilted past 90°). With
+``recover_fallen`` (default) the ant is then put back on its feet where it lies (Ant-v5's reset
+pose and noise at its xy) and the returned observation is the righted ant; without it a flipped
+ant stays flipped for the rest of the episode. A walker trained on open ground flips when it
+walks into a wall, so without recovery most random-exploration episodes end with a flipped ant.
+
+## Hand-shaped reward (Appendix A.3) and true distance
+:class:`MazeGeometry` holds an occupancy grid of where the torso can be (free space shrunk by
+``ant_radius``), shortest-path distances to the goal square over it, and the *direction field*
+θ(x, y) (the first step of a shortest path that keeps ``keep_clear`` off the walls where it can:
+a field that hugs the inner corners walks the ant into them). The hand-shaped reward of a transition is its
+progress along θ at the start point, ``(x' − x) cos θ + (y' − y) sin θ`` — the paper prints it with
+a leading minus, which would pay for moving away from the goal; we take the sign that rewards
+moving towards it. The true distance to the goal is the path distance.
+
+>>> geo = MazeGeometry()
+>>> round(float(geo.goal_distance(np.array([[0.0, 4.0]]))[0]), 0) > 3 * 4.0
+True
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from copy import deepcopy
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from pcrl.errors import MazeError
+from pcrl.maze import Maze
+from pcrl.walker import ANT_XML, STATE_DIM, AntSim, Policy, is_healthy
+
+START = "S"
+DEFAULT_LAYOUT = """
+#####
+#S..#
+#G..#
+#####
+"""
+DEFAULT_THIN_WALLS: tuple[tuple[tuple[float, float], tuple[float, float]], ...] = (((-2.0, 2.0), (6.0, 2.0)),)
+"""Between the two corridors of :data:`DEFAULT_LAYOUT` (4 m cells), open over the right column."""
+OBS_DIM = STATE_DIM + 78
+HEALTHY_Z = (0.2, 1.0)
+MIN_UP = 0.0
+
+Segment = tuple[tuple[float, float], tuple[float, float]]
+
+
+# Geometry (pure: no MuJoCo) --------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class MazeGeometry:
+    """The maze in world coordinates: wall boxes, free space, path distances, direction field.
+
+    Args:
+        layout: the ASCII map (see the module doc).
+        cell_size: metres per cell.
+        thin_walls: ``((x0, y0), (x1, y1))`` endpoints of each thin wall, world metres.
+        thin_wall_thickness: their thickness, metres.
+        goal_size: side of the goal square centred at (0, 0).
+        ant_radius: how far the torso centre stays from walls (free space is shrunk by it).
+        resolution: grid spacing of the occupancy grid, metres.
+        keep_clear: the direction field prefers to keep the torso this far from walls, metres.
+        clear_cost: how much dearer a metre right at the free-space edge is for the direction field.
+        start_cells: ``(row, col)`` start cells; the layout's ``S`` cells when None.
+
+    Raises:
+        MazeError: bad layout (via :meth:`pcrl.maze.Maze.parse`), no start cell, a start cell in a
+            wall or outside the map, a thin wall of zero length, or a start cell or the goal with no
+            free space or no path to the goal.
+    """
+
+    layout: str = DEFAULT_LAYOUT
+    cell_size: float = 4.0
+    thin_walls: Sequence[Segment] = DEFAULT_THIN_WALLS
+    thin_wall_thickness: float = 0.2
+    goal_size: float = 2.0
+    ant_radius: float = 0.5
+    resolution: float = 0.25
+    keep_clear: float = 1.5
+    clear_cost: float = 4.0
+    start_cells: Sequence[tuple[int, int]] | None = None
+    maze: Maze = field(init=False, repr=False)
+    starts: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        rows = [line.strip() for line in self.layout.strip("\n").splitlines() if line.strip()]
+        maze = Maze.parse("\n".join(rows).replace(START, "."))
+        object.__setattr__(self, "maze", maze)
+        if self.start_cells is None:
+            starts = [(i, j) for i, r in enumerate(rows) for j, c in enumerate(r) if c == START]
+            if not starts:
+                raise MazeError("antmaze has no start cell: mark one with 'S' or give start_cells")
+        else:
+            starts = [(int(r), int(c)) for r, c in self.start_cells]
+            if not starts:
+                raise MazeError("antmaze start_cells is empty")
+        for r, c in starts:
+            if not maze.is_free(r, c):
+                raise MazeError(f"antmaze start cell (row, col) {(r, c)} is a wall or outside the map")
+        object.__setattr__(self, "starts", np.array(starts, dtype=int))
+        for (x0, y0), (x1, y1) in self.thin_walls:
+            if math.hypot(x1 - x0, y1 - y0) <= 0:
+                raise MazeError(f"antmaze thin wall {((x0, y0), (x1, y1))} has zero length")
+        reach = self.goal_distance(self.cell_center(self.starts))
+        if not np.isfinite(self.goal_distance(np.zeros((1, 2))))[0]:
+            raise MazeError("antmaze goal square has no free space for the ant")
+        bad = np.flatnonzero(~np.isfinite(reach))
+        if len(bad):
+            raise MazeError(
+                f"antmaze start cell (row, col) {tuple(int(v) for v in self.starts[bad[0]])} cannot reach the goal"
+            )
+
+    # Coordinates
+    def cell_center(self, cells: np.ndarray) -> np.ndarray:
+        """World ``(x, y)`` of cell centres ``(N, 2)`` given ``(row, col)`` ``(N, 2)``."""
+        cells = np.asarray(cells, dtype=float).reshape(-1, 2)
+        gr, gc = self.maze.goal
+        return np.stack([(cells[:, 1] - gc) * self.cell_size, (gr - cells[:, 0]) * self.cell_size], axis=1)
+
+    def cell_of(self, xy: np.ndarray) -> np.ndarray:
+        """The ``(row, col)`` cell of world points ``(N, 2)`` (may lie outside the map)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        gr, gc = self.maze.goal
+        col = np.floor(xy[:, 0] / self.cell_size + 0.5).astype(int) + gc
+        row = gr - np.floor(xy[:, 1] / self.cell_size + 0.5).astype(int)
+        return np.stack([row, col], axis=1)
+
+    def in_goal(self, xy: np.ndarray) -> np.ndarray:
+        """Whether each torso position ``(N, 2)`` lies in the goal square."""
+        return np.all(np.abs(np.asarray(xy).reshape(-1, 2)) <= self.goal_size / 2, axis=1)
+
+    # Walls
+    @cached_property
+    def boxes(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """Every wall as ``(centre xy, half sizes (hx, hy), yaw radians)``: cells (with a border), thin walls."""
+        h, w = self.maze.shape
+        half = np.array([self.cell_size / 2] * 2)
+        out = []
+        for r in range(-1, h + 1):
+            for c in range(-1, w + 1):
+                if not self.maze.is_free(r, c):
+                    out.append((self.cell_center(np.array([[r, c]]))[0], half, 0.0))
+        for (x0, y0), (x1, y1) in self.thin_walls:
+            length = math.hypot(x1 - x0, y1 - y0)
+            centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+            hs = np.array([length / 2 + self.thin_wall_thickness / 2, self.thin_wall_thickness / 2])
+            out.append((centre, hs, math.atan2(y1 - y0, x1 - x0)))
+        return out
+
+    def wall_distance(self, xy: np.ndarray) -> np.ndarray:
+        """Distance of each point ``(N, 2)`` to the nearest wall box (0 inside one)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        best = np.full(len(xy), np.inf)
+        for centre, hs, yaw in self.boxes:
+            c, s = math.cos(yaw), math.sin(yaw)
+            d = xy - centre
+            local = np.abs(np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)) - hs
+            best = np.minimum(best, np.hypot(*np.maximum(local, 0).T))
+        return best
+
+    # The grid
+    @cached_property
+    def grid_xy(self) -> np.ndarray:
+        """``(H, W, 2)`` world coordinates of the grid points, row 0 at the top (largest y)."""
+        h, w = self.maze.shape
+        lo = self.cell_center(np.array([[h - 1, 0]]))[0] - self.cell_size / 2
+        hi = self.cell_center(np.array([[0, w - 1]]))[0] + self.cell_size / 2
+        xs = np.arange(lo[0] + self.resolution / 2, hi[0], self.resolution)
+        ys = np.arange(hi[1] - self.resolution / 2, lo[1], -self.resolution)
+        gx, gy = np.meshgrid(xs, ys)
+        return np.stack([gx, gy], axis=-1)
+
+    @cached_property
+    def free(self) -> np.ndarray:
+        """``(H, W)`` occupancy grid: True where the torso centre can be (≥ ``ant_radius`` from walls)."""
+        g = self.grid_xy
+        return (self.wall_distance(g.reshape(-1, 2)) > self.ant_radius).reshape(g.shape[:2])
+
+    def node_of(self, xy: np.ndarray) -> np.ndarray:
+        """The nearest free grid point of each world point ``(N, 2)`` -> flat indices ``(N,)``."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        g = self.grid_xy
+        x0, y0 = g[0, 0]
+        col = np.clip(np.round((xy[:, 0] - x0) / self.resolution), 0, g.shape[1] - 1).astype(int)
+        row = np.clip(np.round((y0 - xy[:, 1]) / self.resolution), 0, g.shape[0] - 1).astype(int)
+        idx = self._nearest_free
+        return np.ravel_multi_index((idx[0][row, col], idx[1][row, col]), g.shape[:2])
+
+    @cached_property
+    def _nearest_free(self) -> np.ndarray:
+        _, idx = ndimage.distance_transform_edt(~self.free, return_indices=True)
+        return idx
+
+    @cached_property
+    def _graph(self) -> Any:
+        """8-connected free grid points; diagonals only where both side neighbours are free."""
+        h, w = self.free.shape
+        ids = np.arange(h * w).reshape(h, w)
+        src, dst, wt = [], [], []
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            a = self.free[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)]
+            r0, c0 = max(0, -dr), max(0, -dc)
+            ok = (
+                self.free[r0 : r0 + a.shape[0], c0 : c0 + a.shape[1]]
+                & self.free[r0 + dr : r0 + dr + a.shape[0], c0 + dc : c0 + dc + a.shape[1]]
+            )
+            if dr and dc:
+                ok &= self.free[r0 + dr : r0 + dr + a.shape[0], c0 : c0 + a.shape[1]]
+                ok &= self.free[r0 : r0 + a.shape[0], c0 + dc : c0 + dc + a.shape[1]]
+            s = ids[r0 : r0 + a.shape[0], c0 : c0 + a.shape[1]][ok]
+            src.append(s)
+            dst.append(s + dr * w + dc)
+            wt.append(np.full(len(s), self.resolution * math.hypot(dr, dc)))
+        src, dst, wt = map(np.concatenate, (src, dst, wt))
+        return coo_matrix((wt, (src, dst)), shape=(h * w, h * w)).tocsr()
+
+    @cached_property
+    def _clear_graph(self) -> Any:
+        """:attr:`_graph` with edges near walls made dearer (``keep_clear``, ``clear_cost``)."""
+        if self.keep_clear <= 0 or self.clear_cost <= 0:
+            return self._graph
+        clearance = self.wall_distance(self.grid_xy.reshape(-1, 2))
+        penalty = 1 + self.clear_cost * np.clip(1 - clearance / self.keep_clear, 0, 1)
+        g = self._graph.tocoo()
+        w = g.data * (penalty[g.row] + penalty[g.col]) / 2
+        return coo_matrix((w, (g.row, g.col)), shape=g.shape).tocsr()
+
+    def _from_goal(self, graph: Any) -> np.ndarray:
+        g = self.grid_xy.reshape(-1, 2)
+        sources = np.flatnonzero(self.free.ravel() & self.in_goal(g))
+        if len(sources) == 0:
+            return np.full(self.free.shape, np.inf)
+        dist = dijkstra(graph, directed=False, indices=sources, min_only=True)
+        return np.where(self.free.ravel(), dist, np.inf).reshape(self.free.shape)
+
+    @cached_property
+    def goal_field(self) -> np.ndarray:
+        """``(H, W)`` shortest-path distance of each grid point to the goal square (inf if walled off)."""
+        return self._from_goal(self._graph)
+
+    @cached_property
+    def direction_field(self) -> np.ndarray:
+        """``(H, W)`` angle (radians) of each free point's first step towards the goal.
+
+        The step to the 8-neighbour with the smallest distance to the goal, where distance counts
+        the metres within ``keep_clear`` of a wall up to ``1 + clear_cost`` times (so that the field
+        keeps the ant off the walls it would stumble on, rather than hugging the shortest path's
+        corners); inside the goal square, towards its centre; NaN on points that are not free or
+        cannot reach the goal.
+        """
+        here = self._from_goal(self._clear_graph)
+        d = np.pad(here, 1, constant_values=np.inf)
+        h, w = self.free.shape
+        best = np.full((h, w), np.inf)
+        angle = np.full((h, w), np.nan)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if dr == dc == 0:
+                    continue
+                nb = d[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w] + (math.hypot(dr, dc) - 1) * 1e-9
+                better = nb < best
+                best = np.where(better, nb, best)
+                angle = np.where(better, math.atan2(-dr, dc), angle)  # rows grow downwards
+        angle = np.where(np.isfinite(here) & (best < here), angle, np.nan)
+        g = self.grid_xy
+        at_goal = self.free & self.in_goal(g.reshape(-1, 2)).reshape(h, w)
+        return np.where(at_goal, np.arctan2(-g[..., 1], -g[..., 0]), angle)
+
+    def goal_distance(self, xy: np.ndarray) -> np.ndarray:
+        """Path distance of each world point ``(N, 2)`` to the goal square (via its nearest free point)."""
+        return self.goal_field.ravel()[self.node_of(xy)]
+
+    def direction(self, xy: np.ndarray) -> np.ndarray:
+        """The direction field's angle at each world point ``(N, 2)`` (its nearest free point)."""
+        return self.direction_field.ravel()[self.node_of(xy)]
+
+    def path_distance(self, xy_a: np.ndarray, xy_b: np.ndarray) -> np.ndarray:
+        """Shortest-path distances over free space between point pairs ``(N, 2)``, ``(N, 2)`` -> ``(N,)``."""
+        a, b = self.node_of(xy_a), self.node_of(xy_b)
+        out = np.empty(len(a))
+        for src in np.unique(a):
+            rows = a == src
+            out[rows] = dijkstra(self._graph, directed=False, indices=int(src))[b[rows]]
+        return out
+
+    def hand_reward(self, xy: np.ndarray, next_xy: np.ndarray) -> np.ndarray:
+        """Progress along the direction field at the start point, ``(N,)`` (see the module doc)."""
+        theta = np.nan_to_num(self.direction(xy))
+        d = np.asarray(next_xy).reshape(-1, 2) - np.asarray(xy).reshape(-1, 2)
+        return d[:, 0] * np.cos(theta) + d[:, 1] * np.sin(theta)
+
+    # MuJoCo
+    def mjcf(self, wall_height: float = 1.5) -> str:
+        """Gymnasium's ``ant.xml`` with every wall added as a colliding box geom of the world body."""
+        root = ET.fromstring(ANT_XML.read_text())
+        world = root.find("worldbody")
+        assert world is not None
+        for k, (centre, hs, yaw) in enumerate(self.boxes):
+            ET.SubElement(
+                world,
+                "geom",
+                name=f"wall_{k}",
+                type="box",
+                pos=f"{centre[0]:.6g} {centre[1]:.6g} {wall_height / 2:.6g}",
+                size=f"{hs[0]:.6g} {hs[1]:.6g} {wall_height / 2:.6g}",
+                euler=f"0 0 {math.degrees(yaw):.6g}",  # ant.xml's compiler uses degrees
+                contype="1",
+                conaffinity="1",
+                condim="3",
+                rgba="0.7 0.5 0.3 1" if k < len(self.boxes) - len(self.thin_walls) else "0.9 0.2 0.2 1",
+            )
+        return ET.tostring(root, encoding="unicode")
+
+
+# The env ---------------------------------------------------------------------------------------
+class AntMaze(gym.Env):
+    """The navigation task: a direction per high-level step, walked by a frozen walker (module doc).
+
+    Args:
+        walker: the low-level policy, ``(states (N, ≥29), angles (N,)) -> actions (N, 8)``.
+        geometry: the maze; :class:`MazeGeometry` defaults when None.
+        low_level_steps: K, Ant steps (0.05 s each) per high-level step.
+        max_steps: high-level steps per episode.
+        goal_terminates: end the episode on reaching the goal (False for exploration).
+        start_noise: half-width of the uniform xy noise around a start cell's centre, metres.
+        contact_forces: include Ant-v5's 78 contact-force entries in the observation.
+        wall_height: metres.
+        recover_fallen: put a fallen ant back on its feet after the high-level step (module doc).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+    render_mode = None
+    truth_fields = ("x", "y")
+
+    def __init__(
+        self,
+        walker: Policy,
+        geometry: MazeGeometry | None = None,
+        low_level_steps: int = 10,
+        max_steps: int = 600,
+        goal_terminates: bool = True,
+        start_noise: float = 0.75,
+        contact_forces: bool = True,
+        wall_height: float = 1.5,
+        recover_fallen: bool = True,
+    ) -> None:
+        self.walker = walker
+        self.geometry = geometry if geometry is not None else MazeGeometry()
+        self.low_level_steps, self.max_steps = low_level_steps, max_steps
+        self.goal_terminates, self.start_noise, self.contact_forces = goal_terminates, start_noise, contact_forces
+        self.recover_fallen = recover_fallen
+        self.sim = AntSim(1, self.geometry.mjcf(wall_height))
+        dim = OBS_DIM if contact_forces else STATE_DIM
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.t, self.command = 0, 0.0
+
+    def _obs(self) -> np.ndarray:
+        parts = [self.sim.state()[0]] + ([self.sim.contact_forces()[0]] if self.contact_forces else [])
+        return np.concatenate(parts).astype(np.float32)
+
+    def _info(self, reached: bool, fallen: bool = False) -> dict[str, Any]:
+        s = self.sim.data[0].qpos
+        return {"x": float(s[0]), "y": float(s[1]), "is_success": reached, "fallen": fallen}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Starts at a random start cell (``options={"xy": (x, y)}`` places the torso exactly)."""
+        super().reset(seed=seed)
+        if options and "xy" in options:
+            xy = np.asarray(options["xy"], dtype=float)
+        else:
+            cell = self.geometry.starts[self.np_random.integers(len(self.geometry.starts))]
+            xy = self.geometry.cell_center(cell)[0] + self.np_random.uniform(-self.start_noise, self.start_noise, 2)
+        self.sim.reset(self.np_random, xy=xy - self.sim.init_qpos[:2])
+        self.t, self.command = 0, 0.0
+        return self._obs(), self._info(bool(self.geometry.in_goal(xy)[0]))
+
+    def begin(self, action: np.ndarray) -> float:
+        """Starts a high-level step: the angle the walker will follow."""
+        a = np.asarray(action, dtype=float).reshape(2)
+        self.command = float(math.atan2(a[1], a[0]))
+        return self.command
+
+    def finish(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Ends a high-level step after the K low-level steps: Gymnasium's step return."""
+        self.t += 1
+        reached = bool(self.geometry.in_goal(self.sim.data[0].qpos[:2])[0])
+        fallen = not is_healthy(self.sim.state(), HEALTHY_Z, MIN_UP)[0]
+        if fallen and self.recover_fallen:
+            self.sim.reset(self.np_random, xy=self.sim.data[0].qpos[:2].copy(), index=0)
+        terminated = reached and self.goal_terminates
+        truncated = self.t >= self.max_steps and not terminated
+        return self._obs(), float(reached), terminated, truncated, self._info(reached, fallen)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        command = np.array([self.begin(action)])
+        for _ in range(self.low_level_steps):
+            self.sim.step(self.walker(self.sim.state(), command))
+        return self.finish()
+
+    # What the reward schemes need (batched, like pcrl.envs.task.SparseGoalTask)
+    def truth(self, obs: np.ndarray) -> dict[str, float]:
+        return {"x": float(obs[0]), "y": float(obs[1])}
+
+    def goal_states(self, obs: np.ndarray) -> np.ndarray:
+        """``(N, 1, D)``: the ant at rest in its initial pose at the goal centre (no noise)."""
+        goal = np.zeros(self.observation_space.shape, dtype=np.float32)
+        goal[: len(self.sim.init_qpos)] = self.sim.init_qpos
+        goal[:2] = 0.0
+        return np.broadcast_to(goal, (len(obs), 1, len(goal))).copy()
+
+    def hand_reward(self, obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        return self.geometry.hand_reward(obs[:, :2], next_obs[:, :2])
+
+    def goal_distance(self, obs: np.ndarray) -> np.ndarray:
+        return self.geometry.goal_distance(obs[:, :2])
+
+    def action_penalty(self, action: np.ndarray) -> np.ndarray:
+        return np.zeros(len(action))
+
+
+def step_batch(
+    envs: Sequence[AntMaze], actions: np.ndarray, walker: Policy
+) -> list[tuple[np.ndarray, float, bool, bool, dict[str, Any]]]:
+    """One high-level step of several envs with one walker forward pass per low-level step.
+
+    Args:
+        envs: the envs (all with the same ``low_level_steps``).
+        actions: ``(N, 2)`` direction vectors.
+        walker: used instead of each env's own (it must be the same policy).
+
+    Returns:
+        Each env's Gymnasium step return.
+    """
+    ks = {e.low_level_steps for e in envs}
+    if len(ks) != 1:
+        raise ValueError(f"envs disagree on low_level_steps: {sorted(ks)}")
+    command = np.array([e.begin(a) for e, a in zip(envs, actions, strict=True)])
+    for _ in range(ks.pop()):
+        act = walker(np.concatenate([e.sim.state() for e in envs]), command)
+        for e, a in zip(envs, act, strict=True):
+            e.sim.step(a[None])
+    return [e.finish() for e in envs]
+
+
+def batched_vec_env(envs: Sequence[AntMaze], walker: Policy) -> Any:
+    """An SB3 ``DummyVecEnv`` over ``envs`` whose step batches the walker (:func:`step_batch`).
+
+    It auto-resets like ``DummyVecEnv`` (``terminal_observation``, ``TimeLimit.truncated``).
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    class BatchedAntMaze(DummyVecEnv):
+        def step_wait(self) -> Any:
+            results = step_batch(self.envs, self.actions, walker)  # type: ignore[arg-type]
+            for i, (obs, rew, terminated, truncated, info) in enumerate(results):
+                self.buf_rews[i], self.buf_dones[i], self.buf_infos[i] = rew, terminated or truncated, info
+                info["TimeLimit.truncated"] = truncated and not terminated
+                if self.buf_dones[i]:
+                    info["terminal_observation"] = obs
+                    obs, self.reset_infos[i] = self.envs[i].reset()
+                self._save_obs(i, obs)
+            return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), deepcopy(self.buf_infos)
+
+    return BatchedAntMaze([lambda e=e: e for e in envs])

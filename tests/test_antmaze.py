@@ -1,0 +1,147 @@
+"""AntMaze: the map and its walls, the direction field, bad maps, resets, batched stepping."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from pcrl.envs.antmaze import OBS_DIM, AntMaze, MazeGeometry, batched_vec_env, step_batch
+from pcrl.errors import MazeError
+
+
+def still(state: np.ndarray, command: np.ndarray) -> np.ndarray:
+    return np.zeros((len(state), 8))
+
+
+def scripted(state: np.ndarray, command: np.ndarray) -> np.ndarray:
+    """A deterministic stand-in for the walker: depends on both the state and the command."""
+    return np.tanh(state[:, 7:15] + np.cos(command)[:, None])
+
+
+def push(env: AntMaze, force: np.ndarray, steps: int) -> np.ndarray:
+    """Pushes the torso with a constant world force for ``steps`` Ant steps; its xy path."""
+    d = env.sim.data[0]
+    torso = mujoco.mj_name2id(env.sim.model, mujoco.mjtObj.mjOBJ_BODY, "torso")
+    path = []
+    for _ in range(steps):
+        d.xfrc_applied[torso, :3] = force
+        env.sim.step(np.zeros((1, 8)))
+        path.append(d.qpos[:2].copy())
+    return np.array(path)
+
+
+@pytest.mark.parametrize("thin", [True, False])
+def test_the_thin_wall_is_solid(thin):
+    geometry = MazeGeometry() if thin else MazeGeometry(thin_walls=())
+    env = AntMaze(still, geometry)
+    env.reset(seed=0, options={"xy": (0.0, 3.5)})
+    path = push(env, np.array([0.0, -15.0, 0.0]), 300)  # 15 N (1.7 g) towards the wall for 15 s
+    if thin:
+        assert path[:, 1].min() > 2.0 + 0.1  # never through the wall's far face
+    else:
+        assert path[-1, 1] < 1.0  # the same push crosses where there is no wall
+
+
+def test_the_direction_field_leads_every_free_point_to_the_goal():
+    g = MazeGeometry()
+    angle, free, h, w = g.direction_field, g.free, *g.free.shape
+    goal = g.free & g.in_goal(g.grid_xy.reshape(-1, 2)).reshape(h, w)
+    assert np.isfinite(g.goal_field[free]).all() and not np.isnan(angle[free]).any()
+    for r0, c0 in np.argwhere(free):
+        r, c = r0, c0
+        for _ in range(h * w):
+            if goal[r, c]:
+                break
+            r, c = r - round(math.sin(angle[r, c])), c + round(math.cos(angle[r, c]))
+            assert free[r, c]
+        assert goal[r, c], f"from grid point {(r0, c0)}"
+
+
+def test_path_distance_goes_round_the_thin_wall():
+    g = MazeGeometry()
+    start, goal = np.array([[0.0, 3.5]]), np.array([[0.0, 0.0]])
+    assert g.path_distance(start, goal)[0] > 3 * np.hypot(*(start - goal)[0])
+    to_square = g.goal_distance(start)[0]  # to the goal square's edge, the centre is ≤ √2 further
+    assert to_square < g.path_distance(start, goal)[0] <= to_square + math.sqrt(2) + g.resolution
+    assert MazeGeometry(thin_walls=()).path_distance(start, goal)[0] == pytest.approx(3.5, abs=0.2)
+    assert g.hand_reward(np.array([[8.0, 4.0]]), np.array([[8.0, 3.0]]))[0] > 0  # down, through the gap
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"layout": "#####\n#S..#\n#...#\n#####"}, "exactly one goal"),
+        ({"layout": "#####\n#...#\n#G..#\n#####"}, "no start cell"),
+        ({"start_cells": [(0, 0)]}, r"start cell \(row, col\) \(0, 0\) is a wall"),
+        ({"thin_walls": [((-2.0, 2.0), (10.0, 2.0))]}, r"start cell \(row, col\) \(1, 1\) cannot reach the goal"),
+        ({"thin_walls": [((1.0, 1.0), (1.0, 1.0))]}, "zero length"),
+    ],
+)
+def test_bad_maps_say_what_is_wrong(kwargs, message):
+    with pytest.raises(MazeError, match=message):
+        MazeGeometry(**kwargs)
+
+
+def test_the_goal_square_is_at_the_origin_and_pays_once_reached():
+    env = AntMaze(still, low_level_steps=2, max_steps=3)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (OBS_DIM,) == env.observation_space.shape == (107,)
+    assert not info["is_success"] and 3.0 < info["y"] < 5.0  # the start cell above the thin wall
+    env.reset(seed=0, options={"xy": (0.5, -0.5)})
+    obs, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0]))
+    assert (reward, terminated, truncated, info["is_success"]) == (1.0, True, False, True)
+    assert np.any(obs[29:] != 0)  # the feet's contact forces are fresh, not mj_step's stale zeros
+    explore = AntMaze(still, low_level_steps=2, max_steps=3, goal_terminates=False)
+    explore.reset(seed=0, options={"xy": (0.5, -0.5)})
+    results = [explore.step(np.array([0.0, 1.0]))[1:4] for _ in range(3)]
+    assert results == [(1.0, False, False), (1.0, False, False), (1.0, False, True)]
+
+
+def test_reset_is_deterministic_for_a_seed():
+    a, b = AntMaze(scripted), AntMaze(scripted)
+    assert np.array_equal(a.reset(seed=5)[0], b.reset(seed=5)[0])
+    assert not np.array_equal(a.reset(seed=5)[0], a.reset(seed=6)[0])
+    a.reset(seed=5)
+    b.reset(seed=5)
+    for action in ([1.0, 0.0], [0.0, -1.0]):
+        assert np.array_equal(a.step(np.array(action))[0], b.step(np.array(action))[0])
+
+
+def test_batched_steps_equal_single_steps():
+    single = [AntMaze(scripted, low_level_steps=3) for _ in range(3)]
+    batch = [AntMaze(scripted, low_level_steps=3) for _ in range(3)]
+    for i, (s, b) in enumerate(zip(single, batch)):
+        s.reset(seed=i)
+        b.reset(seed=i)
+    actions = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+    expected = [e.step(a) for e, a in zip(single, actions)]
+    got = step_batch(batch, actions, scripted)
+    for (o1, r1, *_), (o2, r2, *_) in zip(expected, got):
+        np.testing.assert_allclose(o1, o2, atol=1e-12)
+        assert r1 == r2
+
+
+def test_batched_vec_env_autoresets():
+    venv = batched_vec_env([AntMaze(still, low_level_steps=1, max_steps=2) for _ in range(2)], still)
+    venv.seed(0)
+    obs = venv.reset()
+    assert obs.shape == (2, OBS_DIM)
+    venv.step(np.zeros((2, 2)))
+    _, rewards, dones, infos = venv.step(np.zeros((2, 2)))
+    assert dones.all() and all(i["TimeLimit.truncated"] and "terminal_observation" in i for i in infos)
+
+
+@pytest.mark.parametrize("recover", [True, False])
+def test_a_flipped_ant_is_reported_and_righted_if_asked(recover):
+    env = AntMaze(still, low_level_steps=2, recover_fallen=recover)
+    env.reset(seed=0, options={"xy": (4.0, 4.0)})
+    d = env.sim.data[0]
+    d.qpos[2:7] = [0.3, 0.0, 1.0, 0.0, 0.0]  # on its back, 0.3 m up: Ant-v5's z test calls this healthy
+    mujoco.mj_forward(env.sim.model, d)
+    obs, _, _, _, info = env.step(np.array([1.0, 0.0]))
+    assert info["fallen"]
+    upright = 1 - 2 * (obs[4] ** 2 + obs[5] ** 2)
+    assert (upright > 0.9) if recover else (upright < 0)
+    assert np.hypot(obs[0] - 4.0, obs[1] - 4.0) < 0.5  # where it lay
+    assert not env.step(np.array([1.0, 0.0]))[4]["fallen"] or not recover
