@@ -10,6 +10,7 @@ stages:
       - stages/train_walker.py
       - pcrl/walker.py
       - pcrl/config.py
+      - pcrl/envs
     params:
       - envs.${env}.kind
       - envs.${env}.walker
