@@ -27,7 +27,7 @@ report: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pcrl.metrics_diff --base main
 
 bench: $(VENV_STAMP)
-	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py
+	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py && python bench/antmaze_speed.py
 
 lint: $(VENV_STAMP)
 	. .venv/bin/activate && ruff check pcrl stages tests bench

@@ -1,6 +1,6 @@
 """AntMaze speed: high-level steps/s with the walker in the loop against the bare simulator.
 
-    python bench/antmaze_speed.py [--walker WALKER.pt] [--envs 8] [--k 10] [--steps 200]
+    python bench/antmaze_speed.py [--walker WALKER.pt] [--env antmaze] [--envs 8] [--k 10] [--steps 200]
 
 Side by side in one run, one torch thread: the bare ``mujoco.mj_step`` rate of the maze model
 (frame skip 5) divided by K — the ceiling for a high-level step of K Ant steps — against
@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 import torch
 
-from pcrl.config import WalkerSettings
-from pcrl.envs.antmaze import AntMaze, MazeGeometry, step_batch
+from pcrl.config import WalkerSettings, load_params
+from pcrl.envs.antmaze import AntMaze, step_batch
 from pcrl.walker import FRAME_SKIP, FrozenWalker, save_walker, train_walker
 
 
@@ -92,13 +92,15 @@ def replay_rate(model: mujoco.MjModel, starts: list[mujoco.MjData], controls: li
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--walker", type=Path, default=None)
+    p.add_argument("--params", default="params.yaml")
+    p.add_argument("--env", default="antmaze", help="an antmaze env block of the params file")
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--k", type=int, default=10, help="Ant steps per high-level step")
     p.add_argument("--steps", type=int, default=200, help="high-level steps per env per measurement")
     args = p.parse_args()
     torch.set_num_threads(1)
     walker = FrozenWalker(args.walker) if args.walker else untrained_walker()
-    geometry = MazeGeometry()
+    geometry = load_params(args.params).envs[args.env].task.geometry()  # the maze the pipeline runs
     envs = [AntMaze(walker, geometry, low_level_steps=args.k) for _ in range(args.envs)]
     bare = bare_rate(geometry.mjcf(), args.steps * args.k * args.envs, seed=0)
     single, _, _ = env_rate(envs, walker, args.steps, seed=0, batched=False)

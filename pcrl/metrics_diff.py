@@ -56,8 +56,9 @@ def rows_of(diff: dict[str, dict[str, dict[str, Any]]]) -> list[Row]:
 
 
 def comment_markdown(rows: list[Row], title: str, note: str = "", limit: int = GITHUB_COMMENT_LIMIT) -> str:
-    """The comment: ``title``, the changed rows, the unchanged ones folded, ``note``; at most
-    ``limit`` characters whatever the number of rows."""
+    """The comment: ``title``, the changed rows, the unchanged ones folded (each sorted by env
+    and metric), ``note``; at most ``limit`` characters whatever the number of rows."""
+    rows = sorted(rows, key=lambda r: (r.env, r.metric))
     changed = [r for r in rows if r.changed]
     unchanged = [r for r in rows if not r.changed]
     head = f"## {title}\n\n"
