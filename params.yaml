@@ -422,8 +422,8 @@ envs:
       pairs: 2000
     ppo:
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 100000
-      eval_every: 10000
+      timesteps: 60000  # a pilot's sparse PPO passed 85 % by 32k and 95 % by 49k (README, AntMaze)
+      eval_every: 6000
       eval_episodes: 20
       eval_deterministic: true
       n_envs: 8
