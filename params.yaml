@@ -422,9 +422,9 @@ envs:
       pairs: 2000
     ppo:
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 60000  # a pilot's sparse PPO passed 85 % by 32k and 95 % by 49k (README, AntMaze)
-      eval_every: 6000
-      eval_episodes: 20
+      timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (README)
+      eval_every: 5000
+      eval_episodes: 10
       eval_deterministic: true
       n_envs: 8
       workers: 2
