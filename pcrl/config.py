@@ -109,19 +109,25 @@ class AntMazeConfig(Block):
     """Put a flipped ant back on its feet where it lies (a fall does not end an episode)."""
 
     def geometry(self) -> Any:
+        """The maze in world coordinates (:class:`pcrl.envs.antmaze.MazeGeometry`), built once per
+        block: validation builds it, every env of the block reuses it (its path distances are the
+        expensive part)."""
         from pcrl.envs.antmaze import MazeGeometry
 
-        return MazeGeometry(
-            layout=self.maze,
-            cell_size=self.cell_size,
-            thin_walls=tuple((tuple(a), tuple(b)) for a, b in self.thin_walls),
-            thin_wall_thickness=self.thin_wall_thickness,
-            goal_size=self.goal_size,
-            ant_radius=self.ant_radius,
-            resolution=self.resolution,
-            keep_clear=self.keep_clear,
-            clear_cost=self.clear_cost,
-        )
+        key = self.model_dump_json()
+        if key not in _GEOMETRIES:
+            _GEOMETRIES[key] = MazeGeometry(
+                layout=self.maze,
+                cell_size=self.cell_size,
+                thin_walls=tuple((tuple(a), tuple(b)) for a, b in self.thin_walls),
+                thin_wall_thickness=self.thin_wall_thickness,
+                goal_size=self.goal_size,
+                ant_radius=self.ant_radius,
+                resolution=self.resolution,
+                keep_clear=self.keep_clear,
+                clear_cost=self.clear_cost,
+            )
+        return _GEOMETRIES[key]
 
     @model_validator(mode="after")
     def _maze_is_valid(self) -> AntMazeConfig:
@@ -130,6 +136,9 @@ class AntMazeConfig(Block):
         except MazeError as err:
             raise ValueError(str(err)) from None
         return self
+
+
+_GEOMETRIES: dict[str, Any] = {}
 
 
 class WalkerSettings(Block):

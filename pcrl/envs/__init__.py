@@ -134,13 +134,7 @@ def walker_for(cfg: EnvConfig, folder: str | Path | None) -> Policy | None:
 
 
 def geometry_of(cfg: AntMazeEnv) -> MazeGeometry:
-    key = cfg.task.model_dump_json()
-    if key not in _GEOMETRIES:  # path distances and the direction field are computed once per maze
-        _GEOMETRIES[key] = cfg.task.geometry()
-    return _GEOMETRIES[key]
-
-
-_GEOMETRIES: dict[str, MazeGeometry] = {}
+    return cfg.task.geometry()  # built once per maze, when the params were validated
 
 
 def _no_walker(states: Any, commands: Any) -> Any:
