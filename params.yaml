@@ -420,6 +420,7 @@ envs:
       states: 3000
     distance:
       pairs: 2000
+      bands: 10
     ppo:
       schemes: [sparse, hand, raw, embedding]
       timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (README)

@@ -102,6 +102,26 @@ def goal_distance_pairs(
     )
 
 
+def goal_profile(goal_distance: np.ndarray, latent: np.ndarray, bands: int) -> list[dict[str, float]]:
+    """The latent distance to the goal by band of true distance to it: ``bands`` equal-width bands
+    from 0 to the farthest state, each with its number of states and the mean and std of ``latent``
+    (empty bands left out). What a reward of minus the latent distance pays along the way: a mean
+    that falls somewhere as the true distance grows marks a place the reward pulls away from the goal."""
+    edges = np.linspace(0.0, float(goal_distance.max()), bands + 1)
+    band = np.clip(np.searchsorted(edges, goal_distance, side="right") - 1, 0, bands - 1)
+    return [
+        {
+            "from": float(edges[b]),
+            "to": float(edges[b + 1]),
+            "states": int((band == b).sum()),
+            "latent_mean": float(latent[band == b].mean()),
+            "latent_std": float(latent[band == b].std()),
+        }
+        for b in range(bands)
+        if (band == b).any()
+    ]
+
+
 def state_pairs(
     obs: np.ndarray,
     xy: np.ndarray,

@@ -235,6 +235,9 @@ class DistanceConfig(Block):
     pairs: PositiveInt = 2000
     """Random pairs compared: two distinct free cells (maze), or a collected state and its goal
     state (control envs)."""
+    bands: PositiveInt = 10
+    """AntMaze: equal-width bands of the true distance to the goal over which the latent distance
+    to the goal state is averaged (``goal.profile`` in distance.json, the figure's third panel)."""
 
 
 class PpoConfig(Block):

@@ -112,9 +112,12 @@ def plot_distances(
     title: str,
     path: str | Path,
     xlabel: str = "true distance (shortest path, moves)",
+    goal: tuple[DistancePairs, Sequence[Mapping[str, float]]] | None = None,
 ) -> None:
-    """True distance against latent and against Euclidean distance, with fits."""
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    """True distance against latent and against Euclidean distance, with fits; with ``goal`` (states
+    paired with the goal state, and their ``goal_profile``) a third panel of the latent distance to
+    the goal against the true distance to it, with the band means: what the embedding reward sees."""
+    fig, axes = plt.subplots(1, 3 if goal else 2, figsize=(15 if goal else 10, 4.2))
     for ax, y, fit, name in (
         (axes[0], pairs.latent, latent, "latent L2"),
         (axes[1], pairs.euclidean, euclidean, "Euclidean"),
@@ -125,6 +128,15 @@ def plot_distances(
         ax.set_xlabel(xlabel)
         ax.set_ylabel(f"{name} distance")
         ax.set_title(f"{name}: Spearman {fit.spearman:.2f}, Pearson {fit.pearson:.2f}")
+    if goal:
+        to_goal, profile = goal
+        ax = axes[2]
+        ax.scatter(to_goal.path, to_goal.latent, s=4, alpha=0.2)
+        mids = [(band["from"] + band["to"]) / 2 for band in profile]
+        ax.errorbar(mids, [b["latent_mean"] for b in profile], [b["latent_std"] for b in profile], color="black", lw=2)
+        ax.set_xlabel(xlabel.replace("true distance", "true distance to the goal"))
+        ax.set_ylabel("latent L2 distance to the goal state")
+        ax.set_title("to the goal: band mean ± std")
     fig.suptitle(title)
     save(fig, path)
 

@@ -10,7 +10,9 @@ states against their goal state s_g, the task's distance to the goal (Pendulum |
 fingertip to target, HalfCheetah 10 - x) against ‖z - z_g‖ (the ``embedding`` reward) and ‖s - s_g‖
 (the ``raw`` reward). AntMaze: random pairs of collected states, the shortest path between their
 positions around the walls against the L2 distance of their embeddings and the straight-line
-distance. Linear fit, Pearson and Spearman correlation for each.
+distance, and each sampled state against the goal state s_g: the path distance to the goal square
+against ‖z - z_g‖ (what the ``embedding`` reward penalises), by band of path distance. Linear fit,
+Pearson and Spearman correlation for each.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from dataclasses import asdict
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import Fit, distance_pairs, goal_distance_pairs, sample_rows, state_pairs
+from pcrl.analysis import Fit, distance_pairs, goal_distance_pairs, goal_profile, sample_rows, state_pairs
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc
@@ -40,6 +42,7 @@ GOAL_DISTANCE = {
 def distance(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     model = load_cpc(args.cpc)
+    goal, extra = None, {}
     if cfg.kind == "gridworld":
         maze = maze_of(cfg)
         pairs = distance_pairs(maze, embed(model, observation_table(maze)), cfg.distance.pairs, cfg.seed)
@@ -53,6 +56,17 @@ def distance(args: argparse.Namespace, params: Params) -> None:
             data.obs[rows], xy, geometry.path_distance, lambda s: embed(model, s), cfg.distance.pairs, cfg.seed
         )
         xlabel = "true distance (shortest path through the maze, m)"
+        to_goal = goal_distance_pairs(make_env(cfg), data.obs[rows], lambda s: embed(model, s))
+        profile = goal_profile(to_goal.path, to_goal.latent, cfg.distance.bands)
+        goal = (to_goal, profile)
+        extra = {
+            "goal": {
+                "states": len(rows),
+                "latent": asdict(Fit.of(to_goal.path, to_goal.latent)),
+                "raw": asdict(Fit.of(to_goal.path, to_goal.euclidean)),
+                "profile": profile,
+            }
+        }
     else:
         data = read_parquet(args.data)
         obs = data.obs[sample_rows(len(data), cfg.distance.pairs, cfg.seed)]
@@ -66,11 +80,11 @@ def distance(args: argparse.Namespace, params: Params) -> None:
             "latent": asdict(latent),
             "euclidean": asdict(euclidean),
             "spearman_gain": latent.spearman - euclidean.spearman,
+            **extra,
         },
     )
-    plot_distances(
-        pairs, latent, euclidean, f"{params.env}: true distance vs distance in representation", args.figure, xlabel
-    )
+    title = f"{params.env}: true distance vs distance in representation"
+    plot_distances(pairs, latent, euclidean, title, args.figure, xlabel, goal)
 
 
 def main() -> None:

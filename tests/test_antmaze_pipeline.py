@@ -5,7 +5,7 @@ import pytest
 from conftest import ROOT
 from test_stages import PARAMS, assert_one_line_error, params_with, run
 
-from pcrl.analysis import state_pairs
+from pcrl.analysis import goal_profile, state_pairs
 from pcrl.config import load_params
 from pcrl.distance_rewards import raw_distance_reward
 from pcrl.envs import make_env, walker_for
@@ -94,6 +94,15 @@ def test_state_pairs_measure_the_path_around_the_thin_wall():
     across = pairs.first + pairs.second == 1  # the goal and the start cell, 8 m apart in a straight line
     assert across.any()
     assert (pairs.euclidean[across] == pytest.approx(8.0)) and (pairs.path[across] > 24.0).all()
+
+
+def test_goal_profile_averages_each_band_and_shows_a_dip():
+    to_goal = np.array([0.0, 1.0, 2.0, 9.0, 10.0, 10.0])  # nothing in the bands of 4-8
+    latent = np.array([0.1, 0.3, 0.5, 2.0, 1.0, 1.0])  # rising, then lower again far away
+    profile = goal_profile(to_goal, latent, bands=5)
+    assert [(b["from"], b["to"], b["states"]) for b in profile] == [(0, 2, 2), (2, 4, 1), (8, 10, 3)]
+    assert [b["latent_mean"] for b in profile] == pytest.approx([0.2, 0.5, 4 / 3])
+    assert profile[0]["latent_std"] == pytest.approx(0.1)
 
 
 def test_antmaze_raw_reward_adds_the_sparse_goal_reward():
