@@ -63,7 +63,7 @@ stages:
 
   cluster:
     cmd: >-
-      python -m stages.cluster --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt --kmeans models/${env}/kmeans.pkl
+      python -m stages.cluster --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt
       --clusters models/${env}/clusters.json --metrics metrics/${env}/cluster.json
       --figure metrics/${env}/figures/clusters.png
     deps:
@@ -79,7 +79,6 @@ stages:
       - envs.${env}.task
       - envs.${env}.cluster
     outs:
-      - models/${env}/kmeans.pkl
       - models/${env}/clusters.json
       - metrics/${env}/cluster.json:
           cache: false

@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import io
 import multiprocessing
 import os
 import signal
 import sys
 import time
+import zipfile
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -280,10 +282,30 @@ def train_run(spec: RunSpec) -> RunResult:
     result.learner_steps = {learner.name: int(learner.model.num_timesteps) for learner in learners}
     spec.model_dir.mkdir(parents=True, exist_ok=True)
     for learner in learners:
-        with atomic_path(spec.model_dir / f"{learner.name}.zip") as tmp, open(tmp, "wb") as f:
-            learner.model.save(f)
+        save_policy(learner.model, spec.model_dir / f"{learner.name}.zip")
     result.seconds = time.perf_counter() - start
     return result
+
+
+WALL_CLOCK_FIELDS = ("start_time", "ep_info_buffer", "ep_success_buffer")
+"""What SB3 stores about the clock (the start time; episode end times in the info buffers)."""
+MACHINE_ENTRY = "system_info.txt"
+"""SB3's record of the OS and library versions it saved on: left out, the archive is about the policy."""
+ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+def save_policy(model: PPO, path: Path) -> None:
+    """``model.save`` to ``path`` atomically, as bytes that depend on the weights and settings only:
+    without SB3's wall-clock fields and machine record, every archive entry dated ``ZIP_EPOCH``, so
+    the same run on any machine gives the same file (and ``dvc.lock`` the same hash).
+    ``PPO.load`` reads it as usual."""
+    saved = io.BytesIO()
+    model.save(saved, exclude=list(WALL_CLOCK_FIELDS))
+    with atomic_path(path) as tmp, zipfile.ZipFile(saved) as src, zipfile.ZipFile(tmp, "w") as dst:
+        for entry in src.infolist():
+            if entry.filename != MACHINE_ENTRY:
+                fixed = zipfile.ZipInfo(entry.filename, date_time=ZIP_EPOCH)
+                dst.writestr(fixed, src.read(entry), compress_type=zipfile.ZIP_DEFLATED)
 
 
 def train_runs(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:

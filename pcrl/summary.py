@@ -41,17 +41,10 @@ def area_under_curve(curve: dict[str, np.ndarray], key: str = "success_rate") ->
     return float(np.trapezoid(y, x) / (x[-1] - x[0])) if x[-1] > x[0] else float(y[-1])
 
 
-TIMING = "timing.json"
-"""Per seed folder: the wall time of the ``train_ppo`` stage and of each run (not reproducible, so
-kept out of the run files)."""
-
-
 def collect_runs(folder: Path) -> dict[str, list[tuple[Path, dict[str, Any], dict[str, np.ndarray]]]]:
     """Every ``seed*/<scheme>.json`` with its curve, grouped by scheme, sorted by seed."""
     runs: dict[str, list] = defaultdict(list)
     for path in sorted(folder.glob("seed*/*.json")):
-        if path.name == TIMING:
-            continue
         try:
             run = json.loads(path.read_text())
             scheme = run["scheme"]
@@ -97,31 +90,17 @@ def read_json(path: Path) -> dict[str, Any]:
     return data
 
 
-def read_timings(folder: Path, seeds: list[int]) -> list[dict[str, Any]]:
-    """The ``timing.json`` of each seed that has one (runs from before timing was recorded have none)."""
-    out = []
-    for seed in seeds:
-        path = folder / f"seed{seed}" / TIMING
-        if path.is_file():
-            try:
-                out.append({"seed": seed, "stage_seconds": float(json.loads(path.read_text())["stage_seconds"])})
-            except (ValueError, KeyError, TypeError) as err:
-                raise DataError(f"{path}: not a timing file ({err})") from None
-    return out
-
-
 def headline(
     summary: dict[str, Any],
     cpc: dict[str, Any],
     distance: dict[str, Any],
-    timings: list[dict[str, Any]],
     walker: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
     final success and success AUC (mean and std over seeds), latent vs Euclidean Spearman of the
-    distance check, CPC's mean top-1 accuracy, and the PPO stages' wall time in minutes when it was
-    recorded, and the walker's speed, heading error and falls for an env that has one. Rounded to 4
-    decimals so that tables stay narrow."""
+    distance check, CPC's mean top-1 accuracy, and the walker's speed, heading error and falls for
+    an env that has one. Rounded to 4 decimals so that tables stay narrow. No wall times: a clock in
+    an output would make every re-run a change."""
     out: dict[str, Any] = {}
     for name, key in (("success", "success_rate"), ("auc", "success_auc")):
         out[name] = {scheme: _round(s[key]["mean"]) for scheme, s in summary.items()}
@@ -133,8 +112,6 @@ def headline(
     out["cpc_accuracy"] = _round(cpc["accuracy_mean"])
     if walker is not None:
         out["walker"] = {key: _round(walker[key]) for key in ("speed", "heading_error_deg", "falls_per_1000")}
-    if timings:
-        out["ppo_minutes"] = round(sum(t["stage_seconds"] for t in timings) / 60, 1)
     return out
 
 

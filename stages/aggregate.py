@@ -17,14 +17,14 @@ return and steps, per-seed success, the run files — plus the env's params and 
 from __future__ import annotations
 
 import argparse
-import subprocess
+import hashlib
 from pathlib import Path
 
 from pcrl import cli
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import Params
 from pcrl.errors import DataError
-from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, read_timings, summarize
+from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, summarize
 
 
 def aggregate(args: argparse.Namespace, params: Params) -> None:
@@ -40,18 +40,16 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         args.summary,
         {
             "env": params.env,
-            "git_rev": git_revision(),
+            "code_digest": code_digest(),
             "params": params.active.model_dump(),
             "seeds": params.seeds,
             "schemes": summary,
         },
     )
-    timings = read_timings(Path(args.runs), params.seeds)
-    complete = timings if len(timings) == len(params.seeds) else []  # a partial sum would mislead
     cpc, distance = read_json(Path(args.cpc_metrics)), read_json(Path(args.distance_metrics))
     walker = read_json(Path(args.walker_metrics))
     try:
-        numbers = headline(summary, cpc, distance, complete, None if walker == {"walker": None} else walker)
+        numbers = headline(summary, cpc, distance, None if walker == {"walker": None} else walker)
     except (KeyError, TypeError) as err:
         raise DataError(
             f"{args.cpc_metrics}, {args.distance_metrics} or {args.walker_metrics}: missing field {err}"
@@ -70,21 +68,19 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
 SOURCES = ["pcrl", "stages", "dvc.yaml", "requirements.lock"]
 
 
-def git_revision() -> str:
-    """The commit the outputs were produced from, with ``-dirty`` when the code or the pipeline
-    differ from it. Params do not count (``dvc exp run -S`` changes them by design): the summary
-    records the effective ones itself; nor do the pipeline's own outputs, such as dvc.lock."""
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "--", *SOURCES],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-        return rev.strip() + ("-dirty" if status.strip() else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+def code_digest(root: Path = Path(".")) -> str:
+    """SHA-256 over the code and pipeline that produced the outputs (every ``.py`` file under
+    ``pcrl/`` and ``stages/``, ``dvc.yaml``, ``requirements.lock``; paths and contents). Equal code
+    gives an equal digest on any machine and at any commit, so a re-run at a later commit that
+    changed only results or docs writes the same summary. Params are recorded beside it."""
+    digest = hashlib.sha256()
+    for source in SOURCES:
+        path = root / source
+        for file in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+            if file.is_file():
+                digest.update(f"{file.relative_to(root).as_posix()}\0".encode())
+                digest.update(file.read_bytes())
+    return digest.hexdigest()
 
 
 def main() -> None:

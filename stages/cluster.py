@@ -2,7 +2,7 @@
 of GridWorld', and the embedding panels of the Pendulum, Reacher and HalfCheetah figures).
 
     python -m stages.cluster --params params.yaml --data data/umaze/trajectories.parquet \\
-        --cpc models/umaze/cpc.pt --kmeans models/umaze/kmeans.pkl --clusters models/umaze/clusters.json \\
+        --cpc models/umaze/cpc.pt --clusters models/umaze/clusters.json \\
         --metrics metrics/umaze/cluster.json --figure metrics/umaze/figures/clusters.png
 
 A maze clusters every free cell and draws the maze coloured by cluster; ``clusters.json`` maps
@@ -15,14 +15,13 @@ and height); ``clusters.json`` counts which clusters the goal states fall in. Bo
 from __future__ import annotations
 
 import argparse
-import pickle
 from typing import Any
 
 import numpy as np
 
 from pcrl import cli
 from pcrl.analysis import fit_clusters, sample_rows, tsne
-from pcrl.atomic import atomic_path, write_json
+from pcrl.atomic import write_json
 from pcrl.config import AntMazeEnv, Params
 from pcrl.cpc import embed, load_cpc
 from pcrl.data import read_parquet
@@ -64,8 +63,6 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         draw = lambda xy: plot_state_clusters(  # noqa: E731
             truth, labels, xy, cfg.cluster.k, title, args.figure, goal=goal_xy, walls=walls, limits=limits
         )
-    with atomic_path(args.kmeans) as tmp:
-        tmp.write_bytes(pickle.dumps(kmeans))
     write_json(args.clusters, table)
     sizes = np.bincount(labels, minlength=cfg.cluster.k)
     write_json(
@@ -93,7 +90,6 @@ def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--data", required=True, help="trajectory Parquet file (the states of a control env)")
     p.add_argument("--cpc", required=True, help="CPC weights from train_cpc")
-    p.add_argument("--kmeans", required=True, help="output: fitted k-means (pickle)")
     p.add_argument("--clusters", required=True, help="output: cluster table (JSON)")
     p.add_argument("--metrics", required=True, help="output: cluster sizes (JSON)")
     p.add_argument("--figure", required=True, help="output: states and t-SNE coloured by cluster (PNG)")

@@ -5,9 +5,9 @@
 
 The schemes run side by side in ``ppo.workers`` processes. Per scheme it writes the policies
 (``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config)
-and ``<scheme>_curve.tsv`` (the learning curve); ``timing.json`` holds the wall time of the stage and
-of each run, the one output that differs between two runs of the same params. Both folders appear
-whole, once every run is done.
+and ``<scheme>_curve.tsv`` (the learning curve), the same bytes for the same params and seed on any
+machine; both folders appear whole, once every run is done. Wall times go to the log only (a clock
+in an output would change ``dvc.lock`` on every run).
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from pcrl.cpc import load_cpc
 from pcrl.envs import walker_for
 from pcrl.errors import ConfigError, DataError
 from pcrl.ppo import Clusters, RunSpec, train_runs
-from pcrl.summary import TIMING
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -56,13 +55,8 @@ def train(args: argparse.Namespace, params: Params) -> None:
                     "config": {"env": cfg.model_dump(exclude={"ppo"}), "ppo": cfg.ppo.model_dump()},
                 },
             )
-        write_json(
-            metrics / TIMING,
-            {
-                "stage_seconds": round(time.perf_counter() - start, 1),
-                "run_seconds": {r.scheme: round(r.seconds, 1) for r in results},
-            },
-        )
+    runs = ", ".join(f"{r.scheme} {r.seconds / 60:.1f}" for r in results)
+    print(f"train_ppo seed {args.seed}: {(time.perf_counter() - start) / 60:.1f} min ({runs} min per run)")
 
 
 def read_clusters(path: str) -> Clusters:

@@ -92,7 +92,6 @@ def test_repro_writes_every_output(repo):
             "sparse_curve.tsv",
             "cluster.json",
             "cluster_curve.tsv",
-            "timing.json",
         }
         assert {p.name for p in (repo / "models" / "umaze" / "ppo" / f"seed{seed}").iterdir()} == {
             "sparse.zip",
@@ -103,10 +102,9 @@ def test_repro_writes_every_output(repo):
     assert set(summary["schemes"]) == {"sparse", "cluster"}
     for s in summary["schemes"].values():
         assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
-    assert summary["git_rev"] != "unknown" and summary["params"]["collect"]["trajectories"] == 16
+    assert len(summary["code_digest"]) == 64 and summary["params"]["collect"]["trajectories"] == 16
     headline = json.loads((m / "headline.json").read_text())
     assert headline["success"] == {s: round(v["success_rate"]["mean"], 4) for s, v in summary["schemes"].items()}
-    assert headline["ppo_minutes"] > 0
     assert [p.name for p in (repo / "models" / "umaze" / "walker").iterdir()] == ["none.json"]  # trained nothing
     assert json.loads((m / "walker.json").read_text()) == {"walker": None}
     assert (m / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -131,16 +129,12 @@ def test_dvc_shows_the_headline_metrics_only(repo):
 
 
 def test_forced_rerun_is_byte_identical(repo):
-    """Every stage again from scratch: the same bytes (PPO zips aside: zip entries carry the time;
-    and wall times, which are kept in ``timing.json`` and the headline's ``ppo_minutes``)."""
+    """Every stage again from scratch: the same bytes, PPO policy archives and ``dvc.lock`` included,
+    so that ``git status`` after a re-run shows real changes only."""
 
     def digest() -> dict[str, bytes]:
-        files = [*repo.glob("data/**/*"), *repo.glob("metrics/**/*"), *repo.glob("models/umaze/*.*")]
-        out = {str(p.relative_to(repo)): p.read_bytes() for p in files if p.is_file() and p.name != "timing.json"}
-        for name, data in out.items():
-            if name.endswith("headline.json"):
-                out[name] = json.dumps({k: v for k, v in json.loads(data).items() if k != "ppo_minutes"}).encode()
-        return out
+        files = [*repo.glob("data/**/*"), *repo.glob("metrics/**/*"), *repo.glob("models/**/*"), repo / "dvc.lock"]
+        return {str(p.relative_to(repo)): p.read_bytes() for p in files if p.is_file()}
 
     before = digest()
     sh("dvc", "repro", "--force", cwd=repo)

@@ -62,3 +62,25 @@ def test_control_schemes_train_and_are_judged_on_the_sparse_task(tmp_path, schem
     assert 0 <= final["success_rate"] <= 1 and final["sparse_return"] == pytest.approx(final["success_rate"])
     assert final["mean_steps"] <= 200 and (tmp_path / "m" / f"{scheme}.zip").exists()
     assert np.isfinite([row["success_rate"] for row in result.curve]).all()
+
+
+def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_path):
+    import time
+
+    from pcrl.envs import make_env
+    from pcrl.ppo import build_ppo, save_policy
+
+    model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo, seed=0)
+    model.learn(128)
+    save_policy(model, tmp_path / "a.zip")
+    model.start_time = time.time_ns() + 10**12  # what SB3 records of the clock on another run
+    model.ep_info_buffer.append({"r": 1.0, "l": 5, "t": 123.4})
+    time.sleep(2.1)  # zip entry times have a 2 s resolution
+    save_policy(model, tmp_path / "b.zip")
+    assert (tmp_path / "a.zip").read_bytes() == (tmp_path / "b.zip").read_bytes()
+    loaded = PPO.load(tmp_path / "a.zip", device="cpu")
+    obs = np.stack([make_env(tiny_cfg).reset(seed=s)[0] for s in range(4)])
+    assert (loaded.predict(obs, deterministic=True)[0] == model.predict(obs, deterministic=True)[0]).all()
+    model.policy.mlp_extractor.policy_net[0].bias.data += 1.0  # other weights, other bytes
+    save_policy(model, tmp_path / "c.zip")
+    assert (tmp_path / "c.zip").read_bytes() != (tmp_path / "a.zip").read_bytes()

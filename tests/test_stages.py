@@ -137,7 +137,7 @@ def test_control_analysis_stages_name_a_damaged_parquet_file(tmp_path, stage):
     params, parquet = pendulum_data(tmp_path)
     parquet.write_bytes(parquet.read_bytes()[:-300])
     outputs = {
-        "cluster": ["--kmeans", "k.pkl", "--clusters", "c.json", "--metrics", "m.json", "--figure", "f.png"],
+        "cluster": ["--clusters", "c.json", "--metrics", "m.json", "--figure", "f.png"],
         "distance": ["--metrics", "m.json", "--figure", "f.png"],
     }[stage]
     outputs = [str(tmp_path / o) if i % 2 else o for i, o in enumerate(outputs)]

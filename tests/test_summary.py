@@ -11,7 +11,6 @@ from pcrl.summary import (
     mean_curve,
     mean_std,
     read_json,
-    read_timings,
     summarize,
 )
 
@@ -59,22 +58,12 @@ def test_malformed_run_file_names_the_file(tmp_path):
         collect_runs(tmp_path)
 
 
-def test_timing_files_are_not_runs(tmp_path):
-    _write_run(tmp_path, "sparse", 0, [0, 1])
-    (tmp_path / "seed0" / "timing.json").write_text(json.dumps({"stage_seconds": 90.0, "run_seconds": {}}))
-    assert set(collect_runs(tmp_path)) == {"sparse"}
-    assert read_timings(tmp_path, [0, 1]) == [{"seed": 0, "stage_seconds": 90.0}]
-    (tmp_path / "seed0" / "timing.json").write_text("{}")
-    with pytest.raises(DataError, match="timing.json"):
-        read_timings(tmp_path, [0])
-
-
 def test_headline_holds_the_few_numbers_a_reader_compares():
     stat = {"mean": 0.123456, "std": 0.05}
     summary = {s: {"success_rate": stat, "success_auc": {"mean": 0.5, "std": 0.0}} for s in ("sparse", "cluster")}
     cpc = {"accuracy_mean": 0.41, "accuracy_per_k": {"k01": 0.6}}
     distance = {"latent": {"spearman": 0.81, "pearson": 0.8}, "euclidean": {"spearman": 0.72, "pearson": 0.7}}
-    h = headline(summary, cpc, distance, [{"seed": 0, "stage_seconds": 60.0}, {"seed": 1, "stage_seconds": 90.0}])
+    h = headline(summary, cpc, distance)
     assert h == {
         "success": {"sparse": 0.1235, "cluster": 0.1235},
         "success_std": {"sparse": 0.05, "cluster": 0.05},
@@ -82,9 +71,7 @@ def test_headline_holds_the_few_numbers_a_reader_compares():
         "auc_std": {"sparse": 0.0, "cluster": 0.0},
         "spearman": {"latent": 0.81, "euclidean": 0.72},
         "cpc_accuracy": 0.41,
-        "ppo_minutes": 2.5,
     }
-    assert "ppo_minutes" not in headline(summary, cpc, distance, [])
 
 
 def test_read_json_names_a_damaged_file(tmp_path):
