@@ -7,10 +7,18 @@ stages:
     cmd: >-
       python -m stages.train_walker --out models/${env}/walker --metrics metrics/${env}/walker.json
     deps:
+      - stages/__init__.py
       - stages/train_walker.py
-      - pcrl/walker.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
       - pcrl/config.py
+      - pcrl/data.py
       - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/walker.py
     params:
       - envs.${env}.kind
       - envs.${env}.walker
@@ -23,11 +31,18 @@ stages:
     cmd: >-
       python -m stages.collect --walker models/${env}/walker --out data/${env} --metrics metrics/${env}/collect.json
     deps:
+      - stages/__init__.py
       - stages/collect.py
-      - pcrl/exploration.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
       - pcrl/data.py
       - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/exploration.py
       - pcrl/maze.py
+      - pcrl/params_trace.py
       - pcrl/walker.py
       - models/${env}/walker
     params:
@@ -47,11 +62,22 @@ stages:
       python -m stages.train_cpc --data data/${env}/trajectories.parquet --model models/${env}/cpc.pt
       --metrics metrics/${env}/cpc.json --curve metrics/${env}/cpc_curve.tsv
     deps:
+      - stages/__init__.py
       - stages/train_cpc.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
       - pcrl/cpc.py
       - pcrl/data.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/walker.py
       - data/${env}/trajectories.parquet
     params:
+      - env
       - envs.${env}.seed
       - envs.${env}.cpc
     outs:
@@ -67,14 +93,26 @@ stages:
       --clusters models/${env}/clusters.json --metrics metrics/${env}/cluster.json
       --figure metrics/${env}/figures/clusters.png
     deps:
+      - stages/__init__.py
       - stages/cluster.py
+      - pcrl/__init__.py
       - pcrl/analysis.py
-      - pcrl/plotting.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/cpc.py
+      - pcrl/data.py
       - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/plotting.py
       - pcrl/walker.py
       - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
+      - env
+      - envs.${env}.kind
       - envs.${env}.seed
       - envs.${env}.task
       - envs.${env}.cluster
@@ -90,14 +128,26 @@ stages:
       python -m stages.distance --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt --metrics metrics/${env}/distance.json
       --figure metrics/${env}/figures/distance.png
     deps:
+      - stages/__init__.py
       - stages/distance.py
+      - pcrl/__init__.py
       - pcrl/analysis.py
-      - pcrl/plotting.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/cpc.py
+      - pcrl/data.py
       - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/plotting.py
       - pcrl/walker.py
       - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
+      - env
+      - envs.${env}.kind
       - envs.${env}.seed
       - envs.${env}.task
       - envs.${env}.distance
@@ -115,18 +165,30 @@ stages:
       --cpc models/${env}/cpc.pt --walker models/${env}/walker --models models/${env}/ppo/seed${item.seed}
       --metrics metrics/${env}/ppo/seed${item.seed}
     deps:
+      - stages/__init__.py
       - stages/train_ppo.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/cpc.py
+      - pcrl/data.py
+      - pcrl/distance_rewards.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/evaluation.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
       - pcrl/ppo.py
       - pcrl/shaping.py
-      - pcrl/distance_rewards.py
-      - pcrl/evaluation.py
-      - pcrl/summary.py
-      - pcrl/envs
       - pcrl/walker.py
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
       - models/${env}/walker
     params:
+      - env
+      - seeds
+      - envs.${env}.kind
       - envs.${env}.task
       - envs.${env}.ppo
     outs:
@@ -140,15 +202,27 @@ stages:
       --distance-metrics metrics/${env}/distance.json --walker-metrics metrics/${env}/walker.json --headline metrics/${env}/headline.json
       --summary metrics/${env}/summary.json --table metrics/${env}/summary.md --curves metrics/${env}/curves
     deps:
+      - stages/__init__.py
       - stages/aggregate.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/data.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
       - pcrl/summary.py
+      - pcrl/walker.py
       - metrics/${env}/ppo
       - metrics/${env}/cpc.json
       - metrics/${env}/distance.json
       - metrics/${env}/walker.json
     params:
+      - env
       - seeds
-      - envs.${env}.ppo.schemes
+      - envs.${env}
     outs:
       - metrics/${env}/headline.json:
           cache: false
@@ -163,10 +237,24 @@ stages:
     cmd: >-
       python -m stages.plot --curves metrics/${env}/curves --figure metrics/${env}/figures/learning_curves.png
     deps:
+      - stages/__init__.py
       - stages/plot.py
+      - pcrl/__init__.py
+      - pcrl/analysis.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/data.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
       - pcrl/plotting.py
+      - pcrl/summary.py
+      - pcrl/walker.py
       - metrics/${env}/curves
     params:
+      - env
       - seeds
       - envs.${env}.ppo.schemes
     outs:

@@ -29,9 +29,13 @@ envs:
         #...............#
         #################
     collect:
+      hold_steps: 1
       trajectories: 200
       steps: 100
     cpc:
+      window_stride: 1
+      min_accuracy_ratio: 3.0
+      standardize: false
       encoder: mlp
       hidden_dim: 64
       embedding_dim: 64
@@ -43,11 +47,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
     cluster:
+      states: 3000
       k: 4
       tsne_perplexity: 30.0
     distance:
+      bands: 10
       pairs: 2000
     ppo:
+      log_std_init: 0.0
+      normalize_reward: false
+      learning_rate_decay: false
       schemes: [sparse, cluster]
       timesteps: 150000
       eval_every: 10000
@@ -91,9 +100,13 @@ envs:
         #.......#.......#
         #################
     collect:
+      hold_steps: 1
       trajectories: 200
       steps: 100
     cpc:
+      window_stride: 1
+      min_accuracy_ratio: 3.0
+      standardize: false
       encoder: mlp
       hidden_dim: 64
       embedding_dim: 64
@@ -105,11 +118,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
     cluster:
+      states: 3000
       k: 4
       tsne_perplexity: 30.0
     distance:
+      bands: 10
       pairs: 2000
     ppo:
+      log_std_init: 0.0
+      normalize_reward: false
+      learning_rate_decay: false
       schemes: [sparse, cluster]
       timesteps: 150000
       eval_every: 10000
@@ -153,9 +171,13 @@ envs:
         #...............#
         #################
     collect:
+      hold_steps: 1
       trajectories: 200
       steps: 100
     cpc:
+      window_stride: 1
+      min_accuracy_ratio: 3.0
+      standardize: false
       encoder: mlp
       hidden_dim: 64
       embedding_dim: 64
@@ -167,11 +189,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
     cluster:
+      states: 3000
       k: 4
       tsne_perplexity: 30.0
     distance:
+      bands: 10
       pairs: 2000
     ppo:
+      log_std_init: 0.0
+      normalize_reward: false
+      learning_rate_decay: false
       schemes: [sparse, cluster]
       timesteps: 150000
       eval_every: 10000
@@ -201,6 +228,7 @@ envs:
       hand_alpha: 0.1
       hand_beta: 0.001
     collect:
+      hold_steps: 1
       trajectories: 200
       steps: 300
     cpc:
@@ -216,13 +244,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 5
+      min_accuracy_ratio: 3.0
     cluster:
       k: 4
       tsne_perplexity: 30.0
       states: 3000
     distance:
+      bands: 10
       pairs: 2000
     ppo:
+      cluster_first_fraction: 0.5
       schemes: [sparse, hand, raw, embedding]
       timesteps: 200000
       eval_every: 10000
@@ -252,6 +283,7 @@ envs:
       goal_radius: 0.02
       hand_alpha: 0.1
     collect:
+      hold_steps: 1
       trajectories: 200
       steps: 500
     cpc:
@@ -267,13 +299,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 10
+      min_accuracy_ratio: 3.0
     cluster:
       k: 4
       tsne_perplexity: 30.0
       states: 3000
     distance:
+      bands: 10
       pairs: 2000
     ppo:
+      cluster_first_fraction: 0.5
       schemes: [sparse, hand, raw, embedding]
       timesteps: 500000
       eval_every: 25000
@@ -303,6 +338,7 @@ envs:
       goal_x: 10.0
       hand_alpha: 0.01
     collect:
+      hold_steps: 1
       trajectories: 500
       steps: 1000
     cpc:
@@ -318,13 +354,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 20
+      min_accuracy_ratio: 3.0
     cluster:
       k: 4
       tsne_perplexity: 30.0
       states: 3000
     distance:
+      bands: 10
       pairs: 2000
     ppo:
+      cluster_first_fraction: 0.5
       schemes: [sparse, hand, raw, embedding]
       timesteps: 400000
       eval_every: 20000
@@ -414,6 +453,7 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 20
+      min_accuracy_ratio: 3.0
     cluster:
       k: 4
       tsne_perplexity: 30.0
@@ -422,6 +462,7 @@ envs:
       pairs: 2000
       bands: 10
     ppo:
+      cluster_first_fraction: 0.5
       schemes: [sparse, hand, raw, embedding]
       timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (README)
       eval_every: 5000

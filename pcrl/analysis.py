@@ -11,8 +11,22 @@ from sklearn.cluster import KMeans
 from sklearn.manifold import TSNE
 
 from pcrl.envs.task import SparseGoalTask
-from pcrl.errors import ConfigError
+from pcrl.errors import ConfigError, DataError
 from pcrl.maze import Maze
+
+SPREAD_FLOOR = 1e-6
+"""Embeddings whose largest per-dimension std is below this are one point: a collapsed encoder."""
+
+
+def usable_embeddings(z: np.ndarray, source: str) -> np.ndarray:
+    """``z (N, E)`` unchanged if it can be clustered and compared, else a one-line error naming the
+    encoder file ``source`` (k-means and t-SNE on NaNs or on one repeated point misbehave, up to
+    crashing the process)."""
+    if not np.isfinite(z).all():
+        raise DataError(f"{source}: the encoder gives non-finite embeddings; retrain it (train_cpc)")
+    if len(z) > 1 and float(z.std(axis=0).max()) < SPREAD_FLOOR:
+        raise DataError(f"{source}: all {len(z)} embeddings are the same point (a collapsed encoder); retrain it")
+    return z
 
 
 def fit_clusters(z: np.ndarray, k: int, seed: int) -> KMeans:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from pcrl.config import Params, load_params
 from pcrl.errors import PipelineError
+from pcrl.params_trace import traced
 
 
 def parser(doc: str | None) -> argparse.ArgumentParser:
@@ -23,7 +24,7 @@ def run(stage: Callable[[argparse.Namespace, Params], None], args: argparse.Name
     """Validates params, runs the stage; an expected failure prints one line and exits 1."""
     name = Path(sys.argv[0]).stem  # under `python -m stages.collect`, argv[0] is that module's file
     try:
-        stage(args, load_params(args.params))
+        stage(args, traced(load_params(args.params), name))  # traced: only under the deps test
     except PipelineError as err:
         print(f"{name}: error: {err}", file=sys.stderr)
         sys.exit(1)

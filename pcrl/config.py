@@ -221,6 +221,10 @@ class CpcConfig(Block):
     window_stride: PositiveInt = 1
     """An epoch visits every ``window_stride``-th window start. Neighbouring windows overlap in all
     but one step; HalfCheetah's 500k states use a stride to keep an epoch affordable."""
+    min_accuracy_ratio: PositiveFloat = 3.0
+    """Quality gate: ``train_cpc`` fails, writing nothing, unless the final top-1 accuracy (mean
+    over k) is at least this many times chance (1 / ``batch_size``). A collapsed encoder sits at
+    chance; the shipped envs reach 13-29× chance."""
 
 
 class ClusterConfig(Block):

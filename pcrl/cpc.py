@@ -305,5 +305,7 @@ def load_cpc(path: str | Path) -> CPC:
         raise DataError(f"{path}: file not found (run the train_cpc stage)") from None
     except Exception as err:
         raise DataError(f"{path}: unreadable CPC checkpoint ({first_line(err)})") from None
+    if not all(torch.isfinite(t).all() for t in model.state_dict().values()):
+        raise DataError(f"{path}: CPC weights are not finite (NaN or inf); retrain it (train_cpc)")
     model.eval()
     return model

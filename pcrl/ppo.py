@@ -15,6 +15,7 @@ import functools
 import io
 import multiprocessing
 import os
+import re
 import signal
 import sys
 import time
@@ -289,6 +290,9 @@ def train_run(spec: RunSpec) -> RunResult:
 
 WALL_CLOCK_FIELDS = ("start_time", "ep_info_buffer", "ep_success_buffer")
 """What SB3 stores about the clock (the start time; episode end times in the info buffers)."""
+MEMORY_ADDRESS = re.compile(rb" at 0x[0-9a-f]+>")
+"""SB3's ``data`` entry lists a class's members for reading, as reprs with memory addresses (which
+change with every process); loading uses only the ``:serialized:`` field beside them."""
 MACHINE_ENTRY = "system_info.txt"
 """SB3's record of the OS and library versions it saved on: left out, the archive is about the policy."""
 ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
@@ -296,7 +300,7 @@ ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 def save_policy(model: PPO, path: Path) -> None:
     """``model.save`` to ``path`` atomically, as bytes that depend on the weights and settings only:
-    without SB3's wall-clock fields and machine record, every archive entry dated ``ZIP_EPOCH``, so
+    without SB3's wall-clock fields, machine record and memory addresses, every entry dated ``ZIP_EPOCH``, so
     the same run on any machine gives the same file (and ``dvc.lock`` the same hash).
     ``PPO.load`` reads it as usual."""
     saved = io.BytesIO()
@@ -304,8 +308,11 @@ def save_policy(model: PPO, path: Path) -> None:
     with atomic_path(path) as tmp, zipfile.ZipFile(saved) as src, zipfile.ZipFile(tmp, "w") as dst:
         for entry in src.infolist():
             if entry.filename != MACHINE_ENTRY:
+                content = src.read(entry)
+                if entry.filename == "data":
+                    content = MEMORY_ADDRESS.sub(b">", content)
                 fixed = zipfile.ZipInfo(entry.filename, date_time=ZIP_EPOCH)
-                dst.writestr(fixed, src.read(entry), compress_type=zipfile.ZIP_DEFLATED)
+                dst.writestr(fixed, content, compress_type=zipfile.ZIP_DEFLATED)
 
 
 def train_runs(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:

@@ -9,7 +9,8 @@ A maze clusters every free cell and draws the maze coloured by cluster; ``cluste
 each cell to its cluster and names the goal's cluster (the ``cluster`` reward scheme reads it).
 A control env clusters ``cluster.states`` collected states and draws them over two ground-truth
 coordinates (Pendulum: angle × angular velocity; Reacher: the two joint angles; HalfCheetah: x
-and height); ``clusters.json`` counts which clusters the goal states fall in. Both add a t-SNE.
+and height; AntMaze: x, y), the goal's cluster being the one most goal states fall in; it has no
+``cluster`` scheme, so its ``clusters.json`` is ``{"cells": null}``. Both add a t-SNE.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import fit_clusters, sample_rows, tsne
+from pcrl.analysis import fit_clusters, sample_rows, tsne, usable_embeddings
 from pcrl.atomic import write_json
 from pcrl.config import AntMazeEnv, Params
 from pcrl.cpc import embed, load_cpc
@@ -29,14 +30,23 @@ from pcrl.envs import geometry_of, make_env, maze_of
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_clusters, plot_state_clusters
 
+NO_CELL_TABLE = {"cells": None}
+"""``clusters.json`` of an env without the ``cluster`` scheme: the same bytes whatever the clusters
+are, so that ``train_ppo`` (which depends on the file for GridWorld's sake) does not rerun when
+``cluster.k`` changes."""
+
 
 def cluster(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     model = load_cpc(args.cpc)
+
+    def encode(states: np.ndarray) -> np.ndarray:
+        return usable_embeddings(embed(model, states), args.cpc)
+
     title = f"{params.env}: k-means (k={cfg.cluster.k}) of CPC embeddings"
     if cfg.kind == "gridworld":
         maze = maze_of(cfg)
-        z = embed(model, observation_table(maze))
+        z = encode(observation_table(maze))
         kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
         labels = kmeans.labels_.astype(int)
         goal_cluster = int(labels[maze.index[maze.goal]])
@@ -47,15 +57,15 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         data = read_parquet(args.data)
         rows = sample_rows(len(data), cfg.cluster.states, cfg.seed)
         obs = data.obs[rows]
-        z = embed(model, obs)
+        z = encode(obs)
         kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
         labels = kmeans.labels_.astype(int)
         task = make_env(cfg)
         goals = task.goal_states(obs).reshape(-1, obs.shape[1])
-        goal_labels = kmeans.predict(embed(model, goals)).astype(int)
+        goal_labels = kmeans.predict(encode(goals)).astype(int)
         counts = np.bincount(goal_labels, minlength=cfg.cluster.k)
         goal_cluster = int(counts.argmax())
-        table = {"goal_cluster": goal_cluster, "goal_states_per_cluster": counts.tolist(), "states": len(rows)}
+        table = NO_CELL_TABLE
         truth = {name: data.truth[name][rows] for name in task.truth_fields}
         one_goal = bool((goals == goals[0]).all())  # Pendulum, HalfCheetah; Reacher's moves with the target
         goal_xy = tuple(task.truth(goals[0]).values())[:2] if one_goal else None

@@ -23,7 +23,15 @@ from dataclasses import asdict
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import Fit, distance_pairs, goal_distance_pairs, goal_profile, sample_rows, state_pairs
+from pcrl.analysis import (
+    Fit,
+    distance_pairs,
+    goal_distance_pairs,
+    goal_profile,
+    sample_rows,
+    state_pairs,
+    usable_embeddings,
+)
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc
@@ -42,10 +50,14 @@ GOAL_DISTANCE = {
 def distance(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     model = load_cpc(args.cpc)
+
+    def encode(states: np.ndarray) -> np.ndarray:
+        return usable_embeddings(embed(model, states), args.cpc)
+
     goal, extra = None, {}
     if cfg.kind == "gridworld":
         maze = maze_of(cfg)
-        pairs = distance_pairs(maze, embed(model, observation_table(maze)), cfg.distance.pairs, cfg.seed)
+        pairs = distance_pairs(maze, encode(observation_table(maze)), cfg.distance.pairs, cfg.seed)
         xlabel = "true distance (shortest path, moves)"
     elif cfg.kind == "antmaze":
         data = read_parquet(args.data)
@@ -53,10 +65,10 @@ def distance(args: argparse.Namespace, params: Params) -> None:
         xy = np.stack([data.truth["x"][rows], data.truth["y"][rows]], axis=1).astype(np.float64)
         geometry = geometry_of(cfg)
         pairs = state_pairs(
-            data.obs[rows], xy, geometry.path_distance, lambda s: embed(model, s), cfg.distance.pairs, cfg.seed
+            data.obs[rows], xy, geometry.path_distance, encode, cfg.distance.pairs, cfg.seed
         )
         xlabel = "true distance (shortest path through the maze, m)"
-        to_goal = goal_distance_pairs(make_env(cfg), data.obs[rows], lambda s: embed(model, s))
+        to_goal = goal_distance_pairs(make_env(cfg), data.obs[rows], encode)
         profile = goal_profile(to_goal.path, to_goal.latent, cfg.distance.bands)
         goal = (to_goal, profile)
         extra = {
@@ -70,7 +82,7 @@ def distance(args: argparse.Namespace, params: Params) -> None:
     else:
         data = read_parquet(args.data)
         obs = data.obs[sample_rows(len(data), cfg.distance.pairs, cfg.seed)]
-        pairs = goal_distance_pairs(make_env(cfg), obs, lambda states: embed(model, states))
+        pairs = goal_distance_pairs(make_env(cfg), obs, encode)
         xlabel = GOAL_DISTANCE[cfg.kind]
     latent, euclidean = Fit.of(pairs.path, pairs.latent), Fit.of(pairs.path, pairs.euclidean)
     write_json(

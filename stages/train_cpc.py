@@ -4,7 +4,8 @@
         --model models/umaze/cpc.pt --metrics metrics/umaze/cpc.json --curve metrics/umaze/cpc_curve.tsv
 
 Writes the weights (with the config that built them), the final InfoNCE loss and per-k top-1
-accuracy of the positive among the batch's candidates, and the training curve (a DVC plot).
+accuracy of the positive among the batch's candidates, and the training curve (a DVC plot). An
+encoder whose accuracy is not ``cpc.min_accuracy_ratio`` × chance fails the stage, nothing written.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pcrl.atomic import atomic_path, write_json, write_tsv
 from pcrl.config import Params
 from pcrl.cpc import save_cpc, train_cpc
 from pcrl.data import read_parquet
+from pcrl.errors import TrainingError
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -25,6 +27,13 @@ def train(args: argparse.Namespace, params: Params) -> None:
     torch.set_num_threads(1)  # small model: one thread is as fast, and bit-for-bit repeatable
     data = read_parquet(args.data)
     result = train_cpc(data.obs, data.episode, cfg.cpc, cfg.seed, progress=not args.no_progress)
+    accuracy, chance = sum(result.accuracy) / len(result.accuracy), 1 / cfg.cpc.batch_size
+    if accuracy < cfg.cpc.min_accuracy_ratio * chance:
+        raise TrainingError(
+            f"cpc.min_accuracy_ratio: top-1 accuracy {accuracy:.3f} is {accuracy / chance:.1f}× chance ({chance:.3f}),"
+            f" below {cfg.cpc.min_accuracy_ratio:g}×: the encoder has not learned (collapsed?); try a lower"
+            " cpc.learning_rate or more cpc.epochs"
+        )
     with atomic_path(args.model) as tmp:
         save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
     write_tsv(args.curve, result.curve)
@@ -32,9 +41,9 @@ def train(args: argparse.Namespace, params: Params) -> None:
         args.metrics,
         {
             "loss": result.loss,
-            "accuracy_mean": sum(result.accuracy) / len(result.accuracy),
+            "accuracy_mean": accuracy,
             "accuracy_per_k": {f"k{k + 1:02d}": a for k, a in enumerate(result.accuracy)},
-            "chance_accuracy": 1 / cfg.cpc.batch_size,
+            "chance_accuracy": chance,
             "windows": result.windows,
             "steps": result.curve[-1]["step"],
         },

@@ -52,7 +52,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
                     "seed": r.seed,
                     "final": r.final,
                     "learner_steps": r.learner_steps,
-                    "config": {"env": cfg.model_dump(exclude={"ppo"}), "ppo": cfg.ppo.model_dump()},
+                    "config": {"task": cfg.task.model_dump(), "ppo": cfg.ppo.model_dump()},  # what it read
                 },
             )
     runs = ", ".join(f"{r.scheme} {r.seconds / 60:.1f}" for r in results)

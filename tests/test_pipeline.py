@@ -10,6 +10,9 @@ from pathlib import Path
 import pytest
 import yaml
 from conftest import ROOT
+from test_dvc_deps import declared_params, uncovered_reads, unused_params
+
+from pcrl.params_trace import TRACE_ENV, read_trace
 
 TINY = {
     "collect": {"trajectories": 16, "steps": 30},
@@ -29,8 +32,16 @@ TINY = {
 }
 
 
+TRACE = ".params-trace.tsv"
+"""Every stage run in the copy appends the params keys it reads here (``pcrl.params_trace``)."""
+
+
 def sh(*cmd: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    env = {
+        **os.environ,
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+        TRACE_ENV: str(cwd / TRACE),
+    }
     result = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, f"{' '.join(cmd)}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
     return result
@@ -180,3 +191,15 @@ def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
         assert headline["walker"]["speed"] == round(walker["speed"], 4)
     else:
         assert walker == {"walker": None} and "walker" not in headline
+
+
+def test_every_stage_tracks_exactly_the_params_it_reads(repo):
+    """What the stages read while the copy ran umaze, Pendulum and AntMaze (above) against their
+    ``params:`` in dvc.yaml: a key read but not tracked is a result DVC would call up to date after
+    it changed; a key tracked but never read reruns a stage for nothing."""
+    reads = read_trace(repo / TRACE)
+    declared = declared_params(repo / "dvc.yaml")
+    assert set(reads) == set(declared)  # every stage ran
+    for stage, keys in reads.items():
+        assert uncovered_reads(keys, declared[stage]) == [], stage
+        assert unused_params(keys, declared[stage]) == [], stage

@@ -1,5 +1,8 @@
 """PPO runs: the learning-rate decay over chunked ``learn`` calls, and control schemes end to end."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from stable_baselines3 import PPO
@@ -78,6 +81,14 @@ def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_p
     time.sleep(2.1)  # zip entry times have a 2 s resolution
     save_policy(model, tmp_path / "b.zip")
     assert (tmp_path / "a.zip").read_bytes() == (tmp_path / "b.zip").read_bytes()
+    train = (
+        "import sys, gymnasium as gym; from stable_baselines3 import PPO; from pcrl.ppo import save_policy;"
+        "m = PPO('MlpPolicy', gym.make('CartPole-v1'), n_steps=64, batch_size=32, seed=0, device='cpu');"
+        "m.learn(128); save_policy(m, sys.argv[1])"
+    )
+    for name in ("p1.zip", "p2.zip"):  # the same run in two processes: memory addresses differ
+        subprocess.run([sys.executable, "-c", train, tmp_path / name], check=True)
+    assert (tmp_path / "p1.zip").read_bytes() == (tmp_path / "p2.zip").read_bytes()
     loaded = PPO.load(tmp_path / "a.zip", device="cpu")
     obs = np.stack([make_env(tiny_cfg).reset(seed=s)[0] for s in range(4)])
     assert (loaded.predict(obs, deterministic=True)[0] == model.predict(obs, deterministic=True)[0]).all()

@@ -161,3 +161,63 @@ def test_embedding_scheme_without_an_encoder_fails_before_training(tmp_path):
                  "--cpc", str(missing), "--models", str(models), "--metrics", str(metrics), cwd=ROOT)  # fmt: skip
     assert_one_line_error(result, "train_ppo: error:", str(missing), "train_cpc")
     assert not models.exists() and not metrics.exists()
+
+
+def train_cpc_args(params: Path, data: Path, tmp_path: Path) -> list[str]:
+    return [
+        "stages.train_cpc",
+        "--params",
+        str(params),
+        "--data",
+        str(data / "trajectories.parquet"),
+        "--model",
+        str(tmp_path / "models" / "cpc.pt"),
+        "--metrics",
+        str(tmp_path / "cpc.json"),
+        "--curve",
+        str(tmp_path / "cpc.tsv"),
+        "--no-progress",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragments"),
+    [
+        ({"envs__umaze__cpc__min_accuracy_ratio": 1000.0}, ("cpc.min_accuracy_ratio", "× chance")),
+        ({"envs__umaze__cpc__learning_rate": 50.0}, ("cpc.",)),  # collapses: at chance, or NaN
+    ],
+)
+def test_an_encoder_that_did_not_learn_fails_train_cpc_and_writes_nothing(tmp_path, changes, fragments):
+    _, data = small_data(tmp_path)
+    params = params_with(tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=30, **changes)
+    result = run(*train_cpc_args(params, data, tmp_path), cwd=ROOT)
+    assert_one_line_error(result, "train_cpc: error:", *fragments)
+    assert not list(tmp_path.glob("cpc.*")) and not (tmp_path / "models" / "cpc.pt").exists()
+
+
+@pytest.mark.parametrize("damage", ["constant", "nan"])
+@pytest.mark.parametrize("stage", ["cluster", "distance"])
+def test_analysis_stages_refuse_a_degenerate_encoder(tmp_path, stage, damage):
+    import torch
+
+    params, data = small_data(tmp_path)
+    loose = params_with(
+        tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=30, envs__umaze__cpc__epochs=1
+    )
+    loose.write_text(loose.read_text().replace("min_accuracy_ratio: 3.0", "min_accuracy_ratio: 0.001"))
+    assert run(*train_cpc_args(loose, data, tmp_path), cwd=ROOT).returncode == 0
+    model = tmp_path / "models" / "cpc.pt"
+    blob = torch.load(model, weights_only=True)
+    last = [k for k in blob["state_dict"] if k.startswith("encoder.") and k.endswith("weight")][-1]
+    blob["state_dict"][last] = blob["state_dict"][last] * (0.0 if damage == "constant" else float("nan"))
+    torch.save(blob, model)
+    outputs = {"--metrics": tmp_path / "out.json", "--figure": tmp_path / "out.png"}
+    if stage == "cluster":
+        outputs["--clusters"] = tmp_path / "clusters.json"
+    args = [f for k, v in outputs.items() for f in (k, str(v))]
+    result = run(
+        f"stages.{stage}", "--params", str(params), "--data", str(data / "trajectories.parquet"),
+        "--cpc", str(model), *args, cwd=ROOT,
+    )  # fmt: skip
+    assert_one_line_error(result, f"{stage}: error:", str(model), "same point" if damage == "constant" else "finite")
+    assert not any(path.exists() for path in outputs.values())

@@ -1,0 +1,158 @@
+"""dvc.yaml against the code: every stage depends on exactly the project modules it imports, and
+every value that changes results is spelled out in params.yaml. (What each stage *reads* of the
+params is checked against its ``params:`` by ``test_pipeline``, from a traced run.)"""
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT
+from pydantic import BaseModel
+
+from pcrl.config import load_params
+
+PROJECT = ("pcrl", "stages")
+
+
+def module_file(name: str, root: Path = ROOT) -> Path | None:
+    """The file of project module ``name`` (``pcrl.envs`` -> ``pcrl/envs/__init__.py``), or None."""
+    base = root.joinpath(*name.split("."))
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def imported_modules(path: Path, root: Path = ROOT) -> set[str]:
+    """Project modules ``path`` imports anywhere in it (function-level imports included), with the
+    packages whose ``__init__`` Python runs on the way."""
+    module = ".".join(path.relative_to(root).with_suffix("").parts)
+    package = module.removesuffix(".__init__") if path.name == "__init__.py" else module.rpartition(".")[0]
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative import
+                base = ".".join([*package.split(".")[: len(package.split(".")) - node.level + 1], base]).strip(".")
+            names.add(base)
+            names.update(f"{base}.{alias.name}" for alias in node.names)  # `from pcrl import cli`
+    out = set()
+    for name in names:
+        if name.split(".")[0] in PROJECT and module_file(name, root) is not None:
+            parts = name.split(".")
+            out.update(".".join(parts[:i]) for i in range(1, len(parts) + 1))
+    return {name for name in out if module_file(name, root) is not None}
+
+
+def transitive_files(stage_module: str, root: Path = ROOT) -> set[str]:
+    """Every project file ``python -m <stage_module>`` can execute, relative to ``root``."""
+    seen: set[str] = set()
+    parts = stage_module.split(".")
+    todo = [".".join(parts[:i]) for i in range(1, len(parts) + 1)]  # `-m a.b` runs a/__init__.py first
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        todo.extend(imported_modules(module_file(name, root), root))
+    return {module_file(name, root).relative_to(root).as_posix() for name in seen}
+
+
+def declared_code_deps(deps: list[str], root: Path = ROOT) -> set[str]:
+    """The ``.py`` files a stage's code deps name (a folder stands for every file in it)."""
+    out = set()
+    for dep in deps:
+        if dep.split("/")[0] not in PROJECT:
+            continue
+        path = root / dep
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        out.update(f.relative_to(root).as_posix() for f in files)
+    return out
+
+
+def stages(dvc_yaml: Path = ROOT / "dvc.yaml") -> dict[str, dict]:
+    return yaml.safe_load(dvc_yaml.read_text())["stages"]
+
+
+def declared_params(dvc_yaml: Path = ROOT / "dvc.yaml") -> dict[str, list[str]]:
+    return {name: stage.get("params", []) for name, stage in stages(dvc_yaml).items()}
+
+
+def _templated(key: str) -> str:
+    return re.sub(r"^envs\.[^.]+", "envs.${env}", key)
+
+
+def uncovered_reads(reads: set[str], declared: list[str]) -> list[str]:
+    """Keys read that no declared param covers (``envs.${env}.cpc`` covers ``envs.umaze.cpc.epochs``)."""
+    return sorted(
+        key for key in map(_templated, reads) if not any(key == d or key.startswith(f"{d}.") for d in declared)
+    )
+
+
+def unused_params(reads: set[str], declared: list[str]) -> list[str]:
+    """Declared params of which nothing was read."""
+    keys = set(map(_templated, reads))
+    return [
+        d for d in declared if not any(k == d or k.startswith(f"{d}.") or d.startswith(f"{k}.") for k in keys)
+    ]
+
+
+@pytest.mark.parametrize("stage", sorted(stages()))
+def test_stage_depends_on_exactly_the_modules_it_imports(stage):
+    command = stages()[stage]["cmd"]
+    module = re.search(r"python -m (stages\.\w+)", command).group(1)
+    declared = declared_code_deps(stages()[stage]["deps"])
+    imported = transitive_files(module)
+    assert sorted(imported - declared) == [], "imported but not a dep"
+    assert sorted(declared - imported) == [], "a dep it never imports"
+
+
+def test_import_walk_follows_function_level_and_package_imports(tmp_path):
+    (tmp_path / "stages").mkdir()
+    (tmp_path / "pcrl" / "sub").mkdir(parents=True)
+    for name in ("pcrl/__init__.py", "pcrl/sub/__init__.py", "stages/__init__.py", "pcrl/unused.py"):
+        (tmp_path / name).write_text("")
+    (tmp_path / "pcrl" / "sub" / "deep.py").write_text("from . import sibling\n")
+    (tmp_path / "pcrl" / "sub" / "sibling.py").write_text("")
+    (tmp_path / "stages" / "s.py").write_text("import numpy\ndef f():\n    from pcrl.sub import deep\n")
+    assert transitive_files("stages.s", tmp_path) == {
+        "stages/__init__.py",
+        "stages/s.py",
+        "pcrl/__init__.py",
+        "pcrl/sub/__init__.py",
+        "pcrl/sub/deep.py",
+        "pcrl/sub/sibling.py",
+    }
+
+
+def test_coverage_rules_catch_an_omission_and_a_superfluous_param():
+    reads = {"envs.umaze.cpc.epochs", "envs.umaze.seed", "seeds"}
+    assert uncovered_reads(reads, ["envs.${env}.cpc", "seeds"]) == ["envs.${env}.seed"]
+    assert unused_params(reads, ["envs.${env}.cpc", "envs.${env}.seed", "seeds", "envs.${env}.ppo"]) == [
+        "envs.${env}.ppo"
+    ]
+    assert unused_params({"envs.umaze.ppo"}, ["envs.${env}.ppo.schemes"]) == []  # read whole: used
+
+
+def _missing(model: BaseModel, raw: dict, key: str) -> list[str]:
+    out = []
+    for name in type(model).model_fields:
+        value = getattr(model, name)
+        if not isinstance(raw, dict) or name not in raw:
+            out.append(f"{key}.{name}")
+        elif isinstance(value, BaseModel):
+            out += _missing(value, raw[name], f"{key}.{name}")
+    return out
+
+
+def test_every_value_is_spelled_out_in_params_yaml():
+    """No silent defaults: a default in pcrl/config.py that an env block leaves out would change
+    results without any params change DVC could see."""
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params = load_params(ROOT / "params.yaml")
+    missing = [key for env, block in params.envs.items() for key in _missing(block, raw["envs"][env], f"envs.{env}")]
+    assert missing == []
