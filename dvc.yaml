@@ -118,6 +118,7 @@ stages:
     deps:
       - stages/train_ppo.py
       - pcrl/ppo.py
+      - pcrl/diagnostics.py
       - pcrl/shaping.py
       - pcrl/distance_rewards.py
       - pcrl/evaluation.py
@@ -140,9 +141,11 @@ stages:
       python -m stages.aggregate --runs metrics/${env}/ppo --cpc-metrics metrics/${env}/cpc.json
       --distance-metrics metrics/${env}/distance.json --walker-metrics metrics/${env}/walker.json --headline metrics/${env}/headline.json
       --summary metrics/${env}/summary.json --table metrics/${env}/summary.md --curves metrics/${env}/curves
+      --diagnostics metrics/${env}/diagnostics
     deps:
       - stages/aggregate.py
       - pcrl/summary.py
+      - pcrl/diagnostics.py
       - metrics/${env}/ppo
       - metrics/${env}/cpc.json
       - metrics/${env}/distance.json
@@ -159,19 +162,26 @@ stages:
           cache: false
       - metrics/${env}/curves:
           cache: false
+      - metrics/${env}/diagnostics:
+          cache: false
 
   plot:
     cmd: >-
       python -m stages.plot --curves metrics/${env}/curves --figure metrics/${env}/figures/learning_curves.png
+      --diagnostics metrics/${env}/diagnostics --diagnostics-figure metrics/${env}/figures/ppo_diagnostics.png
     deps:
       - stages/plot.py
       - pcrl/plotting.py
+      - pcrl/diagnostics.py
       - metrics/${env}/curves
+      - metrics/${env}/diagnostics
     params:
       - seeds
       - envs.${env}.ppo.schemes
     outs:
       - metrics/${env}/figures/learning_curves.png:
+          cache: false
+      - metrics/${env}/figures/ppo_diagnostics.png:
           cache: false
 
 # Every env's headline numbers stay on main as committed files, so `dvc metrics show` and
@@ -230,6 +240,36 @@ plots:
         metrics/antmaze/curves/hand.tsv: success_rate
         metrics/antmaze/curves/raw.tsv: success_rate
         metrics/antmaze/curves/embedding.tsv: success_rate
+  - umaze PPO approx kl:
+      x: timesteps
+      y:
+        metrics/umaze/diagnostics/sparse.tsv: approx_kl
+        metrics/umaze/diagnostics/cluster_to_cluster.tsv: approx_kl
+        metrics/umaze/diagnostics/cluster_to_goal.tsv: approx_kl
+  - umaze PPO clip fraction:
+      x: timesteps
+      y:
+        metrics/umaze/diagnostics/sparse.tsv: clip_fraction
+        metrics/umaze/diagnostics/cluster_to_cluster.tsv: clip_fraction
+        metrics/umaze/diagnostics/cluster_to_goal.tsv: clip_fraction
+  - umaze PPO entropy loss:
+      x: timesteps
+      y:
+        metrics/umaze/diagnostics/sparse.tsv: entropy_loss
+        metrics/umaze/diagnostics/cluster_to_cluster.tsv: entropy_loss
+        metrics/umaze/diagnostics/cluster_to_goal.tsv: entropy_loss
+  - umaze PPO explained variance:
+      x: timesteps
+      y:
+        metrics/umaze/diagnostics/sparse.tsv: explained_variance
+        metrics/umaze/diagnostics/cluster_to_cluster.tsv: explained_variance
+        metrics/umaze/diagnostics/cluster_to_goal.tsv: explained_variance
+  - umaze PPO value loss:
+      x: timesteps
+      y:
+        metrics/umaze/diagnostics/sparse.tsv: value_loss
+        metrics/umaze/diagnostics/cluster_to_cluster.tsv: value_loss
+        metrics/umaze/diagnostics/cluster_to_goal.tsv: value_loss
   - CPC training loss:
       x: step
       y:

@@ -161,3 +161,36 @@ def plot_learning_curves(
     ax.grid(alpha=0.3)
     ax.legend()
     save(fig, path)
+
+
+def plot_diagnostics(
+    learners: Mapping[str, tuple[str, Mapping[str, np.ndarray]]],
+    panels: Sequence[str],
+    title: str,
+    path: str | Path,
+) -> None:
+    """One panel per PPO diagnostic in ``panels`` against environment steps, one line per learner:
+    ``{learner: (scheme, columns)}`` with ``timesteps`` among the columns. A scheme's colour; its
+    second learner (the ``cluster`` scheme's) dashed. A panel no learner has is left out."""
+    panels = [p for p in panels if any(p in cols for _, cols in learners.values())]
+    ncols = min(4, max(1, len(panels)))
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 2.9 * nrows), squeeze=False)
+    seen: dict[str, int] = {}
+    styles = ["-", "--", ":", "-."]
+    for learner, (scheme, cols) in learners.items():
+        style = styles[seen.get(scheme, 0) % len(styles)]
+        seen[scheme] = seen.get(scheme, 0) + 1
+        for ax, name in zip(axes.flat, panels):
+            if name in cols:
+                ax.plot(cols["timesteps"], cols[name], style, label=learner, color=SCHEME_COLORS.get(scheme), lw=1.6)
+    for ax, name in zip(axes.flat, panels):
+        ax.set_title(name.replace("_", " "))
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize="small")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path)

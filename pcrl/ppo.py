@@ -35,6 +35,7 @@ from tqdm.auto import tqdm
 from pcrl.atomic import atomic_path
 from pcrl.config import EnvConfig, PpoConfig
 from pcrl.cpc import load_cpc
+from pcrl.diagnostics import LEARN_KWARGS, record_diagnostics
 from pcrl.distance_rewards import ShapedReward, scheme_reward
 from pcrl.envs import load_walker, make_env
 from pcrl.envs.antmaze import batched_vec_env, step_batch
@@ -94,6 +95,8 @@ class RunResult:
     """One row per evaluation: timesteps (all learners together) and the evaluation numbers."""
     learner_steps: dict[str, int] = field(default_factory=dict)
     """Environment steps each learner trained for (the ``cluster`` scheme's split)."""
+    diagnostics: list[dict[str, Any]] = field(default_factory=list)
+    """One row per PPO update of any learner: SB3's training diagnostics (``pcrl.diagnostics``)."""
     seconds: float = 0.0
     """Wall time of the run, training and evaluations (the one number that is not reproducible)."""
 
@@ -261,7 +264,14 @@ def train_run(spec: RunSpec) -> RunResult:
         disable=not spec.progress,
         leave=True,
     )
-    callbacks = {learner.name: ProgressCallback(bar) for learner in learners}
+    callbacks: dict[str, BaseCallback] = {learner.name: ProgressCallback(bar) for learner in learners}
+
+    def run_steps() -> int:
+        return sum(int(learner.model.num_timesteps) for learner in learners)
+
+    for learner in learners:  # SB3's logger, one row per update into result.diagnostics
+        dump = record_diagnostics(learner.model, learner.name, result.diagnostics, run_steps)
+        callbacks[learner.name] = CallbackList([callbacks[learner.name], dump])
     if cfg.learning_rate_decay:
         for learner in learners:
             schedule = LinearDecay(cfg.learning_rate, round(learner.share * cfg.timesteps))
@@ -273,7 +283,10 @@ def train_run(spec: RunSpec) -> RunResult:
             target = round(learner.share * cfg.timesteps * i / n_evals)
             if target > learner.model.num_timesteps:
                 learner.model.learn(
-                    target - learner.model.num_timesteps, callback=callbacks[learner.name], reset_num_timesteps=False
+                    target - learner.model.num_timesteps,
+                    callback=callbacks[learner.name],
+                    reset_num_timesteps=False,
+                    **LEARN_KWARGS,
                 )
         record()
     bar.close()

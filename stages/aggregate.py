@@ -4,7 +4,7 @@
         --cpc-metrics metrics/umaze/cpc.json --distance-metrics metrics/umaze/distance.json \\
         --walker-metrics metrics/umaze/walker.json \\
         --headline metrics/umaze/headline.json --summary metrics/umaze/summary.json \\
-        --table metrics/umaze/summary.md --curves metrics/umaze/curves
+        --table metrics/umaze/summary.md --curves metrics/umaze/curves --diagnostics metrics/umaze/diagnostics
 
 ``headline.json`` (the env's one DVC metrics file): per scheme final success and success AUC, mean
 and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; PPO wall time; and
@@ -12,6 +12,9 @@ AntMaze's walker quality (speed, heading error, falls).
 ``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse
 return and steps, per-seed success, the run files — plus the env's params and the git revision.
 ``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
+``diagnostics/<learner>.tsv``: SB3's training diagnostics per PPO update, mean over seeds at each
+step (``pcrl.diagnostics``); the learner is the scheme, except the ``cluster`` scheme's two
+(``cluster_to_cluster.tsv``, ``cluster_to_goal.tsv``), whose updates are of two different policies.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from pathlib import Path
 from pcrl import cli
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import Params
+from pcrl.diagnostics import seed_means
 from pcrl.errors import DataError
 from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, read_timings, summarize
 
@@ -35,6 +39,7 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
     if missing:
         raise DataError(f"{args.runs}: runs missing for {missing} (re-run train_ppo)")
     runs = {s: [r for r in runs[s] if r[1]["seed"] in params.seeds] for s in params.active.ppo.schemes}
+    diagnostics = seed_means(Path(args.runs), params.active.ppo.schemes, params.seeds)  # read before any write
     summary = summarize(runs)
     write_json(
         args.summary,
@@ -65,6 +70,8 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
             for t, m, s in zip(c["timesteps"], c["mean"], c["std"])
         ]
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
+    for learner, rows in diagnostics.items():
+        write_tsv(Path(args.diagnostics) / f"{learner}.tsv", rows)
 
 
 SOURCES = ["pcrl", "stages", "dvc.yaml", "requirements.lock"]
@@ -97,6 +104,7 @@ def main() -> None:
     p.add_argument("--summary", required=True, help="output: summary JSON")
     p.add_argument("--table", required=True, help="output: summary as a markdown table")
     p.add_argument("--curves", required=True, help="output folder: mean success curve per scheme (TSV)")
+    p.add_argument("--diagnostics", required=True, help="output folder: mean PPO diagnostics per learner (TSV)")
     cli.run(aggregate, p.parse_args())
 
 

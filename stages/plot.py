@@ -1,8 +1,11 @@
 """Draw the learning curves: success rate on the sparse task per scheme, mean ± std over seeds
-(paper Figure 'Success Rate in GridWorld Environments').
+(paper Figure 'Success Rate in GridWorld Environments'), and PPO's training diagnostics (approx KL,
+clip fraction, entropy loss, explained variance, value and policy-gradient loss, learning rate; mean
+over seeds) per learner, one panel each.
 
     python -m stages.plot --params params.yaml --curves metrics/umaze/curves \\
-        --figure metrics/umaze/figures/learning_curves.png
+        --figure metrics/umaze/figures/learning_curves.png --diagnostics metrics/umaze/diagnostics \\
+        --diagnostics-figure metrics/umaze/figures/ppo_diagnostics.png
 """
 
 from __future__ import annotations
@@ -12,21 +15,28 @@ from pathlib import Path
 
 from pcrl import cli
 from pcrl.config import Params
-from pcrl.plotting import plot_learning_curves
+from pcrl.diagnostics import PANELS, as_columns, learner_files, read_diagnostics
+from pcrl.errors import DataError
+from pcrl.plotting import plot_diagnostics, plot_learning_curves
 from pcrl.summary import read_curve
 
 
 def plot(args: argparse.Namespace, params: Params) -> None:
-    curves = {}
-    for scheme in params.active.ppo.schemes:
+    curves, learners = {}, {}
+    for scheme in params.active.ppo.schemes:  # every input read before any figure is written
         c = read_curve(Path(args.curves) / f"{scheme}.tsv")
         curves[scheme] = (c["timesteps"], c["success_rate"], c["success_std"])
+        files = learner_files(Path(args.diagnostics), scheme)
+        if not files:
+            raise DataError(f"{args.diagnostics}/{scheme}.tsv: file not found (run the aggregate stage)")
+        learners |= {f.stem: (scheme, as_columns(read_diagnostics(f))) for f in files}
     n = len(params.seeds)
+    seeds = f"{n} seed{'s' * (n > 1)}"
     plot_learning_curves(
-        curves,
-        f"{params.env}: success on the sparse task ({n} seed{'s' * (n > 1)}, ±1 std)",
-        "success rate",
-        args.figure,
+        curves, f"{params.env}: success on the sparse task ({seeds}, ±1 std)", "success rate", args.figure
+    )
+    plot_diagnostics(
+        learners, PANELS, f"{params.env}: PPO training diagnostics (mean over {seeds})", args.diagnostics_figure
     )
 
 
@@ -34,6 +44,8 @@ def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--curves", required=True, help="folder of mean curves from the aggregate stage")
     p.add_argument("--figure", required=True, help="output: learning curves (PNG)")
+    p.add_argument("--diagnostics", required=True, help="folder of mean PPO diagnostics from the aggregate stage")
+    p.add_argument("--diagnostics-figure", required=True, help="output: PPO diagnostics, one panel each (PNG)")
     cli.run(plot, p.parse_args())
 
 

@@ -4,10 +4,11 @@
         --cpc models/umaze/cpc.pt --models models/umaze/ppo/seed0 --metrics metrics/umaze/ppo/seed0
 
 The schemes run side by side in ``ppo.workers`` processes. Per scheme it writes the policies
-(``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config)
-and ``<scheme>_curve.tsv`` (the learning curve); ``timing.json`` holds the wall time of the stage and
-of each run, the one output that differs between two runs of the same params. Both folders appear
-whole, once every run is done.
+(``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config),
+``<scheme>_curve.tsv`` (the learning curve) and ``<scheme>_diagnostics.tsv`` (SB3's training
+diagnostics, one row per PPO update of each learner; columns in ``pcrl.diagnostics``);
+``timing.json`` holds the wall time of the stage and of each run, the one output that differs
+between two runs of the same params. Both folders appear whole, once every run is done.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
         results = train_runs(specs, cfg.ppo.workers)
         for r in results:
             write_tsv(metrics / f"{r.scheme}_curve.tsv", r.curve)
+            write_tsv(metrics / f"{r.scheme}_diagnostics.tsv", r.diagnostics)
             write_json(
                 metrics / f"{r.scheme}.json",
                 {

@@ -81,17 +81,23 @@ def test_repro_writes_every_output(repo):
         "summary.md",
         "curves/sparse.tsv",
         "curves/cluster.tsv",
+        "diagnostics/sparse.tsv",
+        "diagnostics/cluster_to_cluster.tsv",
+        "diagnostics/cluster_to_goal.tsv",
         "figures/clusters.png",
         "figures/distance.png",
         "figures/learning_curves.png",
+        "figures/ppo_diagnostics.png",
     ]:
         assert (m / name).is_file(), name
     for seed in (0, 1):
         assert {p.name for p in (m / "ppo" / f"seed{seed}").iterdir()} == {
             "sparse.json",
             "sparse_curve.tsv",
+            "sparse_diagnostics.tsv",
             "cluster.json",
             "cluster_curve.tsv",
+            "cluster_diagnostics.tsv",
             "timing.json",
         }
         assert {p.name for p in (repo / "models" / "umaze" / "ppo" / f"seed{seed}").iterdir()} == {
@@ -110,6 +116,9 @@ def test_repro_writes_every_output(repo):
     assert [p.name for p in (repo / "models" / "umaze" / "walker").iterdir()] == ["none.json"]  # trained nothing
     assert json.loads((m / "walker.json").read_text()) == {"walker": None}
     assert (m / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    diagnostics = (m / "diagnostics" / "sparse.tsv").read_text().splitlines()
+    assert diagnostics[0].split("\t")[:5] == ["timesteps", "learner", "learner_timesteps", "n_updates", "seeds"]
+    assert len(diagnostics) == 1 + 1024 // (2 * 64)  # one row per PPO update (TINY budget)
 
 
 def test_second_repro_has_nothing_to_do(repo):
