@@ -188,9 +188,13 @@ def plot_diagnostics(
         ax.set_title(name.replace("_", " "))
         ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(panels) :]:
-        ax.set_visible(False)
-    axes.flat[0].legend(fontsize="small")
+    spare = list(axes.flat)[len(panels) :]
+    for ax in spare:
+        ax.axis("off")
+    if spare:  # the legend in the first empty cell, off the lines
+        spare[0].legend(*axes.flat[0].get_legend_handles_labels(), loc="center", title="learner")
+    else:
+        axes.flat[0].legend(fontsize="small")
     fig.suptitle(title)
     fig.tight_layout()
     save(fig, path)
