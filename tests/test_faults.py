@@ -126,7 +126,8 @@ def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
     small = params_with(tmp_path, **base, envs__umaze__ppo__timesteps=256, envs__umaze__ppo__eval_every=128)
     run_to_end([args[0], "--params", str(small), *args[3:]])
     names = {p.name for p in metrics.iterdir()}
-    assert names == {"sparse.json", "sparse_curve.tsv", "cluster.json", "cluster_curve.tsv", "timing.json"}
+    assert names == {"sparse.json", "sparse_curve.tsv", "sparse_diagnostics.tsv", "cluster.json", "cluster_curve.tsv",
+                     "cluster_diagnostics.tsv", "timing.json"}  # fmt: skip
     assert temporaries(tmp_path / "metrics") == [] and temporaries(tmp_path / "models") == []
 
 
