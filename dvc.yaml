@@ -125,6 +125,13 @@ stages:
       - pcrl/summary.py
       - pcrl/envs
       - pcrl/walker.py
+      - pcrl/cpc.py
+      - pcrl/data.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/atomic.py
+      - pcrl/errors.py
+      - pcrl/maze.py
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
       - models/${env}/walker
@@ -146,6 +153,13 @@ stages:
       - stages/aggregate.py
       - pcrl/summary.py
       - pcrl/diagnostics.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/atomic.py
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/envs
+      - pcrl/walker.py
       - metrics/${env}/ppo
       - metrics/${env}/cpc.json
       - metrics/${env}/distance.json
@@ -173,6 +187,15 @@ stages:
       - stages/plot.py
       - pcrl/plotting.py
       - pcrl/diagnostics.py
+      - pcrl/summary.py
+      - pcrl/analysis.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/atomic.py
+      - pcrl/errors.py
+      - pcrl/maze.py
+      - pcrl/envs
+      - pcrl/walker.py
       - metrics/${env}/curves
       - metrics/${env}/diagnostics
     params:
