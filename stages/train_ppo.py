@@ -4,10 +4,11 @@
         --cpc models/umaze/cpc.pt --models models/umaze/ppo/seed0 --metrics metrics/umaze/ppo/seed0
 
 The schemes run side by side in ``ppo.workers`` processes. Per scheme it writes the policies
-(``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config)
-and ``<scheme>_curve.tsv`` (the learning curve), the same bytes for the same params and seed on any
-machine; both folders appear whole, once every run is done. Wall times go to the log only (a clock
-in an output would change ``dvc.lock`` on every run).
+(``<learner>.zip``), ``<scheme>.json`` (final evaluation on the sparse task and the effective config),
+``<scheme>_curve.tsv`` (the learning curve) and ``<scheme>_diagnostics.tsv`` (SB3's training
+diagnostics, one row per PPO update of each learner; columns in ``pcrl.diagnostics``), the same
+bytes for the same params and seed on any machine; both folders appear whole, once every run is
+done. Wall times go to the log only (a clock in an output would change ``dvc.lock`` on every run).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
         results = train_runs(specs, cfg.ppo.workers)
         for r in results:
             write_tsv(metrics / f"{r.scheme}_curve.tsv", r.curve)
+            write_tsv(metrics / f"{r.scheme}_diagnostics.tsv", r.diagnostics)
             write_json(
                 metrics / f"{r.scheme}.json",
                 {
