@@ -174,14 +174,13 @@ stages:
       - pcrl/cpc.py
       - pcrl/data.py
       - pcrl/diagnostics.py
-      - pcrl/distance_rewards.py
       - pcrl/envs
       - pcrl/errors.py
       - pcrl/evaluation.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/ppo.py
-      - pcrl/shaping.py
+      - pcrl/rewards
       - pcrl/walker.py
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
@@ -210,12 +209,15 @@ stages:
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
+      - pcrl/cpc.py
       - pcrl/data.py
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/evaluation.py
       - pcrl/maze.py
       - pcrl/params_trace.py
+      - pcrl/rewards
       - pcrl/summary.py
       - pcrl/walker.py
       - metrics/${env}/ppo
@@ -250,13 +252,16 @@ stages:
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
+      - pcrl/cpc.py
       - pcrl/data.py
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/evaluation.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/plotting.py
+      - pcrl/rewards
       - pcrl/summary.py
       - pcrl/walker.py
       - metrics/${env}/curves

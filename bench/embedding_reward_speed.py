@@ -26,9 +26,10 @@ import torch
 
 from pcrl.config import load_params
 from pcrl.cpc import CPC, load_cpc
-from pcrl.distance_rewards import ShapedReward, embedding_distance_reward
 from pcrl.envs import make_env
 from pcrl.ppo import build_ppo
+from pcrl.rewards.embedding import embedding_distance_reward
+from pcrl.rewards.shaped import ShapedReward
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,7 +16,7 @@ import torch
 from pcrl.config import load_params
 from pcrl.envs import make_env, maze_of
 from pcrl.ppo import build_ppo
-from pcrl.shaping import GoalClusterReward
+from pcrl.rewards.cluster import GoalClusterReward
 
 
 def fps(make, cfg, timesteps: int) -> float:

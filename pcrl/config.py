@@ -8,7 +8,7 @@ into one :class:`ConfigError` line naming the key, e.g.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -245,9 +245,10 @@ class DistanceConfig(Block):
 
 
 class PpoConfig(Block):
-    schemes: Annotated[list[Literal["sparse", "cluster", "hand", "raw", "embedding"]], Field(min_length=1)]
-    """Reward schemes trained, one PPO run per scheme and seed. GridWorld: ``sparse``, ``cluster``;
-    control envs: ``sparse``, ``hand``, ``raw`` (-‖s - s_g‖²), ``embedding`` (-‖z - z_g‖²)."""
+    schemes: Annotated[list[str], Field(min_length=1)]
+    """Reward schemes trained, one PPO run per scheme and seed: names of ``pcrl.rewards`` (GridWorld:
+    ``sparse``, ``cluster``; control envs: ``sparse``, ``hand``, ``raw``, ``embedding``), checked
+    by the stages that read them (``pcrl.rewards.check_schemes``)."""
     timesteps: PositiveInt
     """Environment steps per run (the ``cluster`` scheme splits them between its two policies)."""
     eval_every: PositiveInt
@@ -308,7 +309,6 @@ class EnvBlock(Block):
     walker: WalkerSettings | None = None
     """AntMaze's pre-trained walker; ``null`` for every other kind."""
 
-    schemes_allowed: ClassVar[tuple[str, ...]]
     seed: Annotated[int, Field(ge=0)] = 0
     """Drives collection, CPC training, clustering and the distance check."""
     collect: CollectConfig = CollectConfig()
@@ -323,46 +323,28 @@ class EnvBlock(Block):
             raise ValueError(f"walker: only antmaze has one; set it to null for kind {self.kind!r}")  # type: ignore[attr-defined]
         return self
 
-    @model_validator(mode="after")
-    def _schemes_fit_kind(self) -> EnvBlock:
-        wrong = [s for s in self.ppo.schemes if s not in self.schemes_allowed]
-        if wrong:
-            raise ValueError(
-                f"ppo.schemes: {', '.join(wrong)} not available for kind {self.kind!r} "  # type: ignore[attr-defined]
-                f"(choose from {', '.join(self.schemes_allowed)})"
-            )
-        return self
-
-
-CONTROL_SCHEMES = ("sparse", "hand", "raw", "embedding")
-
 
 class GridWorldEnv(EnvBlock):
-    schemes_allowed = ("sparse", "cluster")
     kind: Literal["gridworld"]
     task: GridWorldConfig
 
 
 class PendulumEnv(EnvBlock):
-    schemes_allowed = CONTROL_SCHEMES
     kind: Literal["pendulum"]
     task: PendulumConfig = PendulumConfig()
 
 
 class ReacherEnv(EnvBlock):
-    schemes_allowed = CONTROL_SCHEMES
     kind: Literal["reacher"]
     task: ReacherConfig = ReacherConfig()
 
 
 class HalfCheetahEnv(EnvBlock):
-    schemes_allowed = CONTROL_SCHEMES
     kind: Literal["halfcheetah"]
     task: HalfCheetahConfig = HalfCheetahConfig()
 
 
 class AntMazeEnv(EnvBlock):
-    schemes_allowed = CONTROL_SCHEMES
     kind: Literal["antmaze"]
     task: AntMazeConfig
     walker: WalkerSettings

@@ -18,15 +18,6 @@ from pcrl.atomic import atomic_path  # noqa: E402
 from pcrl.maze import Maze  # noqa: E402
 
 PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#e377c2", "#ff7f0e", "#9467bd", "#8c564b", "#17becf"]
-SCHEME_COLORS = {
-    "sparse": "#7f7f7f",
-    "cluster": "#9467bd",
-    "hand": "#2ca02c",
-    "raw": "#e377c2",
-    "embedding": "#9467bd",
-}
-
-
 def save(fig: plt.Figure, path: str | Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
@@ -146,13 +137,14 @@ def plot_learning_curves(
     title: str,
     ylabel: str,
     path: str | Path,
+    colours: Mapping[str, str],
     bounds: tuple[float, float] = (0.0, 1.0),
 ) -> None:
     """Mean over seeds with a ±1 std band (clipped to ``bounds``), one line per scheme:
-    ``{scheme: (steps, mean, std)}``."""
+    ``{scheme: (steps, mean, std)}``, in the scheme's colour."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for scheme, (x, mean, std) in curves.items():
-        color = SCHEME_COLORS.get(scheme)
+        color = colours.get(scheme)
         ax.plot(x, mean, label=scheme, color=color, lw=2)
         ax.fill_between(x, np.clip(mean - std, *bounds), np.clip(mean + std, *bounds), color=color, alpha=0.2)
     ax.set_xlabel("environment steps")
@@ -168,6 +160,7 @@ def plot_diagnostics(
     panels: Sequence[str],
     title: str,
     path: str | Path,
+    colours: Mapping[str, str],
 ) -> None:
     """One panel per PPO diagnostic in ``panels`` against environment steps, one line per learner:
     ``{learner: (scheme, columns)}`` with ``timesteps`` among the columns. A scheme's colour; its
@@ -183,7 +176,7 @@ def plot_diagnostics(
         seen[scheme] = seen.get(scheme, 0) + 1
         for ax, name in zip(axes.flat, panels):
             if name in cols:
-                ax.plot(cols["timesteps"], cols[name], style, label=learner, color=SCHEME_COLORS.get(scheme), lw=1.6)
+                ax.plot(cols["timesteps"], cols[name], style, label=learner, color=colours.get(scheme), lw=1.6)
     for ax, name in zip(axes.flat, panels):
         ax.set_title(name.replace("_", " "))
         ax.set_xlabel("environment steps")

@@ -1,11 +1,10 @@
 """PPO runs under each reward scheme, evaluated on the original sparse task (paper Table A.4).
 
-Schemes: ``sparse`` (the task's own reward), ``cluster`` (GridWorld's two-step policy,
-``pcrl.shaping``), ``hand``, ``raw`` and ``embedding`` (control envs, ``pcrl.distance_rewards``).
-A run trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in
-alternating chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy
-after each chunk: that is the learning curve. Runs are independent, so :func:`train_runs` spreads
-them over worker processes, one torch thread each.
+A run's reward scheme (``pcrl.rewards``) decides its learners and the policy evaluated. A run
+trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in alternating
+chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy after each
+chunk: that is the learning curve. Runs are independent, so :func:`train_runs` spreads them over
+worker processes, one torch thread each.
 """
 
 from __future__ import annotations
@@ -35,16 +34,13 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 from tqdm.auto import tqdm
 
+from pcrl import rewards
 from pcrl.atomic import atomic_path
 from pcrl.config import EnvConfig, PpoConfig
-from pcrl.cpc import load_cpc
 from pcrl.diagnostics import LEARN_KWARGS, record_diagnostics
-from pcrl.distance_rewards import ShapedReward, scheme_reward
-from pcrl.envs import load_walker, make_env
+from pcrl.envs import load_walker
 from pcrl.envs.antmaze import batched_vec_env, step_batch
-from pcrl.errors import ConfigError, DataError
-from pcrl.evaluation import Act, evaluate, step_each
-from pcrl.shaping import GoalClusterReached, GoalClusterReward, TwoStepPolicy
+from pcrl.evaluation import evaluate, step_each
 from pcrl.walker import Policy
 
 EVAL_SEED = 10_000
@@ -80,14 +76,6 @@ class RunSpec:
     """The train_walker stage's output folder (AntMaze: the frozen walker that executes actions)."""
     progress_position: int = 0
     progress: bool = True
-
-
-@dataclass
-class Learner:
-    name: str
-    model: PPO
-    share: float
-    """Share of the run's timesteps this learner trains for."""
 
 
 @dataclass
@@ -196,61 +184,39 @@ def build_ppo(
     )
 
 
-def _greedy(model: PPO, deterministic: bool) -> Callable[[np.ndarray], np.ndarray]:
-    return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+@dataclass
+class RunTrainer:
+    """:class:`pcrl.rewards.Trainer` for one run: its params and inputs, and PPO learners built by
+    :func:`build_ppo` (on AntMaze's batched walker env when the run has a walker)."""
 
+    spec: RunSpec
 
-def scheme_learners(spec: RunSpec) -> tuple[list[Learner], Act, Callable[[], gym.Env]]:
-    """The learners of ``spec.scheme``, the policy that acts on the sparse task, and the sparse
-    task's env as that policy needs to see it (rewards and termination unchanged)."""
-    cfg, ppo, det = spec.env, spec.ppo, spec.ppo.eval_deterministic
-    walker = load_walker(spec.walker) if spec.walker is not None else None
-    vec_env = walker_vec_env(walker) if walker is not None else dummy_vec_env
-    if spec.scheme == "sparse":
-        model = build_ppo(lambda: make_env(cfg, walker), ppo, spec.seed, vec_env=vec_env)
-        act = _greedy(model, det)
-        return [Learner("sparse", model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg, walker)
-    if spec.scheme == "cluster":
-        if spec.clusters is None:
-            raise DataError("the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)")
-        cc, goal = spec.clusters.cell_cluster, spec.clusters.goal_cluster
-        goal_cell = tuple(make_env(cfg).maze.goal)
-        outside = [c for c, k in cc.items() if k != goal]
-        inside = [c for c, k in cc.items() if k == goal and c != goal_cell]
-        if not outside or not inside:
-            raise ConfigError("cluster.k: the goal's cluster holds every cell or only the goal; change k")
-        to_cluster = build_ppo(lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), ppo, spec.seed)
-        to_goal = build_ppo(lambda: make_env(cfg, spawn_cells=inside), ppo, spec.seed + 1_000)
-        policy = TwoStepPolicy(_greedy(to_cluster, det), _greedy(to_goal, det))
-        f = ppo.cluster_first_fraction or len(outside) / (len(outside) + len(inside))
-        learners = [Learner("cluster_to_cluster", to_cluster, f), Learner("cluster_to_goal", to_goal, 1 - f)]
-        return learners, policy, lambda: GoalClusterReached(make_env(cfg), cc, goal)
-    if spec.scheme in ("hand", "raw", "embedding"):
-        if spec.scheme == "embedding" and spec.cpc is None:
-            raise DataError("the embedding scheme needs the train_cpc stage's output (models/<env>/cpc.pt)")
-        reward = scheme_reward(spec.scheme, make_env(cfg), load_cpc(spec.cpc) if spec.scheme == "embedding" else None)
-        model = build_ppo(
-            lambda: make_env(cfg, walker),
-            ppo,
-            spec.seed,
-            wrap=lambda venv: ShapedReward(venv, reward),
-            vec_env=vec_env,
-        )
-        act = _greedy(model, det)
-        return [Learner(spec.scheme, model, 1.0)], lambda obs, infos: act(obs), lambda: make_env(cfg, walker)
-    raise ConfigError(f"ppo.schemes: unknown reward scheme {spec.scheme!r}")
+    def __post_init__(self) -> None:
+        self.env, self.ppo_config, self.seed = self.spec.env, self.spec.ppo, self.spec.seed
+        self.clusters, self.cpc = self.spec.clusters, self.spec.cpc
+        self.walker = load_walker(self.spec.walker) if self.spec.walker is not None else None
+
+    def learner(self, make: Callable[[], gym.Env], seed: int, wrap: Callable[[VecEnv], VecEnv] | None = None) -> PPO:
+        vec_env = walker_vec_env(self.walker) if self.walker is not None else dummy_vec_env
+        return build_ppo(make, self.ppo_config, seed, wrap=wrap, vec_env=vec_env)
+
+    def greedy(self, model: PPO) -> Callable[[np.ndarray], np.ndarray]:
+        deterministic = self.ppo_config.eval_deterministic
+        return lambda obs: model.predict(obs, deterministic=deterministic)[0]
 
 
 def train_run(spec: RunSpec) -> RunResult:
     """Trains and evaluates one (scheme, seed) run; saves each learner to ``spec.model_dir``."""
     torch.set_num_threads(1)
     start = time.perf_counter()
-    learners, act, make_eval_env = scheme_learners(spec)
+    trainer = RunTrainer(spec)
+    run = rewards.build(spec.scheme, trainer)
+    learners, act, make_eval_env = run.learners, run.act, run.make_eval_env
     cfg = spec.ppo
     n_evals = cfg.n_evals
     result = RunResult(spec.scheme, spec.seed)
 
-    walker = load_walker(spec.walker) if spec.walker is not None else None
+    walker = trainer.walker
     step_many = functools.partial(step_batch, walker=walker) if walker is not None else step_each
 
     def record() -> None:

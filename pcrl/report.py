@@ -13,6 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
+from pcrl.rewards import schemes_for
+
 PAPER_SUCCESS = {  # paper, Table "Success Rate in GridWorld Environments": (without, with) clustering
     "umaze": (0.61, 0.98),
     "four_rooms": (0.71, 0.98),
@@ -26,7 +28,8 @@ PAPER_CLAIMS = {  # paper §5.2, Appendix A.5, A.6 (learning-curve figures; no n
     "halfcheetah": "embedding, raw and hand similar",
     "antmaze": "embedding on par with hand, similar variance",
 }
-CONTROL_SCHEMES = ("sparse", "hand", "raw", "embedding")
+CONTROL_SCHEMES = tuple(schemes_for("pendulum"))
+"""The control tables' columns: the schemes of a control env, from the registry."""
 
 
 def _pm(stat: dict[str, float], percent: bool = True) -> str:

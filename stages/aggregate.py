@@ -23,7 +23,7 @@ import argparse
 import hashlib
 from pathlib import Path
 
-from pcrl import cli
+from pcrl import cli, rewards
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import Params
 from pcrl.diagnostics import seed_means
@@ -32,6 +32,7 @@ from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, rea
 
 
 def aggregate(args: argparse.Namespace, params: Params) -> None:
+    rewards.check_schemes(params.env, params.active)
     runs = collect_runs(Path(args.runs))
     expected = set(params.active.ppo.schemes)
     missing = {s: sorted(set(params.seeds) - {r["seed"] for _, r, _ in runs.get(s, [])}) for s in expected}

@@ -62,7 +62,7 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         labels = kmeans.labels_.astype(int)
         task = make_env(cfg)
         goals = task.goal_states(obs).reshape(-1, obs.shape[1])
-        goal_labels = kmeans.predict(encode(goals)).astype(int)
+        goal_labels = kmeans.predict(usable_embeddings(embed(model, goals), args.cpc, distinct=False)).astype(int)
         counts = np.bincount(goal_labels, minlength=cfg.cluster.k)
         goal_cluster = int(counts.argmax())
         table = NO_CELL_TABLE

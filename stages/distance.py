@@ -51,22 +51,22 @@ def distance(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     model = load_cpc(args.cpc)
 
-    def encode(states: np.ndarray) -> np.ndarray:
-        return usable_embeddings(embed(model, states), args.cpc)
+    def encode(states: np.ndarray) -> np.ndarray:  # goal states repeat: only finiteness to check
+        return usable_embeddings(embed(model, states), args.cpc, distinct=False)
 
     goal, extra = None, {}
     if cfg.kind == "gridworld":
         maze = maze_of(cfg)
-        pairs = distance_pairs(maze, encode(observation_table(maze)), cfg.distance.pairs, cfg.seed)
+        z = usable_embeddings(embed(model, observation_table(maze)), args.cpc)
+        pairs = distance_pairs(maze, z, cfg.distance.pairs, cfg.seed)
         xlabel = "true distance (shortest path, moves)"
     elif cfg.kind == "antmaze":
         data = read_parquet(args.data)
         rows = sample_rows(len(data), 2 * cfg.distance.pairs, cfg.seed)
         xy = np.stack([data.truth["x"][rows], data.truth["y"][rows]], axis=1).astype(np.float64)
         geometry = geometry_of(cfg)
-        pairs = state_pairs(
-            data.obs[rows], xy, geometry.path_distance, encode, cfg.distance.pairs, cfg.seed
-        )
+        usable_embeddings(embed(model, data.obs[rows]), args.cpc)  # distinct states, not one point
+        pairs = state_pairs(data.obs[rows], xy, geometry.path_distance, encode, cfg.distance.pairs, cfg.seed)
         xlabel = "true distance (shortest path through the maze, m)"
         to_goal = goal_distance_pairs(make_env(cfg), data.obs[rows], encode)
         profile = goal_profile(to_goal.path, to_goal.latent, cfg.distance.bands)
@@ -82,6 +82,7 @@ def distance(args: argparse.Namespace, params: Params) -> None:
     else:
         data = read_parquet(args.data)
         obs = data.obs[sample_rows(len(data), cfg.distance.pairs, cfg.seed)]
+        usable_embeddings(embed(model, obs), args.cpc)  # distinct states, not one point
         pairs = goal_distance_pairs(make_env(cfg), obs, encode)
         xlabel = GOAL_DISTANCE[cfg.kind]
     latent, euclidean = Fit.of(pairs.path, pairs.latent), Fit.of(pairs.path, pairs.euclidean)

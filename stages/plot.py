@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pcrl import cli
+from pcrl import cli, rewards
 from pcrl.config import Params
 from pcrl.diagnostics import PANELS, as_columns, learner_files, read_diagnostics
 from pcrl.errors import DataError
@@ -22,6 +22,7 @@ from pcrl.summary import read_curve
 
 
 def plot(args: argparse.Namespace, params: Params) -> None:
+    rewards.check_schemes(params.env, params.active)
     curves, learners = {}, {}
     for scheme in params.active.ppo.schemes:  # every input read before any figure is written
         c = read_curve(Path(args.curves) / f"{scheme}.tsv")
@@ -32,12 +33,11 @@ def plot(args: argparse.Namespace, params: Params) -> None:
         learners |= {f.stem: (scheme, as_columns(read_diagnostics(f))) for f in files}
     n = len(params.seeds)
     seeds = f"{n} seed{'s' * (n > 1)}"
-    plot_learning_curves(
-        curves, f"{params.env}: success on the sparse task ({seeds}, ±1 std)", "success rate", args.figure
-    )
-    plot_diagnostics(
-        learners, PANELS, f"{params.env}: PPO training diagnostics (mean over {seeds})", args.diagnostics_figure
-    )
+    colours = rewards.colours()
+    title = f"{params.env}: success on the sparse task ({seeds}, ±1 std)"
+    plot_learning_curves(curves, title, "success rate", args.figure, colours)
+    title = f"{params.env}: PPO training diagnostics (mean over {seeds})"
+    plot_diagnostics(learners, PANELS, title, args.diagnostics_figure, colours)
 
 
 def main() -> None:

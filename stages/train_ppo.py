@@ -18,7 +18,7 @@ import json
 import time
 from pathlib import Path
 
-from pcrl import cli
+from pcrl import cli, rewards
 from pcrl.atomic import atomic_dir, write_json, write_tsv
 from pcrl.config import Params
 from pcrl.cpc import load_cpc
@@ -29,6 +29,7 @@ from pcrl.ppo import Clusters, RunSpec, train_runs
 
 def train(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
+    rewards.check_schemes(params.env, cfg)
     if args.seed not in params.seeds:
         raise ConfigError(f"seeds: --seed {args.seed} is not one of {params.seeds}")
     clusters = read_clusters(args.clusters) if "cluster" in cfg.ppo.schemes else None

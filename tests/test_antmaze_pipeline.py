@@ -7,10 +7,10 @@ from test_stages import PARAMS, assert_one_line_error, params_with, run
 
 from pcrl.analysis import goal_profile, state_pairs
 from pcrl.config import load_params
-from pcrl.distance_rewards import raw_distance_reward
 from pcrl.envs import make_env, walker_for
 from pcrl.errors import ConfigError, DataError
 from pcrl.exploration import random_exploration
+from pcrl.rewards.raw import raw_distance_reward
 
 ANTMAZE = load_params(ROOT / "params.yaml").envs["antmaze"]
 

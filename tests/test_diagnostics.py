@@ -160,5 +160,5 @@ def test_figure_has_a_panel_per_diagnostic(tmp_path):
     for scheme in ("sparse", "cluster"):
         learners |= {f.stem: (scheme, as_columns(read_diagnostics(f))) for f in learner_files(tmp_path, scheme)}
     assert list(learners) == ["sparse", "cluster_to_cluster", "cluster_to_goal"]
-    plot_diagnostics(learners, PANELS, "toy", tmp_path / "d.png")
+    plot_diagnostics(learners, PANELS, "toy", tmp_path / "d.png", {"sparse": "#7f7f7f"})
     assert (tmp_path / "d.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

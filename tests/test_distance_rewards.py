@@ -7,16 +7,21 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from pcrl.config import CpcConfig
 from pcrl.cpc import CPC
-from pcrl.distance_rewards import (
-    ShapedReward,
-    embedding_distance_reward,
-    hand_reward,
-    raw_distance_reward,
-    scheme_reward,
-)
 from pcrl.envs import HalfCheetah, Pendulum, Reacher
+from pcrl.rewards.embedding import embedding_distance_reward
+from pcrl.rewards.raw import raw_distance_reward
+from pcrl.rewards.shaped import ShapedReward
 
 TASKS = {"pendulum": Pendulum, "reacher": Reacher, "halfcheetah": HalfCheetah}
+
+
+def scheme_reward(scheme: str, env, cpc):
+    """The transition reward each dense scheme's run trains on."""
+    return {
+        "hand": lambda: env.hand_reward,
+        "raw": lambda: raw_distance_reward(env),
+        "embedding": lambda: embedding_distance_reward(env, cpc),
+    }[scheme]()
 
 
 def encoder(obs_dim: int, seed: int = 0) -> CPC:
@@ -117,14 +122,6 @@ def test_raw_reward_is_minus_squared_distance_to_the_goal():
     env = Pendulum()
     obs = np.array([[-1.0, 0.0, 2.0]], np.float32)
     assert raw_distance_reward(env)(obs, np.zeros((1, 1)), obs)[0] == pytest.approx(-(4.0 + 4.0))
-    assert hand_reward(env) == env.hand_reward
-
-
-def test_unknown_scheme_and_missing_encoder_are_refused():
-    with pytest.raises(ValueError, match="not a dense reward scheme"):
-        scheme_reward("cluster", Pendulum(), None)
-    with pytest.raises(ValueError, match="needs the CPC encoder"):
-        scheme_reward("embedding", Pendulum(), None)
 
 
 def test_step_before_reset_is_refused():
@@ -146,7 +143,7 @@ def test_reacher_rewards_take_the_nearer_of_the_two_arm_poses():
 @pytest.mark.parametrize("normalize", [True, False])
 @pytest.mark.parametrize("encoder_kind", ["mlp", "conv"])
 def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind):
-    from pcrl.distance_rewards import frozen_embedding
+    from pcrl.rewards.embedding import frozen_embedding
 
     torch.manual_seed(3)
     cfg = CpcConfig(encoder=encoder_kind, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize,

@@ -27,7 +27,8 @@ def module_file(name: str, root: Path = ROOT) -> Path | None:
 
 def imported_modules(path: Path, root: Path = ROOT) -> set[str]:
     """Project modules ``path`` imports anywhere in it (function-level imports included), with the
-    packages whose ``__init__`` Python runs on the way."""
+    packages whose ``__init__`` Python runs on the way; a package that discovers its modules
+    (``pkgutil.iter_modules(__path__)``, the reward schemes) imports all of them."""
     module = ".".join(path.relative_to(root).with_suffix("").parts)
     package = module.removesuffix(".__init__") if path.name == "__init__.py" else module.rpartition(".")[0]
     names: set[str] = set()
@@ -45,6 +46,8 @@ def imported_modules(path: Path, root: Path = ROOT) -> set[str]:
         if name.split(".")[0] in PROJECT and module_file(name, root) is not None:
             parts = name.split(".")
             out.update(".".join(parts[:i]) for i in range(1, len(parts) + 1))
+    if path.name == "__init__.py" and "pkgutil.iter_modules(__path__)" in path.read_text():
+        out.update(f"{package}.{f.stem}" for f in path.parent.glob("*.py") if f.name != "__init__.py")  # discovered
     return {name for name in out if module_file(name, root) is not None}
 
 

@@ -16,7 +16,7 @@ from pcrl.params_trace import TRACE_ENV, read_trace
 
 TINY = {
     "collect": {"trajectories": 16, "steps": 30},
-    "cpc": {"epochs": 1, "batch_size": 16},
+    "cpc": {"epochs": 1, "batch_size": 16, "min_accuracy_ratio": 1.5},  # the gate at toy budgets: above chance
     "cluster": {"tsne_perplexity": 5.0},
     "distance": {"pairs": 200},
     "ppo": {

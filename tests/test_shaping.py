@@ -3,7 +3,7 @@ import pytest
 
 from pcrl.envs.gridworld import GridWorld
 from pcrl.maze import Maze
-from pcrl.shaping import GoalClusterReached, GoalClusterReward, TwoStepPolicy
+from pcrl.rewards.cluster import GoalClusterReached, GoalClusterReward, TwoStepPolicy
 
 MAZE = Maze.parse("#######\n#.....#\n#....G#\n#######")
 # left half cluster 0, right half (with the goal) cluster 1

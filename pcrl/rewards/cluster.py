@@ -1,4 +1,4 @@
-"""Reward shaping from CPC clusters: the two-step policy of paper §5.1.
+"""``cluster``: reward shaping from CPC clusters, the two-step policy of paper §5.1 (GridWorld).
 
 Step one: a policy rewarded for entering the goal's cluster (:class:`GoalClusterReward`).
 Step two: a policy trained on the environment's own sparse reward, spawned inside that cluster.
@@ -6,6 +6,10 @@ Step two: a policy trained on the environment's own sparse reward, spawned insid
 and with the second from then on (:class:`GoalClusterReached` keeps that flag), and is what gets
 evaluated on the original task. The switch is one-way: switching back whenever the agent steps
 out of the cluster lets the two policies hand the agent back and forth across the border forever.
+
+The run's budget is split between the two policies by ``ppo.cluster_first_fraction`` (by default in
+proportion to the cells each one starts from): the first starts anywhere outside the goal's cluster,
+the second anywhere inside it except on the goal.
 """
 
 from __future__ import annotations
@@ -16,9 +20,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from pcrl.envs import make_env
+from pcrl.errors import ConfigError, DataError
+from pcrl.rewards import Learner, Scheme, SchemeRun, Trainer
+
 Cell = tuple[int, int]
 Policy = Callable[[np.ndarray], np.ndarray]
 """Maps a batch of observations to a batch of actions."""
+SECOND_SEED_OFFSET = 1_000
+"""The second policy's seed is the run's + this (two learners, distinct random streams)."""
 
 
 class GoalClusterReward(gym.Wrapper):
@@ -102,3 +112,30 @@ class TwoStepPolicy:
         if (~inside).any():
             actions[~inside] = self.to_cluster(obs[~inside])
         return actions
+
+
+def spawn_partition(cell_cluster: Mapping[Cell, int], goal_cluster: int, goal: Cell) -> tuple[list[Cell], list[Cell]]:
+    """The cells the first policy starts from (outside the goal's cluster) and the second's (inside
+    it, the goal itself excepted)."""
+    outside = [c for c, k in cell_cluster.items() if k != goal_cluster]
+    inside = [c for c, k in cell_cluster.items() if k == goal_cluster and c != goal]
+    if not outside or not inside:
+        raise ConfigError("cluster.k: the goal's cluster holds every cell or only the goal; change k")
+    return outside, inside
+
+
+def build(trainer: Trainer) -> SchemeRun:
+    if trainer.clusters is None:
+        raise DataError("the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)")
+    cfg, ppo = trainer.env, trainer.ppo_config
+    cc, goal = trainer.clusters.cell_cluster, trainer.clusters.goal_cluster
+    outside, inside = spawn_partition(cc, goal, tuple(make_env(cfg).maze.goal))
+    to_cluster = trainer.learner(lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), trainer.seed)
+    to_goal = trainer.learner(lambda: make_env(cfg, spawn_cells=inside), trainer.seed + SECOND_SEED_OFFSET)
+    policy = TwoStepPolicy(trainer.greedy(to_cluster), trainer.greedy(to_goal))
+    first = ppo.cluster_first_fraction or len(outside) / (len(outside) + len(inside))
+    learners = [Learner("cluster_to_cluster", to_cluster, first), Learner("cluster_to_goal", to_goal, 1 - first)]
+    return SchemeRun(learners, policy, lambda: GoalClusterReached(make_env(cfg), cc, goal))
+
+
+SCHEME = Scheme("cluster", kinds=("gridworld",), colour="#9467bd", build=build)

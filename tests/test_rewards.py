@@ -1,0 +1,50 @@
+"""The registry of reward schemes: discovery, validation, and what tables and plots read from it."""
+
+import importlib
+import pkgutil
+
+import pytest
+from conftest import ROOT
+
+import pcrl.rewards
+from pcrl.config import KINDS, load_params
+from pcrl.errors import ConfigError
+from pcrl.rewards import SCHEMES, check_schemes, colours, schemes_for
+
+PARAMS = load_params(ROOT / "params.yaml")
+
+
+def test_every_module_with_a_scheme_is_registered_under_its_own_name():
+    modules = [m.name for m in pkgutil.iter_modules(pcrl.rewards.__path__)]
+    with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rewards.{m}"), "SCHEME")]
+    assert sorted(SCHEMES) == sorted(with_scheme) == ["cluster", "embedding", "hand", "raw", "sparse"]
+    assert all(name == scheme.name for name, scheme in SCHEMES.items())
+    assert all(set(scheme.kinds) <= set(KINDS) for scheme in SCHEMES.values())
+
+
+def test_schemes_per_kind_in_table_order():
+    assert schemes_for("gridworld") == ["sparse", "cluster"]
+    for kind in ("pendulum", "reacher", "halfcheetah", "antmaze"):
+        assert schemes_for(kind) == ["sparse", "hand", "raw", "embedding"]
+    assert set(colours()) == set(SCHEMES)
+
+
+@pytest.mark.parametrize(
+    ("env", "schemes", "message"),
+    [
+        ("umaze", ["sparse", "magic"], "envs.umaze.ppo.schemes: unknown reward scheme magic"),
+        ("pendulum", ["sparse", "cluster"], "envs.pendulum.ppo.schemes: cluster not available for kind 'pendulum'"),
+        ("umaze", ["embedding"], "envs.umaze.ppo.schemes: embedding not available for kind 'gridworld'"),
+        ("reacher", ["hand", "hand"], "envs.reacher.ppo.schemes: a scheme is listed twice"),
+    ],
+)
+def test_bad_schemes_are_one_line_naming_the_key(env, schemes, message):
+    cfg = PARAMS.envs[env]
+    bad = cfg.model_copy(update={"ppo": cfg.ppo.model_copy(update={"schemes": schemes})})
+    with pytest.raises(ConfigError, match=message):
+        check_schemes(env, bad)
+
+
+def test_every_shipped_env_trains_valid_schemes():
+    for env, cfg in PARAMS.envs.items():
+        check_schemes(env, cfg)
