@@ -2,6 +2,11 @@
 
 A stage killed mid-write leaves at most a ``.tmp-*`` file behind, never a half-written output
 under the real name that DVC or the next stage would accept.
+
+Test hook: when the environment variable ``PCRL_TEST_KILL_BEFORE_RENAME`` names an output file,
+the process SIGKILLs itself at the most delicate moment of writing that output: its temporary file
+is complete but not yet renamed (:func:`die_if_asked`). The fault tests use it to kill a stage at a
+moment the writer chooses, not after a guessed sleep. Never set it outside tests.
 """
 
 from __future__ import annotations
@@ -9,11 +14,27 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import tempfile
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
+
+KILL_BEFORE_RENAME = "PCRL_TEST_KILL_BEFORE_RENAME"
+"""Test hook: the environment variable naming the output at whose rename the process kills itself."""
+
+
+def die_if_asked(*targets: str | Path) -> None:
+    """Test hook: SIGKILLs this process if ``$PCRL_TEST_KILL_BEFORE_RENAME`` names one of ``targets``.
+
+    Writers call it once the temporary files of ``targets`` are complete and before any is renamed:
+    a test sets the variable to make the process die exactly there (SIGKILL, so no ``finally``
+    cleanup runs, as with the OOM killer or a power cut). Unset, it does nothing.
+    """
+    aimed = os.environ.get(KILL_BEFORE_RENAME)
+    if aimed and any(Path(aimed).resolve() == Path(t).resolve() for t in targets):
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 @contextmanager
@@ -39,6 +60,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
     try:
         yield tmp
+        die_if_asked(target)
         os.replace(tmp, target)
     finally:
         tmp.unlink(missing_ok=True)
@@ -54,6 +76,7 @@ def atomic_dir(target: str | Path) -> Iterator[Path]:
     staging = Path(tempfile.mkdtemp(prefix=f".tmp-{target.name}.", dir=target.parent))
     try:
         yield staging
+        die_if_asked(target)
         shutil.rmtree(target, ignore_errors=True)
         staging.rename(target)
     finally:
@@ -65,6 +88,7 @@ def atomic_paths(*targets: str | Path) -> Iterator[list[Path]]:
     """Several outputs that appear together: all are renamed only once every one is written."""
     with ExitStack() as stack:
         yield [stack.enter_context(atomic_path(t)) for t in targets]
+        die_if_asked(*targets)  # all written, none renamed yet: the moment a kill must leave no output
 
 
 def write_json(target: str | Path, data: Any, sort_keys: bool = True) -> None:

@@ -1,15 +1,19 @@
 """SIGKILL a stage mid-run: nothing half-written is left under an output's name, and a rerun completes."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import pytest
+import torch
 from conftest import ROOT
 from test_stages import PARAMS, collect_args, params_with
 
+from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.maze import Maze
 
 
@@ -40,42 +44,80 @@ def run_to_end(args: list[str]) -> None:
     assert result.returncode == 0, result.stderr
 
 
+def run_killed_before_rename(args: list[str], output: Path) -> None:
+    """Runs ``python -m args`` with the atomic writer's test hook aimed at ``output``: the process
+    SIGKILLs itself once ``output``'s temporary file is complete, before it is renamed."""
+    env = {**os.environ, KILL_BEFORE_RENAME: str(output)}
+    result = subprocess.run(
+        [sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600
+    )
+    assert result.returncode == -signal.SIGKILL, f"not killed at the hook (rc {result.returncode}): {result.stderr}"
+
+
+def assert_no_output_left(output: Path) -> None:
+    """Nothing exists under ``output``'s name, and whatever its writer left beside it is a hidden
+    ``.tmp-`` file that DVC and the next stage ignore (and the next run sweeps)."""
+    assert not output.exists(), f"{output.name} exists after the kill"
+    if output.parent.exists():
+        near = [p.name for p in output.parent.iterdir() if output.name in p.name]
+        assert all(name.startswith(f".tmp-{output.name}.") for name in near), near
+
+
+def cpc_args(params: Path, data: Path, out: Path) -> list[str]:
+    """train_cpc's command line, reading ``data`` and writing into ``out``."""
+    parquet = str(data / "trajectories.parquet")
+    outputs = ["--model", str(out / "cpc.pt"), "--metrics", str(out / "cpc.json"), "--curve", str(out / "c.tsv")]
+    return ["stages.train_cpc", "--params", str(params), "--data", parquet, *outputs]
+
+
 def test_killed_collect_leaves_no_trajectory_files(tmp_path):
-    params = params_with(tmp_path, envs__umaze__collect__trajectories=400)
+    params = params_with(tmp_path, envs__umaze__collect__trajectories=30)
     out = tmp_path / "data"
     args = [*collect_args(params, out), "--no-progress"]
-    kill_when(start(args), lambda: len(temporaries(out)) >= 2)  # both files are being written
-    assert not (out / "trajectories.parquet").exists() and not (out / "trajectories.mcap").exists()
+    run_killed_before_rename(args, out / "trajectories.parquet")
+    for name in ("trajectories.parquet", "trajectories.mcap"):  # both or neither, even when killed
+        assert_no_output_left(out / name)
+    assert len(temporaries(out)) == 2  # the kill came after both were written, not before
     run_to_end(args)
     assert (out / "trajectories.parquet").exists() and (out / "trajectories.mcap").exists()
     assert temporaries(out) == []  # the rerun swept the leftovers
 
 
-def test_killed_train_cpc_leaves_no_model(tmp_path):
-    params = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=50)
-    data = tmp_path / "data"
+@pytest.mark.parametrize("output", ["cpc.pt", "cpc.json"])
+def test_killed_train_cpc_leaves_no_half_written_output(tmp_path, output):
+    """Killed with the model (``torch.save``) or the metrics JSON complete in its temporary file."""
+    params = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=1)
+    data, out = tmp_path / "data", tmp_path / "models"
     run_to_end([*collect_args(params, data), "--no-progress"])
-    out = tmp_path / "models"
-    args = [
-        "stages.train_cpc",
-        "--params",
-        str(params),
-        "--data",
-        str(data / "trajectories.parquet"),
-        "--model",
-        str(out / "cpc.pt"),
-        "--metrics",
-        str(out / "cpc.json"),
-        "--curve",
-        str(out / "c.tsv"),
-    ]
-    proc = start(args)
-    time.sleep(4)  # inside training: 50 epochs take far longer
-    kill_when(proc, lambda: True)
-    assert not any(out.glob("*")) if out.exists() else True
-    fast = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=1)
-    run_to_end([args[0], "--params", str(fast), *args[3:]])
-    assert (out / "cpc.pt").exists() and (out / "cpc.json").exists()
+    args = [*cpc_args(params, data, out), "--no-progress"]
+    run_killed_before_rename(args, out / output)
+    assert_no_output_left(out / output)
+    if output == "cpc.pt":  # the first output: nothing at all under a real name
+        assert [p.name for p in out.iterdir() if not p.name.startswith(".tmp-")] == []
+        (leftover,) = temporaries(out)
+        assert "state_dict" in torch.load(leftover, weights_only=True)  # killed after a complete write
+    run_to_end(args)
+    assert {p.name for p in out.iterdir()} == {"cpc.pt", "cpc.json", "c.tsv"}  # rerun completes, sweeps
+
+
+IN_PLACE_WRITERS = {
+    "torch": "import torch; torch.save({'state_dict': {}}, target)",
+    "json": "import json, pathlib; pathlib.Path(target).write_text(json.dumps({'loss': 1.0}))",
+}
+
+
+@pytest.mark.parametrize("writer", list(IN_PLACE_WRITERS))
+def test_the_check_catches_a_writer_that_writes_in_place(tmp_path, writer):
+    """The same kill moment and the same check fail a non-atomic writer: the tests above can fail."""
+    target = tmp_path / "out" / "cpc.pt"
+    target.parent.mkdir()
+    script = f"import sys; from pcrl.atomic import die_if_asked; target = sys.argv[1]; {IN_PLACE_WRITERS[writer]}; "
+    script += "die_if_asked(target)"
+    env = {**os.environ, KILL_BEFORE_RENAME: str(target)}
+    result = subprocess.run([sys.executable, "-c", script, str(target)], cwd=ROOT, env=env, capture_output=True)
+    assert result.returncode == -signal.SIGKILL, result.stderr
+    with pytest.raises(AssertionError, match="exists after the kill"):
+        assert_no_output_left(target)
 
 
 def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
