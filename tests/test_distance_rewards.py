@@ -25,10 +25,41 @@ def encoder(obs_dim: int, seed: int = 0) -> CPC:
     return CPC((obs_dim,), cfg)
 
 
-def rewards_of(task, scheme: str):
-    env = task()
-    cpc = encoder(env.observation_space.shape[0]) if scheme == "embedding" else None
-    return env, scheme_reward(scheme, env, cpc)
+# Appendix A.3's hand-shaped rewards at the tasks' default constants, written out here from the raw
+# observations (not through the envs' own methods, which the wrapper itself calls).
+HAND = {
+    "pendulum": lambda s, a, s2: -(np.arctan2(s2[1], s2[0]) ** 2 + 0.1 * abs(s2[2]) + 0.001 * np.linalg.norm(a)),
+    "reacher": lambda s, a, s2: -(np.linalg.norm(s2[8:10]) + 0.1 * np.linalg.norm(a)),
+    "halfcheetah": lambda s, a, s2: (s2[0] - s[0]) - 0.01 * np.linalg.norm(a),
+}
+CONTROL_PENALTY = {"pendulum": 0.0, "reacher": 0.0, "halfcheetah": 0.01}
+"""The embedding scheme's ``-α‖a‖`` (HalfCheetah's control cost; none elsewhere)."""
+
+
+def expected_reward(kind: str, scheme: str, cpc: CPC, s: np.ndarray, a: np.ndarray, s2: np.ndarray) -> float:
+    """The scheme's reward of one transition ``s, a -> s2``, from the formulas of the paper."""
+    if scheme == "hand":
+        return float(HAND[kind](s, a, s2))
+    goals = TASKS[kind]().goal_states(s2[None])[0]  # (G, D): the nearest goal state counts
+    if scheme == "raw":
+        return float(-((s2 - goals) ** 2).sum(axis=1).min())
+    with torch.no_grad():
+        z, z_goal = cpc.embed(torch.from_numpy(s2[None])), cpc.embed(torch.from_numpy(goals))
+    return float(-((z - z_goal) ** 2).sum(dim=1).min()) - CONTROL_PENALTY[kind] * float(np.linalg.norm(a))
+
+
+def transitions(make, seed: int, actions: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, bool]]:
+    """``(s_t, a_t, s_{t+1}, episode ended)`` of one plain Gymnasium env stepped with ``actions``,
+    reset (unseeded, as a VecEnv does) whenever an episode ends: ``s_{t+1}`` is what the env
+    itself returned, the episode's true last state."""
+    env = make()
+    s, _ = env.reset(seed=seed)
+    out = []
+    for a in actions:
+        s2, _, terminated, truncated, _ = env.step(a)
+        out.append((s, a, s2, terminated or truncated))
+        s = env.reset()[0] if terminated or truncated else s2
+    return out
 
 
 def roll(venv, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,47 +75,44 @@ def roll(venv, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.mark.parametrize("scheme", ["hand", "raw", "embedding"])
 @pytest.mark.parametrize("kind", list(TASKS))
-def test_batched_rewards_equal_unbatched(kind, scheme):
-    """Four envs shaped in one batch get the rewards each would get alone (episodes end inside
-    the run, so the terminal observation path is covered too)."""
+def test_wrapper_rewards_are_the_formulas_on_each_envs_own_transitions(kind, scheme):
+    """Four envs shaped in one batch get the scheme's formula applied to each env's own transitions,
+    recomputed here from plain single-env rollouts. Episodes end inside the run: the step that ends
+    one is scored on its true last state, and the next one starts from the reset state."""
     task = TASKS[kind]
     make = lambda: task(max_steps=6)  # noqa: E731
-    env, reward_fn = rewards_of(task, scheme)
+    cpc = encoder(task().observation_space.shape[0])
     n, steps = 4, 14
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, env.action_space.shape[0])).astype(np.float32)
-    batched, dones = roll(ShapedReward(DummyVecEnv([make] * n), reward_fn), actions)
-    assert dones.any()
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, n, task().action_space.shape[0])).astype(np.float32)
+    batched, dones = roll(ShapedReward(DummyVecEnv([make] * n), scheme_reward(scheme, task(), cpc)), actions)
+    assert dones.sum() >= n  # every env ended an episode mid-rollout
     for i in range(n):
-        single = ShapedReward(DummyVecEnv([make]), reward_fn)
-        single.seed(7 + i)  # DummyVecEnv seeds env i with seed + i
-        single.reset()
-        alone = [single.step(actions[t, i : i + 1])[1][0] for t in range(steps)]
-        np.testing.assert_allclose(batched[:, i], alone, rtol=1e-5, atol=1e-6)
+        own = transitions(make, 7 + i, actions[:, i])  # DummyVecEnv seeds env i with seed + i
+        assert [ended for *_, ended in own] == dones[:, i].tolist()
+        expected = [expected_reward(kind, scheme, cpc, s, a, s2) for s, a, s2, _ in own]
+        np.testing.assert_allclose(batched[:, i], expected, rtol=1e-5, atol=1e-5)
 
 
 @pytest.mark.parametrize("kind", list(TASKS))
-def test_wrapper_rewards_follow_the_formulas(kind):
-    """Rewards from the wrapper are the scheme formulas applied to (s_t, a_t, s_{t+1})."""
+def test_the_step_that_ends_an_episode_is_scored_on_its_terminal_observation(kind):
+    """Scored on the observation a VecEnv returns after an auto-reset (the next episode's first),
+    the last step's reward would differ: this test would see it."""
     task = TASKS[kind]
-    env = task()
-    cpc = encoder(env.observation_space.shape[0])
-    for scheme in ("hand", "raw", "embedding"):
-        fn = scheme_reward(scheme, env, cpc)
-        venv = ShapedReward(DummyVecEnv([task]), fn)
-        venv.seed(1)
-        obs = venv.reset()
-        action = np.full((1, env.action_space.shape[0]), 0.5, np.float32)
-        next_obs, reward, _, _ = venv.step(action)
-        goals = env.goal_states(next_obs)[0]  # (G, D): the nearest goal state counts
-        if scheme == "hand":
-            expected = env.hand_reward(obs, action, next_obs)
-        elif scheme == "raw":
-            expected = [-((next_obs[0] - goals) ** 2).sum(axis=1).min()]
-        else:
-            with torch.no_grad():
-                z, z_g = cpc.embed(torch.from_numpy(next_obs)), cpc.embed(torch.from_numpy(goals))
-            expected = [-((z - z_g) ** 2).sum(dim=1).min().item() + env.action_penalty(action)[0]]
-        np.testing.assert_allclose(reward, expected, rtol=1e-5, atol=1e-6)
+    make = lambda: task(max_steps=3)  # noqa: E731
+    cpc = encoder(task().observation_space.shape[0])
+    venv = ShapedReward(DummyVecEnv([make]), scheme_reward("embedding", task(), cpc))
+    venv.seed(3)
+    venv.reset()
+    action = np.full((1, task().action_space.shape[0]), 0.5, np.float32)
+    venv.step(action)
+    s = venv.step(action)[0][0]
+    reset_obs, reward, done, infos = venv.step(action)
+    assert done[0] and infos[0]["TimeLimit.truncated"]
+    last = infos[0]["terminal_observation"]
+    right = expected_reward(kind, "embedding", cpc, s, action[0], last)
+    wrong = expected_reward(kind, "embedding", cpc, s, action[0], reset_obs[0])
+    assert abs(right - wrong) > 1e-3  # the two candidates are told apart
+    assert reward[0] == pytest.approx(right, rel=1e-5, abs=1e-5)
 
 
 def test_shaped_reward_uses_the_terminal_observation_not_the_reset_one():
