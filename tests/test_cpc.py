@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from pcrl.config import CpcConfig
 from pcrl.cpc import CPC, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
 from pcrl.data import read_parquet
 from pcrl.errors import DataError, TrainingError
@@ -26,16 +27,86 @@ def test_perfect_predictor_beats_random_one():
     assert uniform.item() == pytest.approx(math.log(16), rel=1e-5)
 
 
-def test_masked_entries_are_neither_positives_nor_negatives():
-    z, pred = _embeddings(), _embeddings(seed=2)
-    valid = torch.ones(16, 3, dtype=torch.bool)
+def _some_invalid(b=16, k=3, seed=0) -> torch.Tensor:
+    """A ``(B, K)`` validity mask like an episode end gives: later steps of some windows masked."""
+    valid = torch.ones(b, k, dtype=torch.bool)
     valid[5:9, 2] = False
+    valid[11:13, 1:] = False
+    valid[0, 2] = False
+    return valid
+
+
+def _noisy_predictions(z: torch.Tensor, noise: float = 0.9, seed: int = 2) -> torch.Tensor:
+    """Predictions that pick the positive some of the time: accuracy strictly between 0 and 1."""
+    return 5 * torch.nn.functional.normalize(z + noise * _embeddings(*z.shape, seed=seed), dim=-1)
+
+
+def reference_info_nce(z: torch.Tensor, pred: torch.Tensor, valid: torch.Tensor) -> tuple[float, list[float]]:
+    """InfoNCE written out with ``cross_entropy``: per k, only the valid windows, as both the rows
+    scored and the candidate columns; the loss is the mean over all valid (window, k) pairs."""
+    total, accuracy = 0.0, []
+    for k in range(z.shape[1]):
+        keep = torch.nonzero(valid[:, k]).squeeze(1)
+        logits = pred[keep, k] @ z[keep, k].T  # (V, V): row i against the valid candidates
+        target = torch.arange(len(keep))
+        total += torch.nn.functional.cross_entropy(logits, target, reduction="sum").item()
+        accuracy.append((logits.argmax(dim=1) == target).float().mean().item())
+    return total / valid.sum().item(), accuracy
+
+
+def test_info_nce_is_cross_entropy_on_the_valid_sub_matrix():
+    z = _embeddings()
+    pred, valid = _noisy_predictions(z), _some_invalid()
     loss, acc = info_nce(z, pred, valid)
-    garbage = z.clone()
-    garbage[5:9, 2] = 1e3  # whatever sits in masked slots must not matter
-    loss2, acc2 = info_nce(garbage, pred, valid)
-    assert loss.item() == pytest.approx(loss2.item())
-    assert torch.equal(acc, acc2)
+    expected_loss, expected_acc = reference_info_nce(z, pred, valid)
+    assert loss.item() == pytest.approx(expected_loss, rel=1e-5)
+    assert acc.tolist() == pytest.approx(expected_acc)
+    assert min(expected_acc) > 0 and max(expected_acc) < 1  # accuracy is informative here, not saturated
+
+
+def test_masked_entries_are_neither_positives_nor_negatives():
+    """Garbage in the masked slots of the predictions (rows) and of the targets (candidates) changes
+    nothing: neither side of a masked entry is ever scored."""
+    z = _embeddings()
+    pred, valid = _noisy_predictions(z), _some_invalid()
+    loss, acc = info_nce(z, pred, valid)
+    g = torch.Generator().manual_seed(9)
+    for side in ("predicted", "targets", "both"):
+        garbage_z, garbage_pred = z.clone(), pred.clone()
+        if side in ("targets", "both"):
+            garbage_z[~valid] = 1e3 * torch.randn(int((~valid).sum()), z.shape[2], generator=g)
+        if side in ("predicted", "both"):
+            garbage_pred[~valid] = 1e3 * torch.randn(int((~valid).sum()), z.shape[2], generator=g)
+        loss2, acc2 = info_nce(garbage_z, garbage_pred, valid)
+        assert loss2.item() == pytest.approx(loss.item(), rel=1e-6), side
+        assert torch.equal(acc, acc2), side
+
+
+def test_context_never_sees_the_future_steps():
+    """The context (GRU over the first ``context_length`` steps) and so every prediction W_k c_t
+    ignore the future steps; each target z_{t+k} depends on step t+k alone."""
+    cfg = CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=12, context_length=4, predict_length=3)
+    torch.manual_seed(0)
+    model = CPC((5,), cfg).eval()
+    contexts = []
+    model.gru.register_forward_hook(lambda module, inputs, output: contexts.append(output[1][-1].detach()))
+    windows = torch.randn(6, 7, 5)
+    with torch.no_grad():
+        z_future, predicted = model(windows)
+        future = windows.clone()
+        future[:, 4:] += 3 * torch.randn(6, 3, 5)  # every future step t+1..t+3
+        z_changed, predicted_future = model(future)
+        one = windows.clone()
+        one[:, 5] += 3 * torch.randn(6, 5)  # step t+2 (k = 2) only
+        z_one, _ = model(one)
+        earlier = windows.clone()
+        earlier[:, 3] += 3 * torch.randn(6, 5)  # the context's last step
+        _, predicted_earlier = model(earlier)
+    assert torch.equal(contexts[1], contexts[0]) and torch.equal(predicted_future, predicted)
+    assert not torch.isclose(z_changed, z_future).all(dim=-1).any()  # every target moved with its step
+    assert torch.equal(z_one[:, [0, 2]], z_future[:, [0, 2]]) and not torch.allclose(z_one[:, 1], z_future[:, 1])
+    # the check can fail: a change inside the context does move the context and the predictions
+    assert not torch.allclose(contexts[3], contexts[0]) and not torch.allclose(predicted_earlier, predicted)
 
 
 def test_a_step_with_no_valid_entry_gives_finite_gradients():
