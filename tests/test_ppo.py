@@ -62,3 +62,31 @@ def test_control_schemes_train_and_are_judged_on_the_sparse_task(tmp_path, schem
     assert 0 <= final["success_rate"] <= 1 and final["sparse_return"] == pytest.approx(final["success_rate"])
     assert final["mean_steps"] <= 200 and (tmp_path / "m" / f"{scheme}.zip").exists()
     assert np.isfinite([row["success_rate"] for row in result.curve]).all()
+
+
+@pytest.mark.parametrize("scheme", ["hand", "raw", "embedding"])
+def test_dense_schemes_train_on_the_shaped_reward_not_the_sparse_one(tmp_path, scheme):
+    """What PPO collected is the scheme's reward: negative on every Pendulum step (the sparse one is
+    0 away from the goal), and for ``hand`` exactly -(θ² + α|ω| + β|a|) of the state reached."""
+    from pcrl.config import CollectConfig, CpcConfig
+    from pcrl.cpc import CPC, save_cpc
+    from pcrl.ppo import scheme_learners
+
+    cpc_cfg = CpcConfig(hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
+    save_cpc(CPC((3,), cpc_cfg), cpc_cfg, str(tmp_path / "cpc.pt"))
+    ppo = PpoConfig(schemes=[scheme], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
+                    batch_size=64, n_epochs=1, workers=1, normalize_reward=False)  # fmt: skip
+    cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
+    learners, _, _ = scheme_learners(RunSpec(cfg, ppo, scheme, 0, tmp_path / "m", cpc=tmp_path / "cpc.pt"))
+    model = learners[0].model
+    model.learn(128)
+    buffer = model.rollout_buffer  # the last rollout: (n_steps, n_envs)
+    assert (buffer.rewards < 0).all()
+    if scheme == "hand":
+        steps, n = buffer.rewards.shape  # the update flattened observations and actions env by env
+        obs = buffer.observations.reshape(n, steps, -1).swapaxes(0, 1)
+        actions = np.clip(buffer.actions.reshape(n, steps, -1).swapaxes(0, 1), -2.0, 2.0)  # as the env got them
+        nxt = obs[1:]  # s_{t+1} of step t, within the rollout (no episode ends: 64 steps < the horizon of 200)
+        theta = np.arctan2(nxt[..., 1], nxt[..., 0])
+        expected = -(theta**2 + 0.1 * np.abs(nxt[..., 2]) + 0.001 * np.abs(actions[:-1, ..., 0]))
+        np.testing.assert_allclose(buffer.rewards[:-1], expected, rtol=1e-4, atol=1e-5)
