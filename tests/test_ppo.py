@@ -90,3 +90,72 @@ def test_dense_schemes_train_on_the_shaped_reward_not_the_sparse_one(tmp_path, s
         theta = np.arctan2(nxt[..., 1], nxt[..., 0])
         expected = -(theta**2 + 0.1 * np.abs(nxt[..., 2]) + 0.001 * np.abs(actions[:-1, ..., 0]))
         np.testing.assert_allclose(buffer.rewards[:-1], expected, rtol=1e-4, atol=1e-5)
+
+
+# The tiny maze (conftest.TINY_MAZE) split at column 3: the goal (3, 3) and the cells right of it
+# form the goal's cluster.
+#######
+#.....#
+#.###.#
+#.#G..#
+#######
+OUTSIDE = {(1, 1), (1, 2), (2, 1), (3, 1)}
+INSIDE = {(1, 3), (1, 4), (1, 5), (2, 5), (3, 4), (3, 5)}  # the goal's cluster without the goal
+
+
+def tiny_clusters():
+    from pcrl.ppo import Clusters
+
+    cells = {**{c: 0 for c in OUTSIDE}, **{c: 1 for c in INSIDE}, (3, 3): 1}
+    return Clusters(cells, goal_cluster=1)
+
+
+def start_cells(model: PPO, resets: int = 200) -> set[tuple[int, int]]:
+    """The cells episodes of ``model``'s training env start from, over many seeded resets."""
+    env = model.get_env().envs[0]
+    return {tuple(env.reset(seed=i)[1]["cell"]) for i in range(resets)}
+
+
+@pytest.mark.parametrize(("first_fraction", "share"), [(0.5, 0.5), (None, 0.4), (0.25, 0.25)])
+def test_cluster_scheme_spawns_each_policy_in_its_part_and_splits_the_budget(tiny_cfg, tmp_path, first_fraction,
+                                                                             share):  # fmt: skip
+    """First policy: spawned outside the goal's cluster, paid for entering it. Second: spawned in
+    the goal's cluster (never on the goal), on the task's own reward. The budget splits by
+    ``cluster_first_fraction`` or, when None, by the spawn cells each serves (4 of 10 here)."""
+    from pcrl.ppo import scheme_learners
+    from pcrl.shaping import GoalClusterReward
+
+    ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": first_fraction, "timesteps": 1280,
+                                          "eval_every": 1280})  # fmt: skip
+    spec = RunSpec(tiny_cfg, ppo, "cluster", 0, tmp_path, clusters=tiny_clusters(), progress=False)
+    (to_cluster, to_goal), _, make_eval_env = scheme_learners(spec)
+    assert (to_cluster.name, to_goal.name) == ("cluster_to_cluster", "cluster_to_goal")
+    assert start_cells(to_cluster.model) == OUTSIDE and start_cells(to_goal.model) == INSIDE
+    first_env, second_env = to_cluster.model.get_env().envs[0], to_goal.model.get_env().envs[0]
+    first_env.reset(seed=0, options={"cell": (1, 2)})
+    assert first_env.step(1)[1:3] == (1.0, True)  # (1, 3): entering the goal's cluster pays and ends
+    second_env.reset(seed=0, options={"cell": (1, 3)})
+    assert second_env.step(2)[1:3] == (0.0, False)  # (1, 3) -> a wall: stays, the task's reward 0
+    assert not any(isinstance(w, GoalClusterReward) for w in wrappers(second_env))
+    assert to_cluster.share == pytest.approx(share) and to_goal.share == pytest.approx(1 - share)
+    # the evaluated env is the whole task: spawns anywhere but the goal
+    eval_starts = {tuple(make_eval_env().reset(seed=i)[1]["cell"]) for i in range(300)}
+    assert eval_starts == OUTSIDE | INSIDE
+
+
+def test_cluster_run_trains_each_policy_for_its_share(tiny_cfg, tmp_path):
+    ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": None, "timesteps": 1280, "eval_every": 1280})
+    result = train_run(RunSpec(tiny_cfg, ppo, "cluster", 0, tmp_path, clusters=tiny_clusters(), progress=False))
+    rollout = ppo.n_steps * ppo.n_envs  # SB3 learns in whole rollouts
+    steps = result.learner_steps
+    assert set(steps) == {"cluster_to_cluster", "cluster_to_goal"}
+    assert abs(steps["cluster_to_cluster"] - 0.4 * 1280) < rollout
+    assert abs(steps["cluster_to_goal"] - 0.6 * 1280) < rollout
+    assert result.curve[-1]["timesteps"] == sum(steps.values())
+
+
+def wrappers(env):
+    """The chain of Gymnasium wrappers around an env, outermost first."""
+    while hasattr(env, "env"):
+        yield env
+        env = env.env
