@@ -1,5 +1,6 @@
 """Each stage as a subprocess: bad input gives one clear line, exit 1, and no output."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -161,3 +162,40 @@ def test_embedding_scheme_without_an_encoder_fails_before_training(tmp_path):
                  "--cpc", str(missing), "--models", str(models), "--metrics", str(metrics), cwd=ROOT)  # fmt: skip
     assert_one_line_error(result, "train_ppo: error:", str(missing), "train_cpc")
     assert not models.exists() and not metrics.exists()
+
+
+def aggregate_args(tmp_path: Path, runs: Path) -> tuple[list[str], list[Path]]:
+    """The aggregate stage's command line over ``runs`` (the default env's committed metrics
+    beside it), and its outputs."""
+    committed = ROOT / "metrics" / "umaze"
+    inputs = []
+    for name in ("cpc", "distance", "walker"):
+        (tmp_path / f"{name}.json").write_bytes((committed / f"{name}.json").read_bytes())
+        inputs += [f"--{name}-metrics", str(tmp_path / f"{name}.json")]
+    outputs = [tmp_path / "out" / n for n in ("headline.json", "summary.json", "summary.md", "curves")]
+    flags = ["--headline", "--summary", "--table", "--curves"]
+    args = ["stages.aggregate", "--params", str(ROOT / "params.yaml"), "--runs", str(runs), *inputs]
+    return args + [a for pair in zip(flags, map(str, outputs)) for a in pair], outputs
+
+
+@pytest.mark.parametrize(
+    ("remove", "fragments"),
+    [
+        (["seed1"], ("'sparse': [1]", "'cluster': [1]")),
+        (["seed2/cluster.json", "seed2/cluster_curve.tsv"], ("'cluster': [2]",)),
+    ],
+)
+def test_aggregate_names_the_missing_runs_in_one_line(tmp_path, remove, fragments):
+    runs = tmp_path / "ppo"
+    shutil.copytree(ROOT / "metrics" / "umaze" / "ppo", runs)
+    args, outputs = aggregate_args(tmp_path, runs)
+    complete = run(*args, cwd=ROOT)  # the same inputs with every run present: aggregated
+    assert complete.returncode == 0, complete.stderr
+    assert all(o.exists() for o in outputs)
+    shutil.rmtree(tmp_path / "out")
+    for name in remove:
+        target = runs / name
+        shutil.rmtree(target) if target.is_dir() else target.unlink()
+    result = run(*args, cwd=ROOT)
+    assert_one_line_error(result, "aggregate: error:", str(runs), "runs missing", "re-run train_ppo", *fragments)
+    assert not (tmp_path / "out").exists()
