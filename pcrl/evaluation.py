@@ -1,8 +1,10 @@
 """Evaluation on the original sparse task: every reward scheme is judged by the same numbers.
 
-Success means the environment terminated, i.e. reached its goal (GridWorld: the agent stepped on
-the goal within the horizon). Episode ``i`` starts from ``env.reset(seed=seed + i)``, so every
-scheme, seed and checkpoint faces the same start states.
+Success is what the environment says on each step as ``info["is_success"]``: the sparse goal was
+reached (GridWorld: the agent stepped on the goal within the horizon). Termination alone is not
+success: an env may end an episode for other reasons (a robot that fell over). Episode ``i``
+starts from ``env.reset(seed=seed + i)``, so every scheme, seed and checkpoint faces the same
+start states.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ class Evaluation:
     mean_steps: float
     """Mean episode length; a failed episode counts its whole horizon."""
     steps_to_goal: float | None
-    """Mean length of the successful episodes (None if there were none)."""
+    """Mean number of steps until the goal was first reached, over the successful episodes (None
+    if there were none); the episode length when the goal ends the episode."""
 
     def as_dict(self) -> dict[str, float | None]:
         return asdict(self)
@@ -51,6 +54,7 @@ def evaluate(
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, dtype=np.int64)
     success = np.zeros(episodes, dtype=bool)
+    goal_step = np.zeros(episodes, dtype=np.int64)  # the step the goal was first reached
     active = np.ones(episodes, dtype=bool)
     while active.any():
         idx = np.flatnonzero(active)
@@ -59,14 +63,27 @@ def evaluate(
         for i, (obs[i], reward, terminated, truncated, infos[i]) in zip(idx, results, strict=True):
             returns[i] += reward
             lengths[i] += 1
+            if reached_goal(infos[i], envs[i]) and not success[i]:
+                success[i], goal_step[i] = True, lengths[i]
             if terminated or truncated:
                 active[i] = False
-                success[i] = terminated
     for env in envs:
         env.close()
     return Evaluation(
         success_rate=float(success.mean()),
         sparse_return=float(returns.mean()),
         mean_steps=float(lengths.mean()),
-        steps_to_goal=float(lengths[success].mean()) if success.any() else None,
+        steps_to_goal=float(goal_step[success].mean()) if success.any() else None,
     )
+
+
+def reached_goal(info: dict[str, Any], env: gym.Env) -> bool:
+    """The env's own word on this step: ``info["is_success"]``.
+
+    Raises:
+        KeyError: the env does not report ``is_success`` (every task env must, on every step).
+    """
+    try:
+        return bool(info["is_success"])
+    except KeyError:
+        raise KeyError(f"{type(env).__name__} does not report info['is_success']; evaluation needs it") from None

@@ -24,7 +24,8 @@ Policy = Callable[[np.ndarray], np.ndarray]
 class GoalClusterReward(gym.Wrapper):
     """Reward 1 and end the episode when the agent enters the goal's cluster; 0 otherwise.
 
-    The wrapped env must report the agent's cell as ``info["cell"]``.
+    The wrapped env must report the agent's cell as ``info["cell"]``. This is the first policy's
+    task, so ``info["is_success"]`` becomes whether the agent is inside the goal's cluster.
 
     >>> from pcrl.maze import Maze
     >>> from pcrl.envs.gridworld import GridWorld
@@ -51,7 +52,7 @@ class GoalClusterReward(gym.Wrapper):
         if cell not in self.cell_cluster:
             raise KeyError(f"cell {cell} has no cluster; re-run the cluster stage for this maze")
         inside = self.cell_cluster[cell] == self.goal_cluster
-        return obs, float(inside), terminated or inside, truncated and not inside, info
+        return obs, float(inside), terminated or inside, truncated and not inside, {**info, "is_success": inside}
 
 
 class GoalClusterReached(gym.Wrapper):

@@ -13,8 +13,10 @@ CLUSTERS = {(int(r), int(c)): int(c >= 4) for r, c in MAZE.free_cells}
 def test_entering_goal_cluster_pays_one_and_ends_the_episode():
     env = GoalClusterReward(GridWorld(MAZE), CLUSTERS, goal_cluster=1)
     env.reset(seed=0, options={"cell": (1, 2)})
-    assert env.step(1)[1:4] == (0.0, False, False)  # (1, 3): still cluster 0
-    assert env.step(1)[1:4] == (1.0, True, False)  # (1, 4): cluster 1
+    step = env.step(1)
+    assert step[1:4] == (0.0, False, False) and step[4]["is_success"] is False  # (1, 3): still cluster 0
+    step = env.step(1)
+    assert step[1:4] == (1.0, True, False) and step[4]["is_success"] is True  # (1, 4): the task's goal, reached
 
 
 def test_cluster_reward_replaces_env_reward_and_respects_truncation():

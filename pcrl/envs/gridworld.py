@@ -26,7 +26,8 @@ pays 1 on entry: otherwise the goal state never appears in the data and its embe
 cluster, would be arbitrary.
 
 ``info["cell"]`` is the agent's ``(row, col)``: the ground truth used by evaluation and the cluster
-reward.
+reward. ``info["is_success"]`` says whether this step reached the goal (False after ``reset``):
+what evaluation counts as success.
 
 >>> env = GridWorld(Maze.parse("#####\\n#..G#\\n#####"))
 >>> obs, info = env.reset(seed=0, options={"cell": (1, 2)})
@@ -88,7 +89,7 @@ class GridWorld(gym.Env[np.ndarray, np.int64]):
         else:
             self.cell = self.spawn_cells[int(self.np_random.integers(len(self.spawn_cells)))]
         self._t = 0
-        return self._obs(), {"cell": self.cell}
+        return self._obs(), {"cell": self.cell, "is_success": False}
 
     def step(self, action: np.int64 | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self.cell = self.maze.step(self.cell, int(action))
@@ -96,7 +97,7 @@ class GridWorld(gym.Env[np.ndarray, np.int64]):
         on_goal = self.cell == self.maze.goal
         terminated = on_goal and self.goal_terminates
         truncated = not terminated and self._t >= self.max_steps
-        return self._obs(), float(on_goal), terminated, truncated, {"cell": self.cell}
+        return self._obs(), float(on_goal), terminated, truncated, {"cell": self.cell, "is_success": on_goal}
 
     def _obs(self) -> np.ndarray:
         return self._observations[self.maze.index[self.cell]].copy()
