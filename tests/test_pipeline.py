@@ -11,6 +11,8 @@ import pytest
 import yaml
 from conftest import ROOT
 
+from pcrl.maze import Maze
+
 TINY = {
     "collect": {"trajectories": 16, "steps": 30},
     "cpc": {"epochs": 1, "batch_size": 16},
@@ -150,18 +152,61 @@ def test_forced_rerun_is_byte_identical(repo):
     assert changed == []
 
 
+def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:
+    """Each stage's command line from ``dvc.yaml``, templated on ``env`` (seed 0 for the matrix)."""
+    stages = yaml.safe_load((repo / "dvc.yaml").read_text())["stages"]
+    commands = {}
+    for name, stage in stages.items():
+        cmd = stage["cmd"].replace("${env}", env).replace("${item.seed}", "0").split()
+        assert cmd[:2] == ["python", "-m"], cmd
+        commands[name] = [sys.executable, *cmd[1:]]
+    return commands
+
+
 def test_unknown_env_fails_before_any_work(repo):
+    """``dvc repro`` stops while resolving ``dvc.yaml`` (its own message: no ``envs.nosuch`` block),
+    before any stage runs; and every stage, run as ``dvc.yaml`` would run it, refuses the env itself
+    in our one line (pcrl.config's check), so no stage can ever work on an unknown env."""
     params = repo / "params.yaml"
     original = params.read_text()
+    known = ", ".join(yaml.safe_load(original)["envs"])
     try:
         params.write_text(original.replace("env: umaze", "env: nosuch", 1))
         env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
         result = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True, timeout=120)
-        assert result.returncode != 0
-        assert "envs.nosuch" in result.stderr + result.stdout
+        assert result.returncode != 0 and "Running stage" not in result.stdout
+        for stage, cmd in stage_commands(repo, "nosuch").items():
+            result = subprocess.run(cmd, cwd=repo, capture_output=True, text=True, timeout=300)
+            lines = [line for line in result.stderr.splitlines() if line.strip()]
+            assert result.returncode == 1 and len(lines) == 1, f"{stage}: {result.stderr}"
+            ours = f"{stage}: error: params.yaml: env: unknown environment 'nosuch'; known: {known}"
+            assert lines[0] == ours, lines[0]
         assert not (repo / "data" / "nosuch").exists() and not (repo / "metrics" / "nosuch").exists()
+        assert not (repo / "models" / "nosuch").exists()
     finally:
         params.write_text(original)
+
+
+def test_exp_run_switches_the_pipeline_to_another_maze(repo):
+    """``dvc exp run -S env=four_rooms``: every stage runs on four_rooms' maze and writes under
+    ``four_rooms``; umaze's results stay as they were."""
+    umaze_summary = (repo / "metrics" / "umaze" / "summary.json").read_bytes()
+    sh("dvc", "exp", "run", "-S", "env=four_rooms", cwd=repo)
+    envs = yaml.safe_load((repo / "params.yaml").read_text())["envs"]
+    four_rooms = envs["four_rooms"]
+    summary = json.loads((repo / "metrics" / "four_rooms" / "summary.json").read_text())
+    assert summary["env"] == "four_rooms" and summary["params"]["task"]["maze"] == four_rooms["task"]["maze"]
+    assert set(summary["schemes"]) == {"sparse", "cluster"}
+    maze = Maze.parse(four_rooms["task"]["maze"])
+    clusters = json.loads((repo / "models" / "four_rooms" / "clusters.json").read_text())
+    assert {(r, c) for r, c, _ in clusters["cells"]} == {tuple(map(int, c)) for c in maze.free_cells}
+    assert maze.free_cells.tolist() != Maze.parse(envs["umaze"]["task"]["maze"]).free_cells.tolist()  # a switch
+    for seed in (0, 1):
+        assert (repo / "models" / "four_rooms" / "ppo" / f"seed{seed}" / "cluster_to_goal.zip").is_file()
+    lock = yaml.safe_load((repo / "dvc.lock").read_text())["stages"]
+    assert "data/four_rooms" in lock["collect"]["cmd"]
+    assert lock["collect"]["params"]["params.yaml"]["env"] == "four_rooms"
+    assert (repo / "metrics" / "umaze" / "summary.json").read_bytes() == umaze_summary
 
 
 @pytest.mark.parametrize("env", ["pendulum", "antmaze"])
