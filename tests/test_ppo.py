@@ -11,6 +11,14 @@ from pcrl.config import PendulumEnv, PpoConfig
 from pcrl.ppo import LinearDecay, RunSpec, train_run
 
 
+def scheme_run(spec: RunSpec):
+    """The learners, evaluated policy and evaluation env a run of ``spec`` trains and evaluates."""
+    from pcrl import rewards
+    from pcrl.ppo import RunTrainer
+
+    return rewards.build(spec.scheme, RunTrainer(spec))
+
+
 def test_decay_callback_sets_the_schedule_from_the_learners_steps(tiny_cfg, tmp_path):
     from pcrl.envs import make_env
     from pcrl.ppo import DecayCallback, build_ppo
@@ -95,3 +103,97 @@ def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_p
     model.policy.mlp_extractor.policy_net[0].bias.data += 1.0  # other weights, other bytes
     save_policy(model, tmp_path / "c.zip")
     assert (tmp_path / "c.zip").read_bytes() != (tmp_path / "a.zip").read_bytes()
+
+
+@pytest.mark.parametrize("scheme", ["hand", "raw", "embedding"])
+def test_dense_schemes_train_on_the_shaped_reward_not_the_sparse_one(tmp_path, scheme):
+    """What PPO collected is the scheme's reward: negative on every Pendulum step (the sparse one is
+    0 away from the goal), and for ``hand`` exactly -(θ² + α|ω| + β|a|) of the state reached."""
+    from pcrl.config import CollectConfig, CpcConfig
+    from pcrl.cpc import CPC, save_cpc
+    cpc_cfg = CpcConfig(hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
+    save_cpc(CPC((3,), cpc_cfg), cpc_cfg, str(tmp_path / "cpc.pt"))
+    ppo = PpoConfig(schemes=[scheme], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
+                    batch_size=64, n_epochs=1, workers=1, normalize_reward=False)  # fmt: skip
+    cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
+    model = scheme_run(RunSpec(cfg, ppo, scheme, 0, tmp_path / "m", cpc=tmp_path / "cpc.pt")).learners[0].model
+    model.learn(128)
+    buffer = model.rollout_buffer  # the last rollout: (n_steps, n_envs)
+    assert (buffer.rewards < 0).all()
+    if scheme == "hand":
+        steps, n = buffer.rewards.shape  # the update flattened observations and actions env by env
+        obs = buffer.observations.reshape(n, steps, -1).swapaxes(0, 1)
+        actions = np.clip(buffer.actions.reshape(n, steps, -1).swapaxes(0, 1), -2.0, 2.0)  # as the env got them
+        nxt = obs[1:]  # s_{t+1} of step t, within the rollout (no episode ends: 64 steps < the horizon of 200)
+        theta = np.arctan2(nxt[..., 1], nxt[..., 0])
+        expected = -(theta**2 + 0.1 * np.abs(nxt[..., 2]) + 0.001 * np.abs(actions[:-1, ..., 0]))
+        np.testing.assert_allclose(buffer.rewards[:-1], expected, rtol=1e-4, atol=1e-5)
+
+
+# The tiny maze (conftest.TINY_MAZE) split at column 3: the goal (3, 3) and the cells right of it
+# form the goal's cluster.
+#######
+#.....#
+#.###.#
+#.#G..#
+#######
+OUTSIDE = {(1, 1), (1, 2), (2, 1), (3, 1)}
+INSIDE = {(1, 3), (1, 4), (1, 5), (2, 5), (3, 4), (3, 5)}  # the goal's cluster without the goal
+
+
+def tiny_clusters():
+    from pcrl.ppo import Clusters
+
+    cells = {**{c: 0 for c in OUTSIDE}, **{c: 1 for c in INSIDE}, (3, 3): 1}
+    return Clusters(cells, goal_cluster=1)
+
+
+def start_cells(model: PPO, resets: int = 200) -> set[tuple[int, int]]:
+    """The cells episodes of ``model``'s training env start from, over many seeded resets."""
+    env = model.get_env().envs[0]
+    return {tuple(env.reset(seed=i)[1]["cell"]) for i in range(resets)}
+
+
+@pytest.mark.parametrize(("first_fraction", "share"), [(0.5, 0.5), (None, 0.4), (0.25, 0.25)])
+def test_cluster_scheme_spawns_each_policy_in_its_part_and_splits_the_budget(tiny_cfg, tmp_path, first_fraction,
+                                                                             share):  # fmt: skip
+    """First policy: spawned outside the goal's cluster, paid for entering it. Second: spawned in
+    the goal's cluster (never on the goal), on the task's own reward. The budget splits by
+    ``cluster_first_fraction`` or, when None, by the spawn cells each serves (4 of 10 here)."""
+    from pcrl.rewards.cluster import GoalClusterReward
+
+    ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": first_fraction, "timesteps": 1280,
+                                          "eval_every": 1280})  # fmt: skip
+    spec = RunSpec(tiny_cfg, ppo, "cluster", 0, tmp_path, clusters=tiny_clusters(), progress=False)
+    run = scheme_run(spec)
+    (to_cluster, to_goal), make_eval_env = run.learners, run.make_eval_env
+    assert (to_cluster.name, to_goal.name) == ("cluster_to_cluster", "cluster_to_goal")
+    assert start_cells(to_cluster.model) == OUTSIDE and start_cells(to_goal.model) == INSIDE
+    first_env, second_env = to_cluster.model.get_env().envs[0], to_goal.model.get_env().envs[0]
+    first_env.reset(seed=0, options={"cell": (1, 2)})
+    assert first_env.step(1)[1:3] == (1.0, True)  # (1, 3): entering the goal's cluster pays and ends
+    second_env.reset(seed=0, options={"cell": (1, 3)})
+    assert second_env.step(2)[1:3] == (0.0, False)  # (1, 3) -> a wall: stays, the task's reward 0
+    assert not any(isinstance(w, GoalClusterReward) for w in wrappers(second_env))
+    assert to_cluster.share == pytest.approx(share) and to_goal.share == pytest.approx(1 - share)
+    # the evaluated env is the whole task: spawns anywhere but the goal
+    eval_starts = {tuple(make_eval_env().reset(seed=i)[1]["cell"]) for i in range(300)}
+    assert eval_starts == OUTSIDE | INSIDE
+
+
+def test_cluster_run_trains_each_policy_for_its_share(tiny_cfg, tmp_path):
+    ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": None, "timesteps": 1280, "eval_every": 1280})
+    result = train_run(RunSpec(tiny_cfg, ppo, "cluster", 0, tmp_path, clusters=tiny_clusters(), progress=False))
+    rollout = ppo.n_steps * ppo.n_envs  # SB3 learns in whole rollouts
+    steps = result.learner_steps
+    assert set(steps) == {"cluster_to_cluster", "cluster_to_goal"}
+    assert abs(steps["cluster_to_cluster"] - 0.4 * 1280) < rollout
+    assert abs(steps["cluster_to_goal"] - 0.6 * 1280) < rollout
+    assert result.curve[-1]["timesteps"] == sum(steps.values())
+
+
+def wrappers(env):
+    """The chain of Gymnasium wrappers around an env, outermost first."""
+    while hasattr(env, "env"):
+        yield env
+        env = env.env
