@@ -269,6 +269,7 @@ stages:
     params:
       - env
       - seeds
+      - envs.${env}.kind
       - envs.${env}.ppo.schemes
     outs:
       - metrics/${env}/figures/learning_curves.png:

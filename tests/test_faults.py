@@ -86,7 +86,12 @@ def test_killed_collect_leaves_no_trajectory_files(tmp_path):
 @pytest.mark.parametrize("output", ["cpc.pt", "cpc.json"])
 def test_killed_train_cpc_leaves_no_half_written_output(tmp_path, output):
     """Killed with the model (``torch.save``) or the metrics JSON complete in its temporary file."""
-    params = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=1)
+    params = params_with(  # one epoch on 30 walks: the quality gate is not what this is about
+        tmp_path,
+        envs__umaze__collect__trajectories=30,
+        envs__umaze__cpc__epochs=1,
+        envs__umaze__cpc__min_accuracy_ratio=1.0,
+    )
     data, out = tmp_path / "data", tmp_path / "models"
     run_to_end([*collect_args(params, data), "--no-progress"])
     args = [*cpc_args(params, data, out), "--no-progress"]

@@ -232,8 +232,8 @@ def aggregate_args(tmp_path: Path, runs: Path) -> tuple[list[str], list[Path]]:
     for name in ("cpc", "distance", "walker"):
         (tmp_path / f"{name}.json").write_bytes((committed / f"{name}.json").read_bytes())
         inputs += [f"--{name}-metrics", str(tmp_path / f"{name}.json")]
-    outputs = [tmp_path / "out" / n for n in ("headline.json", "summary.json", "summary.md", "curves")]
-    flags = ["--headline", "--summary", "--table", "--curves"]
+    outputs = [tmp_path / "out" / n for n in ("headline.json", "summary.json", "summary.md", "curves", "diagnostics")]
+    flags = ["--headline", "--summary", "--table", "--curves", "--diagnostics"]
     args = ["stages.aggregate", "--params", str(ROOT / "params.yaml"), "--runs", str(runs), *inputs]
     return args + [a for pair in zip(flags, map(str, outputs)) for a in pair], outputs
 
