@@ -11,23 +11,8 @@ from sklearn.cluster import KMeans
 from sklearn.manifold import TSNE
 
 from pcrl.envs.task import SparseGoalTask
-from pcrl.errors import ConfigError, DataError
+from pcrl.errors import ConfigError
 from pcrl.maze import Maze
-
-SPREAD_FLOOR = 1e-6
-"""Embeddings whose largest per-dimension std is below this are one point: a collapsed encoder."""
-
-
-def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.ndarray:
-    """``z (N, E)`` unchanged if it can be clustered and compared, else a one-line error naming the
-    encoder file ``source`` (k-means and t-SNE on NaNs or on one repeated point misbehave, up to
-    crashing the process). ``distinct``: ``z`` embeds different states (not, e.g., one goal state
-    repeated), so that all of them landing on one point means a collapsed encoder."""
-    if not np.isfinite(z).all():
-        raise DataError(f"{source}: the encoder gives non-finite embeddings; retrain it (train_cpc)")
-    if distinct and len(z) > 1 and float(z.std(axis=0).max()) < SPREAD_FLOOR:
-        raise DataError(f"{source}: all {len(z)} embeddings are the same point (a collapsed encoder); retrain it")
-    return z
 
 
 def fit_clusters(z: np.ndarray, k: int, seed: int) -> KMeans:

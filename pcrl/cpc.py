@@ -278,6 +278,22 @@ def embed(model: CPC, obs: np.ndarray, batch: int = 4096) -> np.ndarray:
     return torch.cat([model.embed(data[i : i + batch]) for i in range(0, len(data), batch)]).numpy()
 
 
+SPREAD_FLOOR = 1e-6
+"""Embeddings whose largest per-dimension std is below this are one point: a collapsed encoder."""
+
+
+def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.ndarray:
+    """``z (N, E)`` unchanged if it can be clustered and compared, else a one-line error naming the
+    encoder file ``source`` (k-means and t-SNE on NaNs or on one repeated point misbehave, up to
+    crashing the process). ``distinct``: ``z`` embeds different states (not, e.g., one goal state
+    repeated), so that all of them landing on one point means a collapsed encoder."""
+    if not np.isfinite(z).all():
+        raise DataError(f"{source}: the encoder gives non-finite embeddings; retrain it (train_cpc)")
+    if distinct and len(z) > 1 and float(z.std(axis=0).max()) < SPREAD_FLOOR:
+        raise DataError(f"{source}: all {len(z)} embeddings are the same point (a collapsed encoder); retrain it")
+    return z
+
+
 def save_cpc(model: CPC, cfg: CpcConfig, path: str, extra: dict | None = None) -> None:
     """Saves weights with the config that built them (so ``load_cpc`` needs nothing else)."""
     torch.save(

@@ -7,10 +7,10 @@
         --table metrics/umaze/summary.md --curves metrics/umaze/curves --diagnostics metrics/umaze/diagnostics
 
 ``headline.json`` (the env's one DVC metrics file): per scheme final success and success AUC, mean
-and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; PPO wall time; and
-AntMaze's walker quality (speed, heading error, falls).
+and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; and AntMaze's walker
+quality (speed, heading error, falls).
 ``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse
-return and steps, per-seed success, the run files — plus the env's params and the git revision.
+return and steps, per-seed success, the run files — plus the env's params.
 ``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
 ``diagnostics/<learner>.tsv``: SB3's training diagnostics per PPO update, mean over seeds at each
 step (``pcrl.diagnostics``); the learner is the scheme, except the ``cluster`` scheme's two
@@ -20,7 +20,6 @@ step (``pcrl.diagnostics``); the learner is the scheme, except the ``cluster`` s
 from __future__ import annotations
 
 import argparse
-import hashlib
 from pathlib import Path
 
 from pcrl import cli, rewards
@@ -46,7 +45,6 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         args.summary,
         {
             "env": params.env,
-            "code_digest": code_digest(),
             "params": params.active.model_dump(),
             "seeds": params.seeds,
             "schemes": summary,
@@ -71,24 +69,6 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
     for learner, rows in diagnostics.items():
         write_tsv(Path(args.diagnostics) / f"{learner}.tsv", rows)
-
-
-SOURCES = ["pcrl", "stages", "dvc.yaml", "requirements.lock"]
-
-
-def code_digest(root: Path = Path(".")) -> str:
-    """SHA-256 over the code and pipeline that produced the outputs (every ``.py`` file under
-    ``pcrl/`` and ``stages/``, ``dvc.yaml``, ``requirements.lock``; paths and contents). Equal code
-    gives an equal digest on any machine and at any commit, so a re-run at a later commit that
-    changed only results or docs writes the same summary. Params are recorded beside it."""
-    digest = hashlib.sha256()
-    for source in SOURCES:
-        path = root / source
-        for file in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
-            if file.is_file():
-                digest.update(f"{file.relative_to(root).as_posix()}\0".encode())
-                digest.update(file.read_bytes())
-    return digest.hexdigest()
 
 
 def main() -> None:

@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import fit_clusters, sample_rows, tsne, usable_embeddings
+from pcrl.analysis import fit_clusters, sample_rows, tsne
 from pcrl.atomic import write_json
 from pcrl.config import AntMazeEnv, Params
-from pcrl.cpc import embed, load_cpc
+from pcrl.cpc import embed, load_cpc, usable_embeddings
 from pcrl.data import read_parquet
 from pcrl.envs import geometry_of, make_env, maze_of
 from pcrl.envs.gridworld import observation_table

@@ -30,11 +30,10 @@ from pcrl.analysis import (
     goal_profile,
     sample_rows,
     state_pairs,
-    usable_embeddings,
 )
 from pcrl.atomic import write_json
 from pcrl.config import Params
-from pcrl.cpc import embed, load_cpc
+from pcrl.cpc import embed, load_cpc, usable_embeddings
 from pcrl.data import read_parquet
 from pcrl.envs import geometry_of, make_env, maze_of
 from pcrl.envs.gridworld import observation_table

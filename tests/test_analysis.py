@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pcrl.analysis import usable_embeddings
+from pcrl.cpc import usable_embeddings
 from pcrl.errors import DataError
 
 

@@ -120,7 +120,7 @@ def test_repro_writes_every_output(repo):
     assert set(summary["schemes"]) == {"sparse", "cluster"}
     for s in summary["schemes"].values():
         assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
-    assert len(summary["code_digest"]) == 64 and summary["params"]["collect"]["trajectories"] == 16
+    assert summary["params"]["collect"]["trajectories"] == 16
     headline = json.loads((m / "headline.json").read_text())
     assert headline["success"] == {s: round(v["success_rate"]["mean"], 4) for s, v in summary["schemes"].items()}
     assert [p.name for p in (repo / "models" / "umaze" / "walker").iterdir()] == ["none.json"]  # trained nothing

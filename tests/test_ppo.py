@@ -197,3 +197,24 @@ def wrappers(env):
     while hasattr(env, "env"):
         yield env
         env = env.env
+
+
+@pytest.mark.parametrize("damage", ["constant", "nan"])
+def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, damage):
+    import torch
+
+    from pcrl.config import CollectConfig, CpcConfig
+    from pcrl.cpc import CPC, save_cpc
+    from pcrl.errors import DataError
+
+    cpc_cfg = CpcConfig(hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
+    model = CPC((3,), cpc_cfg)
+    with torch.no_grad():
+        model.encoder.net[3].weight.mul_(0.0 if damage == "constant" else float("nan"))
+    save_cpc(model, cpc_cfg, str(tmp_path / "cpc.pt"))
+    ppo = PpoConfig(schemes=["embedding"], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
+                    batch_size=64, n_epochs=1, workers=1)  # fmt: skip
+    cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
+    spec = RunSpec(cfg, ppo, "embedding", 0, tmp_path / "m", cpc=tmp_path / "cpc.pt")
+    with pytest.raises(DataError, match="same point" if damage == "constant" else "not finite"):
+        scheme_run(spec)

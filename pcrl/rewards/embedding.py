@@ -11,7 +11,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from pcrl.cpc import CPC, MlpEncoder, load_cpc
+from pcrl.cpc import CPC, MlpEncoder, embed, load_cpc, usable_embeddings
 from pcrl.envs import make_env
 from pcrl.envs.task import SparseGoalTask
 from pcrl.errors import DataError
@@ -57,10 +57,17 @@ def embedding_distance_reward(task: SparseGoalTask, cpc: CPC) -> TransitionRewar
     return reward
 
 
+PROBE_STATES = 16
+"""Start states embedded before training: an encoder that maps them all to one point is refused."""
+
+
 def build(trainer: Trainer) -> SchemeRun:
     if trainer.cpc is None:
         raise DataError("the embedding scheme needs the train_cpc stage's output (models/<env>/cpc.pt)")
-    return dense_run(trainer, "embedding", embedding_distance_reward(make_env(trainer.env), load_cpc(trainer.cpc)))
+    task, cpc = make_env(trainer.env), load_cpc(trainer.cpc)
+    starts = np.stack([task.reset(seed=i)[0] for i in range(PROBE_STATES)])
+    usable_embeddings(embed(cpc, starts), str(trainer.cpc))  # a collapsed encoder would pay a constant
+    return dense_run(trainer, "embedding", embedding_distance_reward(task, cpc))
 
 
 SCHEME = Scheme("embedding", kinds=CONTROL_KINDS, colour="#9467bd", build=build)
