@@ -126,7 +126,7 @@ stages:
   distance:
     cmd: >-
       python -m stages.distance --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt --metrics metrics/${env}/distance.json
-      --figure metrics/${env}/figures/distance.png
+      --figure metrics/${env}/figures/distance.png --heatmap metrics/${env}/figures/latent_to_goal.png
     deps:
       - stages/__init__.py
       - stages/distance.py
@@ -155,6 +155,8 @@ stages:
       - metrics/${env}/distance.json:
           cache: false
       - metrics/${env}/figures/distance.png:
+          cache: false
+      - metrics/${env}/figures/latent_to_goal.png:
           cache: false
 
   train_ppo:

@@ -217,6 +217,77 @@ envs:
       n_epochs: 10
       gae_lambda: 0.95
       net_arch: [64, 64]
+  serpentine:  # a long winding corridor: shortest paths up to ~8x a 100-step walk's reach
+    kind: gridworld
+    seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
+    task:
+      max_steps: 300  # the far end is ~127 moves from the goal
+      maze: |
+        #################
+        #...............#
+        ###############.#
+        #...............#
+        #.###############
+        #...............#
+        ###############.#
+        #...............#
+        #.###############
+        #...............#
+        ###############.#
+        #...............#
+        #.###############
+        #...............#
+        ###############.#
+        #G..............#
+        #################
+    collect:
+      hold_steps: 1
+      trajectories: 200
+      steps: 100
+    cpc:
+      window_stride: 1
+      min_accuracy_ratio: 3.0
+      standardize: false
+      encoder: mlp
+      hidden_dim: 64
+      embedding_dim: 64
+      normalize_embedding: true
+      context_dim: 256
+      context_length: 10
+      predict_length: 10
+      epochs: 2
+      batch_size: 32
+      learning_rate: 0.001
+    cluster:
+      states: 3000
+      k: 4
+      tsne_perplexity: 30.0
+    distance:
+      bands: 10
+      pairs: 2000
+    ppo:
+      log_std_init: 0.0
+      normalize_reward: false
+      learning_rate_decay: false
+      schemes: [sparse, cluster]
+      timesteps: 150000
+      eval_every: 10000
+      eval_episodes: 100
+      eval_deterministic: true
+      n_envs: 8
+      workers: 2
+      cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      gamma: 0.99
+      ent_coef: 0.01
+      learning_rate: 0.00025
+      clip_range: 0.2
+      max_grad_norm: 0.5
+      batch_size: 128
+      n_steps: 128
+      n_epochs: 10
+      gae_lambda: 0.95
+      net_arch: [64, 64]
   pendulum:
     kind: pendulum
     seed: 0

@@ -77,6 +77,52 @@ def distance_pairs(maze: Maze, z: np.ndarray, n_pairs: int, seed: int) -> Distan
     )
 
 
+BANDS = ("near", "middle", "far")
+"""The thirds of the true-distance range that :func:`band_fits` reports on."""
+ORDER_MARGIN = 0.25
+""":func:`order_accuracy` compares pairs whose true distances differ by this share of the diameter."""
+
+
+def band_fits(path: np.ndarray, distance: np.ndarray) -> dict[str, dict[str, float | int | None]]:
+    """Spearman and Pearson of ``distance`` against the true ``path`` distance within each third of
+    the true-distance range (``BANDS``, from 0 to the largest true distance). A representation can
+    rank well overall and be flat within the far third, where a shaped reward then points nowhere;
+    correlations of a band with fewer than 3 pairs or no spread are None."""
+    edges = np.linspace(0.0, float(path.max()), len(BANDS) + 1)
+    band = np.clip(np.searchsorted(edges, path, side="right") - 1, 0, len(BANDS) - 1)
+    out: dict[str, dict[str, float | int | None]] = {}
+    for b, name in enumerate(BANDS):
+        x, y = path[band == b], distance[band == b]
+        spread = len(x) >= 3 and np.ptp(x) > 0 and np.ptp(y) > 0
+        out[name] = {
+            "from": float(edges[b]),
+            "to": float(edges[b + 1]),
+            "pairs": int(len(x)),
+            "spearman": float(stats.spearmanr(x, y).statistic) if spread else None,
+            "pearson": float(stats.pearsonr(x, y).statistic) if spread else None,
+        }
+    return out
+
+
+def order_accuracy(
+    path: np.ndarray, distance: np.ndarray, seed: int, margin: float = ORDER_MARGIN, samples: int = 200_000
+) -> dict[str, float | int | None]:
+    """How often ``distance`` orders two pairs as their true distances do, among pairs of pairs whose
+    true distances differ by at least ``margin`` × the largest true distance (the diameter, as far as
+    the sample shows it): the ordering a reward needs to point the right way, with near-ties left
+    out. ``samples`` pairs of pairs are drawn with ``seed``; ties in ``distance`` count as wrong."""
+    rng = np.random.default_rng(seed)
+    i, j = rng.integers(len(path), size=(2, samples))
+    apart = np.abs(path[i] - path[j]) >= margin * float(path.max())
+    i, j = i[apart], j[apart]
+    right = np.sign(distance[i] - distance[j]) == np.sign(path[i] - path[j])
+    return {
+        "margin": margin,
+        "compared": int(len(i)),
+        "fraction_right": float(right.mean()) if len(i) else None,
+    }
+
+
 def sample_rows(n_rows: int, n: int, seed: int) -> np.ndarray:
     """``min(n, n_rows)`` distinct row indices, drawn with ``seed``, in increasing order."""
     rng = np.random.default_rng(seed)

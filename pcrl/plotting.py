@@ -66,13 +66,7 @@ def plot_state_clusters(
     colors = np.array(_colors(k))[labels]
     (x_name, x), (y_name, y) = list(truth.items())[:2]
     fig, (ax_state, ax_tsne) = plt.subplots(1, 2, figsize=(10, 4.5))
-    for centre, half, yaw in walls:
-        corner = centre - _rotate(half, yaw)
-        ax_state.add_patch(
-            Rectangle(tuple(corner), 2 * half[0], 2 * half[1], angle=np.degrees(yaw), color="0.25", zorder=0)
-        )
-    if len(walls):
-        ax_state.set_aspect("equal")
+    _draw_walls(ax_state, walls)
     if limits is not None:
         ax_state.set_xlim(*limits[:2])
         ax_state.set_ylim(*limits[2:])
@@ -88,6 +82,57 @@ def plot_state_clusters(
     ax_tsne.set_xticks([])
     ax_tsne.set_yticks([])
     fig.suptitle(title)
+    save(fig, path)
+
+
+def _draw_walls(ax: plt.Axes, walls: Sequence[tuple[np.ndarray, np.ndarray, float]]) -> None:
+    for centre, half, yaw in walls:
+        corner = centre - _rotate(half, yaw)
+        ax.add_patch(Rectangle(tuple(corner), 2 * half[0], 2 * half[1], angle=np.degrees(yaw), color="0.25", zorder=0))
+    if len(walls):
+        ax.set_aspect("equal")
+
+
+def plot_maze_to_goal(maze: Maze, to_goal: np.ndarray, title: str, path: str | Path) -> None:
+    """Every free cell coloured by the latent distance of its embedding to the goal cell's
+    (``to_goal`` in ``maze.free_cells`` order): what the distance-shaped reward sees, walls black."""
+    grid = np.full(maze.shape, np.nan)
+    grid[maze.free_cells[:, 0], maze.free_cells[:, 1]] = to_goal
+    fig, ax = plt.subplots(figsize=(5.6, 4.8))
+    ax.set_facecolor("black")
+    image = ax.imshow(grid, cmap="viridis")
+    ax.scatter([maze.goal[1]], [maze.goal[0]], marker="*", s=220, c="gold", edgecolors="black", zorder=3)
+    fig.colorbar(image, ax=ax, label="‖z − z_goal‖")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title)
+    save(fig, path)
+
+
+def plot_states_to_goal(
+    truth: Mapping[str, np.ndarray],
+    to_goal: np.ndarray,
+    title: str,
+    path: str | Path,
+    goal: tuple[float, float] | None = None,
+    walls: Sequence[tuple[np.ndarray, np.ndarray, float]] = (),
+    limits: tuple[float, float, float, float] | None = None,
+) -> None:
+    """Sampled states at their first two ground-truth coordinates (AntMaze: x, y over its walls),
+    coloured by the latent distance to the goal state, ``to_goal``."""
+    (x_name, x), (y_name, y) = list(truth.items())[:2]
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    _draw_walls(ax, walls)
+    if limits is not None:
+        ax.set_xlim(*limits[:2])
+        ax.set_ylim(*limits[2:])
+    points = ax.scatter(x, y, c=to_goal, cmap="viridis", s=6, alpha=0.8)
+    if goal is not None:
+        ax.scatter(*goal, marker="*", s=260, c="gold", edgecolors="black", zorder=3)
+    fig.colorbar(points, ax=ax, label="‖z − z_g‖")
+    ax.set_xlabel(x_name)
+    ax.set_ylabel(y_name)
+    ax.set_title(title)
     save(fig, path)
 
 

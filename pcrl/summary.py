@@ -98,7 +98,7 @@ def headline(
 ) -> dict[str, Any]:
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
     final success and success AUC (mean and std over seeds), latent vs Euclidean Spearman of the
-    distance check, CPC's mean top-1 accuracy, and the walker's speed, heading error and falls for
+    distance check and their order accuracy, CPC's mean top-1 accuracy, and the walker's speed, heading error and falls for
     an env that has one. Rounded to 4 decimals so that tables stay narrow. No wall times: a clock in
     an output would make every re-run a change."""
     out: dict[str, Any] = {}
@@ -108,6 +108,9 @@ def headline(
     out["spearman"] = {
         "latent": _round(distance["latent"]["spearman"]),
         "euclidean": _round(distance["euclidean"]["spearman"]),
+    }
+    out["order"] = {  # pairs ordered right among those a quarter of the diameter apart
+        name: _round(distance["order"][name]["fraction_right"]) for name in ("latent", "euclidean")
     }
     out["cpc_accuracy"] = _round(cpc["accuracy_mean"])
     if walker is not None:

@@ -23,10 +23,10 @@ import numpy as np
 from pcrl import cli
 from pcrl.analysis import fit_clusters, sample_rows, tsne
 from pcrl.atomic import write_json
-from pcrl.config import AntMazeEnv, Params
+from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc, usable_embeddings
 from pcrl.data import read_parquet
-from pcrl.envs import geometry_of, make_env, maze_of
+from pcrl.envs import make_env, maze_of, maze_view
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_clusters, plot_state_clusters
 
@@ -85,15 +85,6 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         },
     )
     draw(tsne(z, cfg.cluster.tsne_perplexity, cfg.seed))
-
-
-def maze_view(cfg: AntMazeEnv) -> tuple[list[Any], tuple[float, float, float, float]]:
-    """AntMaze from above: its wall boxes, and the free cells with half a cell of wall around them."""
-    geometry = geometry_of(cfg)
-    centres = geometry.cell_center(geometry.maze.free_cells)
-    margin = cfg.task.cell_size
-    (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
-    return geometry.boxes, (float(x0), float(x1), float(y0), float(y1))
 
 
 def main() -> None:

@@ -2,7 +2,8 @@
 distance vs distance in representation').
 
     python -m stages.distance --params params.yaml --data data/umaze/trajectories.parquet \\
-        --cpc models/umaze/cpc.pt --metrics metrics/umaze/distance.json --figure metrics/umaze/figures/distance.png
+        --cpc models/umaze/cpc.pt --metrics metrics/umaze/distance.json --figure metrics/umaze/figures/distance.png \\
+        --heatmap metrics/umaze/figures/latent_to_goal.png
 
 A maze: random pairs of distinct free cells, shortest-path length (BFS) against the L2 distance of
 their embeddings, and against plain Euclidean distance as the baseline. A control env: collected
@@ -12,7 +13,11 @@ fingertip to target, HalfCheetah 10 - x) against ‖z - z_g‖ (the ``embedding`
 positions around the walls against the L2 distance of their embeddings and the straight-line
 distance, and each sampled state against the goal state s_g: the path distance to the goal square
 against ‖z - z_g‖ (what the ``embedding`` reward penalises), by band of path distance. Linear fit,
-Pearson and Spearman correlation for each.
+Pearson and Spearman correlation for each; the same correlations within the near, middle and far
+third of the true-distance range (``bands``), and how often two pairs whose true distances differ
+by a quarter of the diameter are ordered right (``order``). The heat map draws the latent distance
+to the goal over the maze (GridWorld: every cell; AntMaze: the sampled states at their x, y; a
+control env: the sampled states over two ground-truth coordinates).
 """
 
 from __future__ import annotations
@@ -25,9 +30,11 @@ import numpy as np
 from pcrl import cli
 from pcrl.analysis import (
     Fit,
+    band_fits,
     distance_pairs,
     goal_distance_pairs,
     goal_profile,
+    order_accuracy,
     sample_rows,
     state_pairs,
 )
@@ -35,9 +42,11 @@ from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc, usable_embeddings
 from pcrl.data import read_parquet
-from pcrl.envs import geometry_of, make_env, maze_of
+from pcrl.envs import geometry_of, make_env, maze_of, maze_view
+from pcrl.envs.antmaze import AntMaze
 from pcrl.envs.gridworld import observation_table
-from pcrl.plotting import plot_distances
+from pcrl.envs.task import SparseGoalTask
+from pcrl.plotting import plot_distances, plot_maze_to_goal, plot_states_to_goal
 
 GOAL_DISTANCE = {
     "pendulum": "true distance to the goal (|θ|, radians)",
@@ -54,11 +63,14 @@ def distance(args: argparse.Namespace, params: Params) -> None:
         return usable_embeddings(embed(model, states), args.cpc, distinct=False)
 
     goal, extra = None, {}
+    heatmap_title = f"{params.env}: latent distance to the goal"
     if cfg.kind == "gridworld":
         maze = maze_of(cfg)
         z = usable_embeddings(embed(model, observation_table(maze)), args.cpc)
         pairs = distance_pairs(maze, z, cfg.distance.pairs, cfg.seed)
         xlabel = "true distance (shortest path, moves)"
+        to_goal = np.linalg.norm(z - z[maze.index[maze.goal]], axis=1)
+        draw_heatmap = lambda: plot_maze_to_goal(maze, to_goal, heatmap_title, args.heatmap)  # noqa: E731
     elif cfg.kind == "antmaze":
         data = read_parquet(args.data)
         rows = sample_rows(len(data), 2 * cfg.distance.pairs, cfg.seed)
@@ -67,9 +79,14 @@ def distance(args: argparse.Namespace, params: Params) -> None:
         usable_embeddings(embed(model, data.obs[rows]), args.cpc)  # distinct states, not one point
         pairs = state_pairs(data.obs[rows], xy, geometry.path_distance, encode, cfg.distance.pairs, cfg.seed)
         xlabel = "true distance (shortest path through the maze, m)"
-        to_goal = goal_distance_pairs(make_env(cfg), data.obs[rows], encode)
+        task = make_env(cfg)
+        to_goal = goal_distance_pairs(task, data.obs[rows], encode)
         profile = goal_profile(to_goal.path, to_goal.latent, cfg.distance.bands)
         goal = (to_goal, profile)
+        walls, limits = maze_view(cfg)
+        draw_heatmap = lambda: plot_states_to_goal(  # noqa: E731
+            {"x": xy[:, 0], "y": xy[:, 1]}, to_goal.latent, heatmap_title, args.heatmap, goal_point(task), walls, limits
+        )
         extra = {
             "goal": {
                 "states": len(rows),
@@ -80,11 +97,18 @@ def distance(args: argparse.Namespace, params: Params) -> None:
         }
     else:
         data = read_parquet(args.data)
-        obs = data.obs[sample_rows(len(data), cfg.distance.pairs, cfg.seed)]
+        rows = sample_rows(len(data), cfg.distance.pairs, cfg.seed)
+        obs = data.obs[rows]
         usable_embeddings(embed(model, obs), args.cpc)  # distinct states, not one point
-        pairs = goal_distance_pairs(make_env(cfg), obs, encode)
+        task = make_env(cfg)
+        pairs = goal_distance_pairs(task, obs, encode)
         xlabel = GOAL_DISTANCE[cfg.kind]
+        truth = {name: data.truth[name][rows] for name in task.truth_fields}
+        draw_heatmap = lambda: plot_states_to_goal(  # noqa: E731
+            truth, pairs.latent, heatmap_title, args.heatmap, goal_point(task)
+        )
     latent, euclidean = Fit.of(pairs.path, pairs.latent), Fit.of(pairs.path, pairs.euclidean)
+    compared = (("latent", pairs.latent), ("euclidean", pairs.euclidean))
     write_json(
         args.metrics,
         {
@@ -92,11 +116,20 @@ def distance(args: argparse.Namespace, params: Params) -> None:
             "latent": asdict(latent),
             "euclidean": asdict(euclidean),
             "spearman_gain": latent.spearman - euclidean.spearman,
+            "bands": {name: band_fits(pairs.path, d) for name, d in compared},
+            "order": {name: order_accuracy(pairs.path, d, cfg.seed) for name, d in compared},
             **extra,
         },
     )
     title = f"{params.env}: true distance vs distance in representation"
     plot_distances(pairs, latent, euclidean, title, args.figure, xlabel, goal)
+    draw_heatmap()
+
+
+def goal_point(task: SparseGoalTask | AntMaze) -> tuple[float, float] | None:
+    """Where the goal state sits in the first two ground-truth coordinates, if it is one state."""
+    goals = task.goal_states(np.zeros((1, *task.observation_space.shape), np.float32))[0]
+    return tuple(task.truth(goals[0]).values())[:2] if len(goals) == 1 else None
 
 
 def main() -> None:
@@ -105,6 +138,7 @@ def main() -> None:
     p.add_argument("--cpc", required=True, help="CPC weights from train_cpc")
     p.add_argument("--metrics", required=True, help="output: fits and correlations (JSON)")
     p.add_argument("--figure", required=True, help="output: scatter with fitted lines (PNG)")
+    p.add_argument("--heatmap", required=True, help="output: the latent distance to the goal over the env (PNG)")
     cli.run(distance, p.parse_args())
 
 

@@ -139,7 +139,7 @@ def test_control_analysis_stages_name_a_damaged_parquet_file(tmp_path, stage):
     parquet.write_bytes(parquet.read_bytes()[:-300])
     outputs = {
         "cluster": ["--clusters", "c.json", "--metrics", "m.json", "--figure", "f.png"],
-        "distance": ["--metrics", "m.json", "--figure", "f.png"],
+        "distance": ["--metrics", "m.json", "--figure", "f.png", "--heatmap", "h.png"],
     }[stage]
     outputs = [str(tmp_path / o) if i % 2 else o for i, o in enumerate(outputs)]
     cpc = tmp_path / "cpc.pt"
@@ -215,6 +215,8 @@ def test_analysis_stages_refuse_a_degenerate_encoder(tmp_path, stage, damage):
     outputs = {"--metrics": tmp_path / "out.json", "--figure": tmp_path / "out.png"}
     if stage == "cluster":
         outputs["--clusters"] = tmp_path / "clusters.json"
+    else:
+        outputs["--heatmap"] = tmp_path / "heat.png"
     args = [f for k, v in outputs.items() for f in (k, str(v))]
     result = run(
         f"stages.{stage}", "--params", str(params), "--data", str(data / "trajectories.parquet"),

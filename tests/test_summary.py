@@ -62,7 +62,11 @@ def test_headline_holds_the_few_numbers_a_reader_compares():
     stat = {"mean": 0.123456, "std": 0.05}
     summary = {s: {"success_rate": stat, "success_auc": {"mean": 0.5, "std": 0.0}} for s in ("sparse", "cluster")}
     cpc = {"accuracy_mean": 0.41, "accuracy_per_k": {"k01": 0.6}}
-    distance = {"latent": {"spearman": 0.81, "pearson": 0.8}, "euclidean": {"spearman": 0.72, "pearson": 0.7}}
+    distance = {
+        "latent": {"spearman": 0.81, "pearson": 0.8},
+        "euclidean": {"spearman": 0.72, "pearson": 0.7},
+        "order": {"latent": {"fraction_right": 0.91234567}, "euclidean": {"fraction_right": 0.86}},
+    }
     h = headline(summary, cpc, distance)
     assert h == {
         "success": {"sparse": 0.1235, "cluster": 0.1235},
@@ -70,6 +74,7 @@ def test_headline_holds_the_few_numbers_a_reader_compares():
         "auc": {"sparse": 0.5, "cluster": 0.5},
         "auc_std": {"sparse": 0.0, "cluster": 0.0},
         "spearman": {"latent": 0.81, "euclidean": 0.72},
+        "order": {"latent": 0.9123, "euclidean": 0.86},
         "cpc_accuracy": 0.41,
     }
 

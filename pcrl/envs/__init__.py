@@ -137,6 +137,16 @@ def geometry_of(cfg: AntMazeEnv) -> MazeGeometry:
     return cfg.task.geometry()  # built once per maze, when the params were validated
 
 
+def maze_view(cfg: AntMazeEnv) -> tuple[tuple[Any, ...], tuple[float, float, float, float]]:
+    """AntMaze from above, for figures: its wall boxes ``(centre, half sizes, yaw)`` and the free
+    cells with half a cell of wall around them as ``(x0, x1, y0, y1)``."""
+    geometry = geometry_of(cfg)
+    centres = geometry.cell_center(geometry.maze.free_cells)
+    margin = cfg.task.cell_size
+    (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
+    return tuple(geometry.boxes), (float(x0), float(x1), float(y0), float(y1))
+
+
 def _no_walker(states: Any, commands: Any) -> Any:
     raise RuntimeError("this AntMaze was built without a walker (make_env(cfg, walker=FrozenWalker(path)))")
 
