@@ -72,6 +72,7 @@ stages:
       - pcrl/data.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/walker.py
@@ -104,6 +105,7 @@ stages:
       - pcrl/data.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/plotting.py
@@ -139,6 +141,7 @@ stages:
       - pcrl/data.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/plotting.py
@@ -179,6 +182,7 @@ stages:
       - pcrl/envs
       - pcrl/errors.py
       - pcrl/evaluation.py
+      - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/ppo.py
@@ -217,6 +221,7 @@ stages:
       - pcrl/envs
       - pcrl/errors.py
       - pcrl/evaluation.py
+      - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/rewards
@@ -260,6 +265,7 @@ stages:
       - pcrl/envs
       - pcrl/errors.py
       - pcrl/evaluation.py
+      - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/plotting.py
@@ -286,6 +292,7 @@ metrics:
   - metrics/umaze/headline.json
   - metrics/four_rooms/headline.json
   - metrics/block_maze/headline.json
+  - metrics/serpentine/headline.json
   - metrics/pendulum/headline.json
   - metrics/reacher/headline.json
   - metrics/halfcheetah/headline.json
@@ -307,6 +314,11 @@ plots:
       y:
         metrics/block_maze/curves/sparse.tsv: success_rate
         metrics/block_maze/curves/cluster.tsv: success_rate
+  - serpentine success rate:
+      x: timesteps
+      y:
+        metrics/serpentine/curves/sparse.tsv: success_rate
+        metrics/serpentine/curves/cluster.tsv: success_rate
   - pendulum success rate:
       x: timesteps
       y:
@@ -371,6 +383,7 @@ plots:
         metrics/umaze/cpc_curve.tsv: loss
         metrics/four_rooms/cpc_curve.tsv: loss
         metrics/block_maze/cpc_curve.tsv: loss
+        metrics/serpentine/cpc_curve.tsv: loss
         metrics/pendulum/cpc_curve.tsv: loss
         metrics/reacher/cpc_curve.tsv: loss
         metrics/halfcheetah/cpc_curve.tsv: loss
@@ -378,6 +391,7 @@ plots:
   - metrics/umaze/figures
   - metrics/four_rooms/figures
   - metrics/block_maze/figures
+  - metrics/serpentine/figures
   - metrics/pendulum/figures
   - metrics/reacher/figures
   - metrics/halfcheetah/figures

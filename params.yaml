@@ -34,6 +34,11 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
+      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        states: 20000
+        neighbours: 0
+        dimensions: 8
+        fit_steps: 3000
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -105,6 +110,11 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
+      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        states: 20000
+        neighbours: 0
+        dimensions: 8
+        fit_steps: 3000
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -176,6 +186,11 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
+      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        states: 20000
+        neighbours: 0
+        dimensions: 8
+        fit_steps: 3000
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -247,6 +262,11 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
+      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        states: 20000
+        neighbours: 0
+        dimensions: 8
+        fit_steps: 3000
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -315,6 +335,7 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 5
+      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -370,6 +391,7 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 10
+      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -425,6 +447,7 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 20
+      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -524,6 +547,7 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 20
+      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
       min_accuracy_ratio: 3.0
     cluster:
       k: 4

@@ -123,12 +123,6 @@ def order_accuracy(
     }
 
 
-def sample_rows(n_rows: int, n: int, seed: int) -> np.ndarray:
-    """``min(n, n_rows)`` distinct row indices, drawn with ``seed``, in increasing order."""
-    rng = np.random.default_rng(seed)
-    return np.sort(rng.choice(n_rows, size=min(n, n_rows), replace=False))
-
-
 def goal_distance_pairs(
     task: SparseGoalTask, obs: np.ndarray, embed: Callable[[np.ndarray], np.ndarray]
 ) -> DistancePairs:

@@ -191,6 +191,24 @@ class CollectConfig(Block):
     step covers a few metres only)."""
 
 
+class GeodesicConfig(Block):
+    """Global distances from the walks (``pcrl.geodesic``): shortest paths through the graph of
+    collected states, fitted by a head on z. ``cpc.geodesic: null`` is the paper's setting, the CPC
+    embedding itself."""
+
+    states: Annotated[int, Field(ge=10)] = 20000
+    """At most this many collected rows become nodes: every m-th row of each walk, m as small as
+    allows; identical states count once (a GridWorld keeps every row and has one node per cell)."""
+    neighbours: Annotated[int, Field(ge=0)] = 0
+    """Latent nearest neighbours each node is also joined to, at their latent distance in steps: 0
+    where states recur exactly (GridWorld: the walks' own edges join every cell); more where they
+    never do (continuous envs), to join walks that pass the same place."""
+    dimensions: PositiveInt = 8
+    """Coordinates the head outputs."""
+    fit_steps: PositiveInt = 3000
+    """Adam steps fitting the head (each on 4096 random node pairs)."""
+
+
 class CpcConfig(Block):
     encoder: Literal["mlp", "conv"] = "mlp"
     """``mlp``: 2 fully connected layers (Table A.2, GridWorld). ``conv``: 2 convolutions, kernel 3,
@@ -221,6 +239,9 @@ class CpcConfig(Block):
     window_stride: PositiveInt = 1
     """An epoch visits every ``window_stride``-th window start. Neighbouring windows overlap in all
     but one step; HalfCheetah's 500k states use a stride to keep an epoch affordable."""
+    geodesic: GeodesicConfig | None = None
+    """What ``embed`` returns: ``null``, the encoder's z (the paper); a block, coordinates in which
+    L2 distance follows shortest paths through the neighbour graph of z (README, 'Latent geometry')."""
     min_accuracy_ratio: PositiveFloat = 3.0
     """Quality gate: ``train_cpc`` fails, writing nothing, unless the final top-1 accuracy (mean
     over k) is at least this many times chance (1 / ``batch_size``). A collapsed encoder sits at

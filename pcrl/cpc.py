@@ -24,6 +24,7 @@ from tqdm.auto import tqdm
 
 from pcrl.config import CpcConfig
 from pcrl.errors import ConfigError, DataError, TrainingError, first_line
+from pcrl.geodesic import make_head
 
 
 class MlpEncoder(nn.Module):
@@ -94,11 +95,19 @@ class CPC(nn.Module):
         self.predictors = nn.ModuleList(
             nn.Linear(cfg.context_dim, cfg.embedding_dim, bias=False) for _ in range(cfg.predict_length)
         )
+        # z -> global coordinates (pcrl.geodesic), fitted after CPC training; None: z itself (the paper)
+        self.geodesic = None if cfg.geodesic is None else make_head(cfg.embedding_dim, cfg.geodesic.dimensions)
 
-    def embed(self, obs: torch.Tensor) -> torch.Tensor:
-        """z for a batch of states ``(B, *obs_shape)`` -> ``(B, embedding_dim)``."""
+    def local_embed(self, obs: torch.Tensor) -> torch.Tensor:
+        """The encoder's z for a batch of states ``(B, *obs_shape)`` -> ``(B, embedding_dim)``: what
+        InfoNCE trains."""
         z = self.encoder((obs.reshape(len(obs), -1) - self.obs_mean) * self.obs_scale)
         return nn.functional.normalize(z, dim=-1) if self.normalize else z
+
+    def embed(self, obs: torch.Tensor) -> torch.Tensor:
+        """The embedding every later stage uses: z, or its geodesic coordinates when the model has them."""
+        z = self.local_embed(obs)
+        return z if self.geodesic is None else self.geodesic(z)
 
     def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Embeds windows ``(B, n + K, *obs_shape)``.
@@ -108,7 +117,7 @@ class CPC(nn.Module):
             ``predicted`` ``(B, K, E)``: ``W_k c_t`` for each k.
         """
         b, length = windows.shape[:2]
-        z = self.embed(windows.reshape(b * length, *windows.shape[2:])).reshape(b, length, -1)
+        z = self.local_embed(windows.reshape(b * length, *windows.shape[2:])).reshape(b, length, -1)
         _, h = self.gru(z[:, : self.context_length])
         context = h[-1]
         predicted = torch.stack([w(context) for w in self.predictors], dim=1)
@@ -271,11 +280,13 @@ def evaluate_cpc(
 
 
 @torch.no_grad()
-def embed(model: CPC, obs: np.ndarray, batch: int = 4096) -> np.ndarray:
-    """Encoder outputs z for states ``(N, *obs_shape)`` -> ``(N, E)`` float32."""
+def embed(model: CPC, obs: np.ndarray, batch: int = 4096, local: bool = False) -> np.ndarray:
+    """Embeddings of states ``(N, *obs_shape)`` -> ``(N, E)`` float32: ``model.embed``, or with
+    ``local`` the encoder's z (``model.local_embed``)."""
     model.eval()
     data = torch.from_numpy(np.array(obs, dtype=np.float32))
-    return torch.cat([model.embed(data[i : i + batch]) for i in range(0, len(data), batch)]).numpy()
+    fn = model.local_embed if local else model.embed
+    return torch.cat([fn(data[i : i + batch]) for i in range(0, len(data), batch)]).numpy()
 
 
 SPREAD_FLOOR = 1e-6

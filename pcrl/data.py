@@ -340,3 +340,9 @@ def _json_schemas(schema: StepSchema) -> dict[str, bytes]:
 
 def _cast(value: Any, kind: str) -> int | float:
     return int(value) if kind.startswith("int") else float(np.float32(value))
+
+
+def sample_rows(n_rows: int, n: int, seed: int) -> np.ndarray:
+    """``min(n, n_rows)`` distinct row indices, drawn with ``seed``, in increasing order."""
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(n_rows, size=min(n, n_rows), replace=False))

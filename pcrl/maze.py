@@ -100,6 +100,16 @@ class Maze:
         nxt = (cell[0] + dr, cell[1] + dc)
         return nxt if self.is_free(*nxt) else cell
 
+    def regions(self, labels: np.ndarray, k: int) -> list[int]:
+        """How many connected pieces of the maze each label ``0..k-1`` of the free cells covers
+        (``labels[i]`` labels ``free_cells[i]``; 0 for a label no cell has)."""
+        pieces = []
+        for label in range(k):
+            cells = np.flatnonzero(labels == label)
+            sub = self.adjacency.tocsr()[cells][:, cells]
+            pieces.append(int(connected_components(sub, directed=False)[0]) if len(cells) else 0)
+        return pieces
+
     @cached_property
     def adjacency(self):  # scipy sparse matrix, (N, N)
         src, dst = [], []

@@ -42,7 +42,7 @@ def plot_clusters(maze: Maze, labels: np.ndarray, xy: np.ndarray, k: int, title:
     ax_tsne.scatter(xy[:, 0], xy[:, 1], c=[colors[i] for i in labels], s=14)
     goal = maze.index[maze.goal]
     ax_tsne.scatter(*xy[goal], marker="*", s=220, c="gold", edgecolors="black", zorder=3)
-    ax_tsne.set_title("t-SNE of CPC embeddings")
+    ax_tsne.set_title("t-SNE of the embeddings")
     ax_tsne.set_xticks([])
     ax_tsne.set_yticks([])
     fig.suptitle(title)
@@ -78,7 +78,7 @@ def plot_state_clusters(
     ax_state.set_ylabel(y_name)
     ax_state.set_title(f"states by {x_name} and {y_name}, coloured by cluster")
     ax_tsne.scatter(xy[:, 0], xy[:, 1], c=colors, s=6, alpha=0.6)
-    ax_tsne.set_title("t-SNE of CPC embeddings")
+    ax_tsne.set_title("t-SNE of the embeddings")
     ax_tsne.set_xticks([])
     ax_tsne.set_yticks([])
     fig.suptitle(title)

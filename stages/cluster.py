@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import fit_clusters, sample_rows, tsne
+from pcrl.analysis import fit_clusters, tsne
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc, usable_embeddings
-from pcrl.data import read_parquet
+from pcrl.data import read_parquet, sample_rows
 from pcrl.envs import make_env, maze_of, maze_view
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_clusters, plot_state_clusters
@@ -43,7 +43,7 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
     def encode(states: np.ndarray) -> np.ndarray:
         return usable_embeddings(embed(model, states), args.cpc)
 
-    title = f"{params.env}: k-means (k={cfg.cluster.k}) of CPC embeddings"
+    title = f"{params.env}: k-means (k={cfg.cluster.k}) of the embeddings"
     if cfg.kind == "gridworld":
         maze = maze_of(cfg)
         z = encode(observation_table(maze))
@@ -52,6 +52,7 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         goal_cluster = int(labels[maze.index[maze.goal]])
         cells = [[int(r), int(c), int(k)] for (r, c), k in zip(maze.free_cells, labels)]
         table: dict[str, Any] = {"goal_cluster": goal_cluster, "cells": cells}
+        regions: list[int] | None = maze.regions(labels, cfg.cluster.k)
         draw = lambda xy: plot_clusters(maze, labels, xy, cfg.cluster.k, title, args.figure)  # noqa: E731
     else:
         data = read_parquet(args.data)
@@ -65,7 +66,7 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         goal_labels = kmeans.predict(usable_embeddings(embed(model, goals), args.cpc, distinct=False)).astype(int)
         counts = np.bincount(goal_labels, minlength=cfg.cluster.k)
         goal_cluster = int(counts.argmax())
-        table = NO_CELL_TABLE
+        table, regions = NO_CELL_TABLE, None
         truth = {name: data.truth[name][rows] for name in task.truth_fields}
         one_goal = bool((goals == goals[0]).all())  # Pendulum, HalfCheetah; Reacher's moves with the target
         goal_xy = tuple(task.truth(goals[0]).values())[:2] if one_goal else None
@@ -81,6 +82,8 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
             "k": cfg.cluster.k,
             "sizes": sizes.tolist(),
             "goal_cluster_size": int(sizes[goal_cluster]),
+            "regions": regions,  # GridWorld: connected pieces of the maze each cluster covers
+            "goal_cluster_regions": None if regions is None else regions[goal_cluster],
             "inertia": float(kmeans.inertia_),
         },
     )

@@ -35,13 +35,12 @@ from pcrl.analysis import (
     goal_distance_pairs,
     goal_profile,
     order_accuracy,
-    sample_rows,
     state_pairs,
 )
 from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc, usable_embeddings
-from pcrl.data import read_parquet
+from pcrl.data import read_parquet, sample_rows
 from pcrl.envs import geometry_of, make_env, maze_of, maze_view
 from pcrl.envs.antmaze import AntMaze
 from pcrl.envs.gridworld import observation_table

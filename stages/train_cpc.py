@@ -11,15 +11,17 @@ encoder whose accuracy is not ``cpc.min_accuracy_ratio`` × chance fails the sta
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
 
 import torch
 
 from pcrl import cli
 from pcrl.atomic import atomic_path, write_json, write_tsv
 from pcrl.config import Params
-from pcrl.cpc import save_cpc, train_cpc
+from pcrl.cpc import embed, save_cpc, train_cpc
 from pcrl.data import read_parquet
 from pcrl.errors import TrainingError
+from pcrl.geodesic import fit_geodesic, state_graph, subsample
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -34,6 +36,11 @@ def train(args: argparse.Namespace, params: Params) -> None:
             f" below {cfg.cpc.min_accuracy_ratio:g}×: the encoder has not learned (collapsed?); try a lower"
             " cpc.learning_rate or more cpc.epochs"
         )
+    geodesic = None
+    if cfg.cpc.geodesic is not None:  # global coordinates over the embedded collected states
+        rows, gap = subsample(data.episode, cfg.cpc.geodesic.states)
+        graph = state_graph(data.obs[rows], embed(result.model, data.obs[rows], local=True), gap, cfg.cpc.geodesic.neighbours)
+        geodesic = asdict(fit_geodesic(result.model.geodesic, graph.z, graph.distances, cfg.cpc.geodesic, cfg.seed))
     with atomic_path(args.model) as tmp:
         save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
     write_tsv(args.curve, result.curve)
@@ -46,6 +53,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
             "chance_accuracy": chance,
             "windows": result.windows,
             "steps": result.curve[-1]["step"],
+            "geodesic": geodesic,
         },
     )
 

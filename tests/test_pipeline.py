@@ -98,6 +98,7 @@ def test_repro_writes_every_output(repo):
         "diagnostics/cluster_to_goal.tsv",
         "figures/clusters.png",
         "figures/distance.png",
+        "figures/latent_to_goal.png",
         "figures/learning_curves.png",
         "figures/ppo_diagnostics.png",
     ]:

@@ -24,10 +24,10 @@ def frozen_embedding(cpc: CPC) -> Callable[[torch.Tensor], torch.Tensor]:
 
     For a 16-row batch the arithmetic is cheap and ``nn.Module`` dispatch is half the time; this
     does the same operations on the same tensors (bit-identical results, tested) without it. Other
-    encoders than the MLP fall back to ``cpc.embed``.
+    encoders than the MLP, and models with geodesic coordinates, fall back to ``cpc.embed``.
     """
     cpc.eval()
-    if not isinstance(cpc.encoder, MlpEncoder):
+    if not isinstance(cpc.encoder, MlpEncoder) or cpc.geodesic is not None:
         return cpc.embed
     first, second = cpc.encoder.net[1], cpc.encoder.net[3]
     mean, scale, normalize = cpc.obs_mean, cpc.obs_scale, cpc.normalize

@@ -1,0 +1,154 @@
+"""Global latent distances from local experience: shortest paths through the graph of collected
+states, distilled into the embedding (README, 'Latent geometry').
+
+CPC trained on short random walks orders states well within a walk's reach and saturates beyond
+it: on the unit sphere everything far away is about equally far, and on a long winding maze the
+far end can look closer than the middle. What the walks do know for sure is which state followed
+which. So the collected states become the nodes of a graph (identical states, e.g. GridWorld cells
+visited again, are one node), consecutive states of a walk are joined by an edge of the steps
+between them, and — where states never recur, as in continuous envs — each node is also joined to
+its ``neighbours`` nearest nodes in the CPC latent, at their latent distance converted to steps
+(the latent distance per step along the walks' own edges). Shortest paths through that graph are
+temporal distances between any two states (the graph of semi-parametric topological memory,
+Savinov et al. 2018, and of search on the replay buffer, Eysenbach et al. 2019). A small MLP head
+on z is then fitted so that L2 distances between its outputs match them (metric MDS), scaled to a
+diameter of 2, the unit sphere's, so that a reward of minus a squared distance keeps its scale.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components, shortest_path
+from sklearn.neighbors import kneighbors_graph
+from torch import nn
+
+from pcrl.config import GeodesicConfig
+from pcrl.errors import ConfigError
+
+HEAD_WIDTH = 128
+PAIRS_PER_STEP = 4096
+"""Node pairs drawn per Adam step of the head's fit."""
+
+
+def make_head(embedding_dim: int, dimensions: int) -> nn.Module:
+    """The MLP z -> geodesic coordinates."""
+    return nn.Sequential(
+        nn.Linear(embedding_dim, HEAD_WIDTH),
+        nn.ReLU(),
+        nn.Linear(HEAD_WIDTH, HEAD_WIDTH),
+        nn.ReLU(),
+        nn.Linear(HEAD_WIDTH, dimensions),
+    )
+
+
+@dataclass(frozen=True)
+class StateGraph:
+    """Distinct collected states and the shortest paths between them."""
+
+    z: np.ndarray
+    """Each node's embedding ``(N, E)``."""
+    distances: np.ndarray
+    """Shortest-path length in steps between every two nodes ``(N, N)``."""
+
+
+def subsample(episode: np.ndarray, states: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every m-th row of each walk, m the smallest stride that keeps at most ``states`` rows.
+
+    Returns:
+        The kept rows, and for each the steps from the previous kept row of its walk (0 at a walk's
+        first kept row: no edge).
+    """
+    stride = -(-len(episode) // states)  # ceil
+    start = np.r_[True, episode[1:] != episode[:-1]]
+    position = np.arange(len(episode)) - np.maximum.accumulate(np.where(start, np.arange(len(episode)), 0))
+    rows = np.flatnonzero(position % stride == 0)
+    gap = np.r_[0, np.diff(rows)]
+    gap[np.r_[True, episode[rows[1:]] != episode[rows[:-1]]]] = 0
+    return rows, gap
+
+
+def state_graph(obs: np.ndarray, z: np.ndarray, gap: np.ndarray, neighbours: int) -> StateGraph:
+    """The graph over states ``obs (R, *shape)`` with embeddings ``z (R, E)``, in walk order as
+    :func:`subsample` keeps them (row r is ``gap[r]`` steps after row r - 1 of its walk, 0: first of
+    a walk), plus ``neighbours`` latent nearest-neighbour edges per node.
+
+    Raises:
+        ConfigError: the graph falls into pieces (a distance between them would be made up).
+    """
+    flat = obs.reshape(len(obs), -1)
+    _, first, node_of = np.unique(flat, axis=0, return_index=True, return_inverse=True)
+    node_of = node_of.ravel()
+    n = len(first)
+    walk = gap > 0
+    a, b, w = node_of[np.flatnonzero(walk) - 1], node_of[walk], gap[walk].astype(np.float64)
+    graph = _symmetric_min(coo_matrix((w, (a, b)), shape=(n, n)), n, a != b)
+    if neighbours > 0:
+        zn = z[first].astype(np.float64)
+        per_step = np.median(np.linalg.norm(zn[a] - zn[b], axis=1) / w) if len(w) else 1.0
+        if neighbours >= n:
+            raise ConfigError(f"cpc.geodesic.neighbours: {neighbours} neighbours need more than the {n} distinct states")
+        near = kneighbors_graph(zn, neighbours, mode="distance")
+        near.data /= max(per_step, 1e-12)
+        graph = _csr_min(graph, near.maximum(near.T))
+    pieces, _ = connected_components(graph, directed=False)
+    if pieces > 1:
+        raise ConfigError(
+            f"cpc.geodesic.neighbours: the graph of collected states falls into {pieces} pieces at"
+            f" {neighbours} latent neighbours per state; raise it (or collect walks that cover the env)"
+        )
+    return StateGraph(z=z[first], distances=shortest_path(graph, method="D", directed=False))
+
+
+def _symmetric_min(edges: coo_matrix, n: int, keep: np.ndarray) -> csr_matrix:
+    """The shortest of the parallel edges, both ways; self-loops dropped."""
+    rows, cols, w = edges.row[keep], edges.col[keep], edges.data[keep]
+    rows, cols = np.r_[rows, cols], np.r_[cols, rows]
+    w = np.r_[w, w]
+    order = np.lexsort((w, cols, rows))
+    rows, cols, w = rows[order], cols[order], w[order]
+    first = np.r_[True, (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])]
+    return csr_matrix((w[first], (rows[first], cols[first])), shape=(n, n))
+
+
+def _csr_min(x: csr_matrix, y: csr_matrix) -> csr_matrix:
+    """Elementwise minimum over the union of two sparse graphs' edges."""
+    x, y = x.tocoo(), y.tocoo()
+    merged = coo_matrix((np.r_[x.data, y.data], (np.r_[x.row, y.row], np.r_[x.col, y.col])), shape=x.shape)
+    return _symmetric_min(merged, x.shape[0], np.ones(len(merged.data), bool))
+
+
+@dataclass(frozen=True)
+class GeodesicFit:
+    states: int
+    """Distinct states, the graph's nodes."""
+    diameter: float
+    """Largest graph distance, in steps."""
+    stress: float
+    """How far the head's distances on the nodes are from the graph's: sqrt(Σ(d_head - d)² / Σ d²)."""
+
+
+def fit_geodesic(head: nn.Module, z: np.ndarray, distances: np.ndarray, cfg: GeodesicConfig, seed: int) -> GeodesicFit:
+    """Fits ``head`` (from :func:`make_head`) so that L2 distances between its outputs on the nodes'
+    embeddings ``z (N, E)`` match the graph ``distances (N, N)``, scaled to a diameter of 2."""
+    diameter = float(distances.max())
+    target = torch.from_numpy((distances * (2.0 / diameter)).astype(np.float32))
+    x = torch.from_numpy(z.astype(np.float32))
+    torch.manual_seed(seed)
+    draw = torch.Generator().manual_seed(seed)
+    optimizer = torch.optim.Adam(head.parameters(), lr=1e-3)
+    for _ in range(cfg.fit_steps):
+        i, j = torch.randint(len(x), (2, PAIRS_PER_STEP), generator=draw)
+        y = head(x)
+        dist = ((y[i] - y[j]).square().sum(dim=1) + 1e-12).sqrt()  # smooth at i == j
+        loss = (dist - target[i, j]).square().mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        fitted = torch.cdist(head(x), head(x))
+    stress = float(torch.sqrt((fitted - target).square().sum() / target.square().sum()))
+    return GeodesicFit(states=len(x), diameter=diameter, stress=stress)

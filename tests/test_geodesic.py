@@ -1,0 +1,83 @@
+"""Global distances from the walks: the state graph, its subsampling and the head fitted to it."""
+
+import numpy as np
+import pytest
+import torch
+from scipy import stats
+
+from pcrl.config import GeodesicConfig
+from pcrl.errors import ConfigError
+from pcrl.geodesic import fit_geodesic, make_head, state_graph, subsample
+from pcrl.maze import Maze
+
+
+def _corridor_walks(length: int, walks: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random walks on a corridor of ``length`` cells, one-hot states ``(N, length)``."""
+    rng = np.random.default_rng(seed)
+    cells, episode = [], []
+    for w in range(walks):
+        cell = int(rng.integers(length))
+        for _ in range(steps):
+            cells.append(cell)
+            episode.append(w)
+            cell = int(np.clip(cell + rng.choice([-1, 1]), 0, length - 1))
+    return np.eye(length, dtype=np.float32)[cells], np.array(episode)
+
+
+def test_subsample_keeps_every_mth_row_of_each_walk_and_the_steps_between():
+    episode = np.array([0] * 7 + [1] * 5)
+    rows, gap = subsample(episode, states=6)  # 12 rows -> stride 2
+    assert rows.tolist() == [0, 2, 4, 6, 7, 9, 11]
+    assert gap.tolist() == [0, 2, 2, 2, 0, 2, 2]  # a walk's first kept row has no edge back
+    rows, gap = subsample(episode, states=100)
+    assert rows.tolist() == list(range(12)) and gap.tolist() == [0] + [1] * 6 + [0] + [1] * 4
+
+
+def test_recurring_states_make_the_walks_graph_exact():
+    obs, episode = _corridor_walks(length=30, walks=40, steps=30, seed=0)
+    rows, gap = subsample(episode, states=len(episode))
+    z = np.random.default_rng(1).normal(size=(len(rows), 4))  # the latent plays no part at 0 neighbours
+    graph = state_graph(obs[rows], z[rows], gap, neighbours=0)
+    cells = np.argmax(np.unique(obs[rows], axis=0), axis=1)  # nodes come in np.unique's order
+    assert np.array_equal(graph.distances, np.abs(cells[:, None] - cells[None]).astype(float))
+
+
+def test_walks_that_never_meet_are_refused_and_latent_neighbours_join_them():
+    # two walks along one line, 0.1 apart per step, the second offset by half a step: they pass
+    # the same places but no state recurs
+    x = np.r_[np.arange(50) * 0.1, np.arange(50) * 0.1 + 0.05]
+    obs, episode = x[:, None].astype(np.float32), np.repeat([0, 1], 50)
+    rows, gap = subsample(episode, states=len(episode))
+    with pytest.raises(ConfigError, match=r"cpc\.geodesic\.neighbours: .* 2 pieces"):
+        state_graph(obs[rows], obs[rows], gap, neighbours=0)
+    graph = state_graph(obs[rows], obs[rows], gap, neighbours=2)
+    assert np.isfinite(graph.distances).all()
+    # nodes come sorted (np.unique): along the line the distance from the first only grows, by half a
+    # step per 0.05 (the latent distance per step along the walks is 0.1)
+    assert (np.diff(graph.distances[0]) > 0).all()
+    assert np.isclose(graph.distances[0, -2], 49.0)  # x = 4.9, the first walk's last state
+
+
+def test_the_head_learns_the_graph_distances():
+    obs, episode = _corridor_walks(length=25, walks=30, steps=40, seed=2)
+    rows, gap = subsample(episode, states=len(episode))
+    graph = state_graph(obs[rows], obs[rows], gap, neighbours=0)
+    cfg = GeodesicConfig(states=len(episode), neighbours=0, dimensions=2, fit_steps=1500)
+    head = make_head(graph.z.shape[1], cfg.dimensions)
+    fit = fit_geodesic(head, graph.z, graph.distances, cfg, seed=0)
+    with torch.no_grad():
+        y = head(torch.from_numpy(graph.z)).numpy()
+    fitted = np.linalg.norm(y[:, None] - y[None], axis=-1)
+    iu = np.triu_indices(len(y), 1)
+    assert stats.spearmanr(fitted[iu], graph.distances[iu]).statistic > 0.99
+    assert fit.states == 25 and fit.diameter == 24 and fit.stress < 0.05
+    assert np.isclose(fitted.max(), 2.0, rtol=0.1)  # scaled to the unit sphere's diameter
+
+
+def test_regions_count_the_connected_pieces_of_each_cluster():
+    maze = Maze.parse("#######\n#.....#\n#.###.#\n#..G..#\n#######")
+    labels = np.zeros(maze.n_free, dtype=int)
+    for k, (r, c) in enumerate(maze.free_cells):
+        labels[k] = 1 if r == 1 and c in (1, 5) else 2 if (r, c) == (3, 3) else 0  # two far corners share 1
+    # 0 is cut by 1 and 2 into the top row's middle, the left and the right: 3 pieces
+    assert maze.regions(labels, 4) == [3, 2, 1, 0]
