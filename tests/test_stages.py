@@ -196,6 +196,22 @@ def test_an_encoder_that_did_not_learn_fails_train_cpc_and_writes_nothing(tmp_pa
     assert not list(tmp_path.glob("cpc.*")) and not (tmp_path / "models" / "cpc.pt").exists()
 
 
+def test_walks_that_never_meet_fail_train_cpc_with_the_key_to_change(tmp_path):
+    """Two short walks on U-Maze that share no cell: no path joins them in the walks' graph, and a
+    made-up distance between them would be worse than stopping."""
+    small = dict(envs__umaze__collect__trajectories=2, envs__umaze__collect__steps=12)
+    cpc = dict(envs__umaze__cpc__context_length=2, envs__umaze__cpc__predict_length=2, envs__umaze__cpc__batch_size=4,
+               envs__umaze__cpc__min_accuracy_ratio=0.001)  # fmt: skip
+    params = params_with(tmp_path, **small, **cpc)
+    data = tmp_path / "data"
+    assert run(*collect_args(params, data), "--no-progress", cwd=ROOT).returncode == 0
+    result = run(*train_cpc_args(params, data, tmp_path), cwd=ROOT)
+    assert_one_line_error(result, "train_cpc: error:", "cpc.geodesic.neighbours", "2 pieces")
+    assert not list(tmp_path.glob("cpc.*")) and not (tmp_path / "models" / "cpc.pt").exists()
+    joined = params_with(tmp_path, **small, **cpc, envs__umaze__cpc__geodesic__neighbours=2)
+    assert run(*train_cpc_args(joined, data, tmp_path), cwd=ROOT).returncode == 0
+
+
 @pytest.mark.parametrize("damage", ["constant", "nan"])
 @pytest.mark.parametrize("stage", ["cluster", "distance"])
 def test_analysis_stages_refuse_a_degenerate_encoder(tmp_path, stage, damage):
