@@ -15,10 +15,12 @@ from pathlib import Path
 
 from pcrl.rewards import schemes_for
 
-PAPER_SUCCESS = {  # paper, Table "Success Rate in GridWorld Environments": (without, with) clustering
+PAPER_SUCCESS: dict[str, tuple[float, float] | None] = {  # paper, Table "Success Rate in GridWorld
+    # Environments": (without, with) clustering; None: a maze of ours, not in the paper
     "umaze": (0.61, 0.98),
     "four_rooms": (0.71, 0.98),
     "block_maze": (0.98, 1.00),
+    "serpentine": None,
 }
 
 
@@ -39,24 +41,30 @@ def _pm(stat: dict[str, float], percent: bool = True) -> str:
 def results_table(folder: Path) -> str:
     lines = [
         "| maze | paper: sparse → cluster | ours: sparse | ours: cluster | success AUC sparse / cluster "
-        "| Spearman latent / Euclidean | Pearson latent / Euclidean |",
+        "| Spearman latent / Euclidean | far third: latent / Euclidean |",
         "|---|---|---|---|---|---|---|",
     ]
-    for env, (without, with_) in PAPER_SUCCESS.items():
+    for env, paper in PAPER_SUCCESS.items():
+        claim = "—" if paper is None else f"{paper[0]:.0%} → {paper[1]:.0%}"
         summary_path, distance_path = folder / env / "summary.json", folder / env / "distance.json"
         if not summary_path.exists() or not distance_path.exists():
-            lines.append(f"| {env} | {without:.0%} → {with_:.0%} | not run | | | | |")
+            lines.append(f"| {env} | {claim} | not run | | | | |")
             continue
         schemes = json.loads(summary_path.read_text())["schemes"]
         d = json.loads(distance_path.read_text())
         sparse, cluster = schemes["sparse"], schemes["cluster"]
+        far = {name: d["bands"][name]["far"]["spearman"] for name in ("latent", "euclidean")}
         lines.append(
-            f"| {env} | {without:.0%} → {with_:.0%} | {_pm(sparse['success_rate'])} | {_pm(cluster['success_rate'])} "
+            f"| {env} | {claim} | {_pm(sparse['success_rate'])} | {_pm(cluster['success_rate'])} "
             f"| {_pm(sparse['success_auc'], False)} / {_pm(cluster['success_auc'], False)} "
             f"| {d['latent']['spearman']:.2f} / {d['euclidean']['spearman']:.2f} "
-            f"| {d['latent']['pearson']:.2f} / {d['euclidean']['pearson']:.2f} |"
+            f"| {_corr(far['latent'])} / {_corr(far['euclidean'])} |"
         )
     return "\n".join(lines)
+
+
+def _corr(value: float | None) -> str:
+    return "—" if value is None else f"{value:.2f}"
 
 
 def control_table(folder: Path) -> str:

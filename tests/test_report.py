@@ -9,10 +9,12 @@ def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
     scheme = {"success_rate": stat, "success_auc": stat}
     (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": {"sparse": scheme, "cluster": scheme}}))
     fit = {"spearman": 0.8, "pearson": 0.7}
-    (tmp_path / "umaze" / "distance.json").write_text(json.dumps({"latent": fit, "euclidean": fit}))
+    bands = {"latent": {"far": {"spearman": 0.6}}, "euclidean": {"far": {"spearman": None}}}  # None: too few pairs
+    (tmp_path / "umaze" / "distance.json").write_text(json.dumps({"latent": fit, "euclidean": fit, "bands": bands}))
     table = results_table(tmp_path)
-    assert "| umaze | 61% → 98% | 50% ± 25% | 50% ± 25% | 0.50 ± 0.25 / 0.50 ± 0.25 | 0.80 / 0.80 |" in table
+    assert "| umaze | 61% → 98% | 50% ± 25% | 50% ± 25% | 0.50 ± 0.25 / 0.50 ± 0.25 | 0.80 / 0.80 | 0.60 / — |" in table
     assert "| four_rooms | 71% → 98% | not run |" in table
+    assert "| serpentine | — | not run |" in table  # our own maze: no paper figure
 
 
 def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
