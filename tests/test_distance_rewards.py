@@ -5,7 +5,7 @@ import pytest
 import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from pcrl.config import CpcConfig
+from pcrl.config import CpcConfig, GeodesicConfig
 from pcrl.cpc import CPC
 from pcrl.envs import HalfCheetah, Pendulum, Reacher
 from pcrl.rewards.embedding import embedding_distance_reward
@@ -168,14 +168,15 @@ def test_reacher_rewards_take_the_nearer_of_the_two_arm_poses():
         assert fn(state, np.zeros((1, 2)), state)[0] == pytest.approx(0.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("geodesic", [None, GeodesicConfig(dimensions=3)])
 @pytest.mark.parametrize("normalize", [True, False])
 @pytest.mark.parametrize("encoder_kind", ["mlp", "conv"])
-def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind):
+def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind, geodesic):
     from pcrl.rewards.embedding import frozen_embedding
 
     torch.manual_seed(3)
     cfg = CpcConfig(encoder=encoder_kind, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize,
-                    context_dim=8, context_length=2, predict_length=2)  # fmt: skip
+                    context_dim=8, context_length=2, predict_length=2, geodesic=geodesic)  # fmt: skip
     cpc = CPC((18,), cfg)
     cpc.obs_mean.normal_()
     cpc.obs_scale.uniform_(0.1, 3.0)

@@ -1,0 +1,132 @@
+"""How the latent distance holds up across seeds: collect, train_cpc, distance and cluster for each
+maze × seed (``envs.<maze>.seed``), under each of ``PRESETS`` (the default embedding, the paper's CPC
+alone, CPC variants), each run in its own folder with the stages' own CLIs.
+
+    python studies/latent_seeds.py --envs umaze four_rooms block_maze serpentine --seeds 0 1 2 3 4 \\
+        --out metrics/latent_seeds.json
+
+Writes, per env, preset and seed, the latent and Euclidean Spearman over all pairs and over the far
+third, the order accuracy, and how many regions of the maze the goal's k-means cluster covers; and
+prints the README's table (min / median / max over seeds). Runs ``--jobs`` seeds at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+PRESETS: dict[str, dict[str, object]] = {
+    "default": {},
+    "paper": {"cpc.geodesic": None},
+    "paper_off_sphere": {"cpc.geodesic": None, "cpc.normalize_embedding": False},
+    "paper_k20": {"cpc.geodesic": None, "cpc.predict_length": 20},
+    "paper_5x_walks": {"cpc.geodesic": None, "collect.trajectories": 1000},
+}
+"""Overrides of an env block (dotted keys): the default embedding; the paper's, CPC alone; and CPC
+variants that might make it global on their own: embeddings off the unit sphere, 20 predicted steps
+instead of 10, five times Table A.2's walks."""
+
+
+def run_one(env: str, seed: int, preset: str, work: Path) -> dict:
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    raw["env"] = env
+    raw["envs"][env]["seed"] = seed
+    for key, value in PRESETS[preset].items():
+        *path, last = key.split(".")
+        block = raw["envs"][env]
+        for part in path:
+            block = block[part]
+        block[last] = value
+    out = work / f"{env}-{preset}-{seed}"
+    if not (out / "clusters.png").exists():  # the last output: not done (or cut short), start over
+        shutil.rmtree(out, ignore_errors=True)
+        out.mkdir(parents=True)
+        _run_stages(raw, out, env, seed, preset)
+    distance = json.loads((out / "distance.json").read_text())
+    cluster = json.loads((out / "cluster.json").read_text())
+    return {
+        "spearman": {name: distance[name]["spearman"] for name in ("latent", "euclidean")},
+        "far_spearman": {name: distance["bands"][name]["far"]["spearman"] for name in ("latent", "euclidean")},
+        "order": {name: distance["order"][name]["fraction_right"] for name in ("latent", "euclidean")},
+        "goal_cluster_regions": cluster["goal_cluster_regions"],
+    }
+
+
+def _run_stages(raw: dict, out: Path, env: str, seed: int, preset: str) -> None:
+    (out / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    data = out / "trajectories.parquet"
+    steps = [
+        ["collect", "--out", str(out), "--metrics", str(out / "collect.json")],
+        ["train_cpc", "--data", str(data), "--model", str(out / "cpc.pt"), "--metrics", str(out / "cpc.json"),
+         "--curve", str(out / "cpc_curve.tsv")],  # fmt: skip
+        ["distance", "--data", str(data), "--cpc", str(out / "cpc.pt"), "--metrics", str(out / "distance.json"),
+         "--figure", str(out / "distance.png"), "--heatmap", str(out / "latent_to_goal.png")],  # fmt: skip
+        ["cluster", "--data", str(data), "--cpc", str(out / "cpc.pt"), "--clusters", str(out / "clusters.json"),
+         "--metrics", str(out / "cluster.json"), "--figure", str(out / "clusters.png")],  # fmt: skip
+    ]
+    for stage, *args in steps:
+        cmd = [sys.executable, "-m", f"stages.{stage}", "--params", str(out / "params.yaml"), "--no-progress", *args]
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise SystemExit(f"{env} seed {seed} ({preset}): {stage} failed: {done.stderr.strip().splitlines()[-1]}")
+
+
+def spread(values: list[float]) -> str:
+    return f"{min(values):.2f} / {float(np.median(values)):.2f} / {max(values):.2f}"
+
+
+def table(results: dict) -> str:
+    rows = [
+        "| maze | embedding | Spearman latent (min / median / max) | Euclidean | far third latent | far third Euclidean"
+        " | order latent | goal cluster regions (max) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for env, presets in results.items():
+        for preset, seeds in presets.items():
+            runs = list(seeds.values())
+            rows.append(
+                f"| {env} | {preset} | {spread([r['spearman']['latent'] for r in runs])}"
+                f" | {spread([r['spearman']['euclidean'] for r in runs])}"
+                f" | {spread([r['far_spearman']['latent'] for r in runs])}"
+                f" | {spread([r['far_spearman']['euclidean'] for r in runs])}"
+                f" | {spread([r['order']['latent'] for r in runs])}"
+                f" | {max(r['goal_cluster_regions'] for r in runs)} |"
+            )
+    return "\n".join(rows)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--envs", nargs="+", required=True, help="GridWorld env blocks of params.yaml")
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    p.add_argument("--presets", nargs="+", choices=sorted(PRESETS), default=["default", "paper"])
+    p.add_argument("--jobs", type=int, default=2, help="runs at once (each uses one core)")
+    p.add_argument("--out", required=True, help="output JSON")
+    p.add_argument("--work", help="keep each run's folder here, and reuse the finished ones (default: a temporary folder)")
+    args = p.parse_args()
+    jobs = [(env, preset, seed) for env in args.envs for preset in args.presets for seed in args.seeds]
+    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
+        work = Path(args.work or tmp)
+        done = list(pool.map(lambda job: run_one(job[0], job[2], job[1], work), jobs))
+    results: dict = {}
+    for (env, preset, seed), result in zip(jobs, done):
+        results.setdefault(env, {}).setdefault(preset, {})[str(seed)] = result
+    out = Path(args.out)
+    tmp_out = out.with_suffix(".tmp")
+    tmp_out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    tmp_out.replace(out)
+    print(table(results))
+
+
+if __name__ == "__main__":
+    main()
