@@ -88,17 +88,20 @@ def spread(values: list[float]) -> str:
 def table(results: dict) -> str:
     rows = [
         "| maze | embedding | Spearman latent (min / median / max) | Euclidean | far third latent | far third Euclidean"
-        " | order latent | goal cluster regions (max) |",
-        "|---|---|---|---|---|---|---|---|",
+        " | worst seed: latent − Euclidean (all / far) | order latent | goal cluster regions (max) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for env, presets in results.items():
         for preset, seeds in presets.items():
             runs = list(seeds.values())
+            margin = min(r["spearman"]["latent"] - r["spearman"]["euclidean"] for r in runs)
+            far_margin = min(r["far_spearman"]["latent"] - r["far_spearman"]["euclidean"] for r in runs)
             rows.append(
                 f"| {env} | {preset} | {spread([r['spearman']['latent'] for r in runs])}"
                 f" | {spread([r['spearman']['euclidean'] for r in runs])}"
                 f" | {spread([r['far_spearman']['latent'] for r in runs])}"
                 f" | {spread([r['far_spearman']['euclidean'] for r in runs])}"
+                f" | {margin:+.2f} / {far_margin:+.2f}"
                 f" | {spread([r['order']['latent'] for r in runs])}"
                 f" | {max(r['goal_cluster_regions'] for r in runs)} |"
             )
@@ -107,13 +110,17 @@ def table(results: dict) -> str:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--envs", nargs="+", required=True, help="GridWorld env blocks of params.yaml")
+    p.add_argument("--envs", nargs="+", default=[], help="GridWorld env blocks of params.yaml")
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     p.add_argument("--presets", nargs="+", choices=sorted(PRESETS), default=["default", "paper"])
     p.add_argument("--jobs", type=int, default=2, help="runs at once (each uses one core)")
     p.add_argument("--out", required=True, help="output JSON")
-    p.add_argument("--work", help="keep each run's folder here, and reuse the finished ones (default: a temporary folder)")
+    p.add_argument("--work", help="keep each run's folder here and reuse finished ones (default: a temporary one)")
+    p.add_argument("--print-only", action="store_true", help="print the table of an existing --out file, run nothing")
     args = p.parse_args()
+    if args.print_only:
+        print(table(json.loads(Path(args.out).read_text())))
+        return
     jobs = [(env, preset, seed) for env in args.envs for preset in args.presets for seed in args.seeds]
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         work = Path(args.work or tmp)
