@@ -198,7 +198,9 @@ class GeodesicConfig(Block):
 
     states: Annotated[int, Field(ge=10)] = 20000
     """At most this many collected rows become nodes: every m-th row of each walk, m as small as
-    allows; identical states count once (a GridWorld keeps every row and has one node per cell)."""
+    allows; identical states count once (a GridWorld keeps every row and has one node per cell).
+    Where states never recur every kept row is a node, and memory and time grow with its square
+    (the graph's distances are dense): keep it near 8,000 there."""
     neighbours: Annotated[int, Field(ge=0)] = 0
     """Latent nearest neighbours each node is also joined to, at their latent distance in steps: 0
     where states recur exactly (GridWorld: the walks' own edges join every cell); more where they

@@ -90,7 +90,9 @@ def state_graph(obs: np.ndarray, z: np.ndarray, gap: np.ndarray, neighbours: int
         zn = z[first].astype(np.float64)
         per_step = np.median(np.linalg.norm(zn[a] - zn[b], axis=1) / w) if len(w) else 1.0
         if neighbours >= n:
-            raise ConfigError(f"cpc.geodesic.neighbours: {neighbours} neighbours need more than the {n} distinct states")
+            raise ConfigError(
+                f"cpc.geodesic.neighbours: {neighbours} neighbours need more than the {n} distinct states"
+            )
         near = kneighbors_graph(zn, neighbours, mode="distance")
         near.data /= max(per_step, 1e-12)
         graph = _csr_min(graph, near.maximum(near.T))

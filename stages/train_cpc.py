@@ -38,9 +38,11 @@ def train(args: argparse.Namespace, params: Params) -> None:
         )
     geodesic = None
     if cfg.cpc.geodesic is not None:  # global coordinates over the embedded collected states
-        rows, gap = subsample(data.episode, cfg.cpc.geodesic.states)
-        graph = state_graph(data.obs[rows], embed(result.model, data.obs[rows], local=True), gap, cfg.cpc.geodesic.neighbours)
-        geodesic = asdict(fit_geodesic(result.model.geodesic, graph.z, graph.distances, cfg.cpc.geodesic, cfg.seed))
+        settings = cfg.cpc.geodesic
+        rows, gap = subsample(data.episode, settings.states)
+        z = embed(result.model, data.obs[rows], local=True)
+        graph = state_graph(data.obs[rows], z, gap, settings.neighbours)
+        geodesic = asdict(fit_geodesic(result.model.geodesic, graph.z, graph.distances, settings, cfg.seed))
     with atomic_path(args.model) as tmp:
         save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
     write_tsv(args.curve, result.curve)
