@@ -99,8 +99,8 @@ def headline(
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
     final success and success AUC (mean and std over seeds), latent vs Euclidean Spearman of the
     distance check and their order accuracy, CPC's mean top-1 accuracy, and the walker's speed,
-    heading error and falls for an env that has one. Rounded to 4 decimals so that tables stay narrow. No wall times: a clock in
-    an output would make every re-run a change."""
+    heading error and falls for an env that has one. Rounded to 4 decimals so that tables stay
+    narrow. No wall times: a clock in an output would make every re-run a change."""
     out: dict[str, Any] = {}
     for name, key in (("success", "success_rate"), ("auc", "success_auc")):
         out[name] = {scheme: _round(s[key]["mean"]) for scheme, s in summary.items()}
