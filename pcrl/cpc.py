@@ -289,8 +289,10 @@ def embed(model: CPC, obs: np.ndarray, batch: int = 4096, local: bool = False) -
     return torch.cat([fn(data[i : i + batch]) for i in range(0, len(data), batch)]).numpy()
 
 
-SPREAD_FLOOR = 1e-6
-"""Embeddings whose largest per-dimension std is below this are one point: a collapsed encoder."""
+SPREAD_FLOOR = 1e-4
+"""Embeddings whose largest per-dimension std is below this share of their largest entry (at least
+1) are one point: a collapsed encoder. Not zero: one state repeated comes out of the encoder with
+rounding noise of ~1e-7, and the geodesic head can amplify it tenfold."""
 
 
 def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.ndarray:
@@ -300,7 +302,7 @@ def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.n
     repeated), so that all of them landing on one point means a collapsed encoder."""
     if not np.isfinite(z).all():
         raise DataError(f"{source}: the encoder gives non-finite embeddings; retrain it (train_cpc)")
-    if distinct and len(z) > 1 and float(z.std(axis=0).max()) < SPREAD_FLOOR:
+    if distinct and len(z) > 1 and float(z.std(axis=0).max()) < SPREAD_FLOOR * max(1.0, float(np.abs(z).max())):
         raise DataError(f"{source}: all {len(z)} embeddings are the same point (a collapsed encoder); retrain it")
     return z
 

@@ -219,7 +219,11 @@ def test_analysis_stages_refuse_a_degenerate_encoder(tmp_path, stage, damage):
 
     params, data = small_data(tmp_path)
     loose = params_with(
-        tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=30, envs__umaze__cpc__epochs=1
+        tmp_path,
+        envs__umaze__collect__trajectories=6,
+        envs__umaze__collect__steps=30,
+        envs__umaze__cpc__epochs=1,
+        envs__umaze__cpc__geodesic__neighbours=3,  # 6 short walks need not meet: latent neighbours join them
     )
     loose.write_text(loose.read_text().replace("min_accuracy_ratio: 3.0", "min_accuracy_ratio: 0.001"))
     assert run(*train_cpc_args(loose, data, tmp_path), cwd=ROOT).returncode == 0
