@@ -86,13 +86,11 @@ def state_graph(obs: np.ndarray, z: np.ndarray, gap: np.ndarray, neighbours: int
     walk = gap > 0
     a, b, w = node_of[np.flatnonzero(walk) - 1], node_of[walk], gap[walk].astype(np.float64)
     graph = _symmetric_min(coo_matrix((w, (a, b)), shape=(n, n)), n, a != b)
+    if neighbours >= n:
+        raise ConfigError(f"cpc.geodesic.neighbours: {neighbours} neighbours need more than the {n} distinct states")
     if neighbours > 0:
         zn = z[first].astype(np.float64)
         per_step = np.median(np.linalg.norm(zn[a] - zn[b], axis=1) / w) if len(w) else 1.0
-        if neighbours >= n:
-            raise ConfigError(
-                f"cpc.geodesic.neighbours: {neighbours} neighbours need more than the {n} distinct states"
-            )
         near = kneighbors_graph(zn, neighbours, mode="distance")
         near.data /= max(per_step, 1e-12)
         graph = _csr_min(graph, near.maximum(near.T))
@@ -151,6 +149,7 @@ def fit_geodesic(head: nn.Module, z: np.ndarray, distances: np.ndarray, cfg: Geo
         loss.backward()
         optimizer.step()
     with torch.no_grad():
-        fitted = torch.cdist(head(x), head(x))
+        y = head(x)
+        fitted = torch.cdist(y, y)
     stress = float(torch.sqrt((fitted - target).square().sum() / target.square().sum()))
     return GeodesicFit(states=len(x), diameter=diameter, stress=stress)

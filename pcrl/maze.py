@@ -103,10 +103,10 @@ class Maze:
     def regions(self, labels: np.ndarray, k: int) -> list[int]:
         """How many connected pieces of the maze each label ``0..k-1`` of the free cells covers
         (``labels[i]`` labels ``free_cells[i]``; 0 for a label no cell has)."""
-        pieces = []
+        pieces, adjacency = [], self.adjacency.tocsr()
         for label in range(k):
             cells = np.flatnonzero(labels == label)
-            sub = self.adjacency.tocsr()[cells][:, cells]
+            sub = adjacency[cells][:, cells]
             pieces.append(int(connected_components(sub, directed=False)[0]) if len(cells) else 0)
         return pieces
 
