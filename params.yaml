@@ -35,6 +35,7 @@ envs:
     cpc:
       window_stride: 1
       geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        method: graph
         states: 20000
         neighbours: 0
         dimensions: 8
@@ -111,6 +112,7 @@ envs:
     cpc:
       window_stride: 1
       geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        method: graph
         states: 20000
         neighbours: 0
         dimensions: 8
@@ -187,6 +189,7 @@ envs:
     cpc:
       window_stride: 1
       geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        method: graph
         states: 20000
         neighbours: 0
         dimensions: 8
@@ -263,6 +266,7 @@ envs:
     cpc:
       window_stride: 1
       geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        method: graph
         states: 20000
         neighbours: 0
         dimensions: 8
@@ -547,7 +551,16 @@ envs:
       batch_size: 32
       learning_rate: 0.001
       window_stride: 20
-      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+        method: temporal  # no state recurs: steps between states learnt by TD, not a graph
+        dimensions: 16
+        fit_steps: 60000
+        batch_size: 512
+        learning_rate: 0.0003
+        discount: 0.99
+        expectile: 0.9
+        future_goals: 0.625
+        target_rate: 0.005
       min_accuracy_ratio: 3.0
     cluster:
       k: 4

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
 from pcrl.errors import ConfigError, MazeError, first_line
 from pcrl.maze import Maze
@@ -196,6 +196,8 @@ class GeodesicConfig(Block):
     collected states, fitted by a head on z. ``cpc.geodesic: null`` is the paper's setting, the CPC
     embedding itself."""
 
+    method: Literal["graph"] = "graph"
+    """``graph``: this block. ``temporal``: :class:`TemporalConfig`, for envs whose states never recur."""
     states: Annotated[int, Field(ge=10)] = 20000
     """At most this many collected rows become nodes: every m-th row of each walk, m as small as
     allows; identical states count once (a GridWorld keeps every row and has one node per cell).
@@ -209,6 +211,45 @@ class GeodesicConfig(Block):
     """Coordinates the head outputs."""
     fit_steps: PositiveInt = 3000
     """Adam steps fitting the head (each on 4096 random node pairs)."""
+
+
+class TemporalConfig(Block):
+    """Global distances learnt from the walks (``pcrl.geodesic.fit_temporal``): a head on z trained
+    so that the L2 distance between two states' outputs is the number of steps between them (a
+    Hilbert representation fitted by expectile TD, Park et al. 2024). For continuous envs, where
+    the walks never visit a state twice and the graph of ``method: graph`` has no shared nodes."""
+
+    method: Literal["temporal"]
+    dimensions: PositiveInt = 16
+    """Coordinates the head outputs."""
+    fit_steps: PositiveInt = 60000
+    """Adam steps fitting the head."""
+    batch_size: Annotated[int, Field(ge=2)] = 512
+    """(state, goal) pairs per step."""
+    learning_rate: PositiveFloat = 3e-4
+    discount: Annotated[float, Field(gt=0, lt=1)] = 0.99
+    """Of the TD target -1 + discount × V(s', g); also the geometric law of a goal's offset along the
+    walk (mean 1 / (1 - discount) steps)."""
+    expectile: Annotated[float, Field(ge=0.5, lt=1)] = 0.9
+    """Weight of TD errors that say the goal is nearer than V thinks: above 0.5 the fit follows the
+    shortest of the random walks' paths rather than their average."""
+    future_goals: Probability = 0.625
+    """Share of goals drawn from the same walk's future; the rest are random collected states."""
+    target_rate: Annotated[float, Field(gt=0, le=1)] = 0.005
+    """Polyak rate of the target head the TD targets come from."""
+
+
+def _geodesic_method(value: Any) -> str:
+    if isinstance(value, dict):
+        return value.get("method", "graph")
+    return getattr(value, "method", "graph")
+
+
+GEODESIC_METHODS = ("graph", "temporal")
+Geodesic = Annotated[
+    Annotated[GeodesicConfig, Tag("graph")] | Annotated[TemporalConfig, Tag("temporal")],
+    Discriminator(_geodesic_method),
+]
 
 
 class CpcConfig(Block):
@@ -241,9 +282,11 @@ class CpcConfig(Block):
     window_stride: PositiveInt = 1
     """An epoch visits every ``window_stride``-th window start. Neighbouring windows overlap in all
     but one step; HalfCheetah's 500k states use a stride to keep an epoch affordable."""
-    geodesic: GeodesicConfig | None = None
+    geodesic: Geodesic | None = None
     """What ``embed`` returns: ``null``, the encoder's z (the paper); a block, coordinates in which
-    L2 distance follows shortest paths through the neighbour graph of z (README, 'Latent geometry')."""
+    L2 distance follows the steps between states over the whole env, from shortest paths through
+    the graph of the walks (``method: graph``) or learnt by TD (``method: temporal``) (README,
+    'Latent geometry')."""
     min_accuracy_ratio: PositiveFloat = 3.0
     """Quality gate: ``train_cpc`` fails, writing nothing, unless the final top-1 accuracy (mean
     over k) is at least this many times chance (1 / ``batch_size``). A collapsed encoder sits at
@@ -421,9 +464,17 @@ def _first_problem(err: ValidationError, raw: dict[str, Any]) -> str:
     # Errors inside the active env are the ones that matter; report those first.
     active = [e for e in err.errors() if e["loc"][:2] == ("envs", raw.get("env"))]
     problem = (active or err.errors())[0]
-    # Pydantic puts the ``kind`` tag into the path of the env block (envs.X.<kind>.key): drop it.
-    loc = [str(p) for i, p in enumerate(problem["loc"]) if not (i == 2 and p in KINDS)]
+    # Pydantic puts a union's tag into the path: the env block's ``kind`` (envs.X.<kind>.key) and
+    # the geodesic ``method`` (....geodesic.<method>.key). Drop them.
+    path = problem["loc"]
+    loc = [
+        str(p)
+        for i, p in enumerate(path)
+        if not ((i == 2 and p in KINDS) or (i > 0 and path[i - 1] == "geodesic" and p in GEODESIC_METHODS))
+    ]
     msg = problem["msg"].removeprefix("Value error, ")
+    if problem["type"] == "union_tag_invalid":
+        msg = f"{problem['ctx']['tag']!r} is not one of {problem['ctx']['expected_tags']}"
     if not loc:  # a top-level check: its message starts with the key
         return msg
     if (

@@ -96,7 +96,7 @@ class CPC(nn.Module):
             nn.Linear(cfg.context_dim, cfg.embedding_dim, bias=False) for _ in range(cfg.predict_length)
         )
         # z -> global coordinates (pcrl.geodesic), fitted after CPC training; None: z itself (the paper)
-        self.geodesic = None if cfg.geodesic is None else make_head(cfg.embedding_dim, cfg.geodesic.dimensions)
+        self.geodesic = None if cfg.geodesic is None else make_head(cfg.embedding_dim, cfg.geodesic)
 
     def local_embed(self, obs: torch.Tensor) -> torch.Tensor:
         """The encoder's z for a batch of states ``(B, *obs_shape)`` -> ``(B, embedding_dim)``: what

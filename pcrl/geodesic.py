@@ -13,10 +13,19 @@ temporal distances between any two states (the graph of semi-parametric topologi
 Savinov et al. 2018, and of search on the replay buffer, Eysenbach et al. 2019). A small MLP head
 on z is then fitted so that L2 distances between its outputs match them (metric MDS), scaled to a
 diameter of 2, the unit sphere's, so that a reward of minus a squared distance keeps its scale.
+
+Where states never recur (AntMaze: no two collected states are the same), the graph has to join
+walks by latent nearest neighbours, and those cross thin walls. ``method: temporal`` learns the
+steps between states instead (:func:`fit_temporal`): a head φ on z with V(s, g) = -‖φ(s) - φ(g)‖
+trained by expectile TD towards -1 + γ V(s', g) over the walks' own transitions, goals drawn from
+the same walk's future and from anywhere (the Hilbert representations of Park et al. 2024). The
+expectile makes V follow the shortest way any walk found rather than the walks' average, and the
+TD targets chain walks that pass near each other without a nearest-neighbour edge.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,23 +34,48 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 from sklearn.neighbors import kneighbors_graph
 from torch import nn
+from tqdm.auto import trange
 
-from pcrl.config import GeodesicConfig
+from pcrl.config import GeodesicConfig, TemporalConfig
 from pcrl.errors import ConfigError
 
 HEAD_WIDTH = 128
 PAIRS_PER_STEP = 4096
 """Node pairs drawn per Adam step of the head's fit."""
+TEMPORAL_WIDTH = 256
+DIAMETER_SAMPLE = 4096
+"""Collected states over which the temporal head's diameter is measured and scaled to 2."""
 
 
-def make_head(embedding_dim: int, dimensions: int) -> nn.Module:
+class Standardize(nn.Module):
+    """(z - mean) × scale per entry, both fixed buffers set from the data before a fit."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("scale", torch.ones(dim))
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return (z - self.mean) * self.scale
+
+
+def make_head(embedding_dim: int, cfg: GeodesicConfig | TemporalConfig) -> nn.Module:
     """The MLP z -> geodesic coordinates."""
+    if cfg.method == "graph":
+        return nn.Sequential(
+            nn.Linear(embedding_dim, HEAD_WIDTH),
+            nn.ReLU(),
+            nn.Linear(HEAD_WIDTH, HEAD_WIDTH),
+            nn.ReLU(),
+            nn.Linear(HEAD_WIDTH, cfg.dimensions),
+        )
     return nn.Sequential(
-        nn.Linear(embedding_dim, HEAD_WIDTH),
-        nn.ReLU(),
-        nn.Linear(HEAD_WIDTH, HEAD_WIDTH),
-        nn.ReLU(),
-        nn.Linear(HEAD_WIDTH, dimensions),
+        Standardize(embedding_dim),
+        nn.Linear(embedding_dim, TEMPORAL_WIDTH),
+        nn.GELU(),
+        nn.Linear(TEMPORAL_WIDTH, TEMPORAL_WIDTH),
+        nn.GELU(),
+        nn.Linear(TEMPORAL_WIDTH, cfg.dimensions),
     )
 
 
@@ -153,3 +187,72 @@ def fit_geodesic(head: nn.Module, z: np.ndarray, distances: np.ndarray, cfg: Geo
         fitted = torch.cdist(y, y)
     stress = float(torch.sqrt((fitted - target).square().sum() / target.square().sum()))
     return GeodesicFit(states=len(x), diameter=diameter, stress=stress)
+
+
+@dataclass(frozen=True)
+class TemporalFit:
+    diameter: float
+    """Largest head distance between collected states before scaling to 2, in (discounted) steps."""
+    loss: float
+    """Expectile TD loss, mean over the last 1 % of the steps."""
+
+
+def walk_ends(episode: np.ndarray) -> np.ndarray:
+    """For each row, the index of its walk's last row."""
+    n = len(episode)
+    last = np.r_[np.flatnonzero(episode[1:] != episode[:-1]), n - 1]
+    return np.repeat(last, np.diff(np.r_[-1, last]))
+
+
+def _distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return ((a - b).square().sum(dim=-1) + 1e-6).sqrt()  # smooth at a == b
+
+
+def fit_temporal(
+    head: nn.Module, z: np.ndarray, episode: np.ndarray, cfg: TemporalConfig, seed: int, progress: bool = True
+) -> TemporalFit:
+    """Fits ``head`` (from :func:`make_head`, ``method: temporal``) on the embeddings ``z (N, E)`` of
+    collected walks (``episode (N,)``, rows in walk order) so that ‖head(z_s) - head(z_g)‖ is the
+    number of steps from s to g; then scales it so that the collected states span a diameter of 2.
+
+    Raises:
+        ConfigError: no walk has two steps.
+    """
+    last = walk_ends(episode)
+    movers = np.flatnonzero(np.arange(len(z)) < last)  # rows with a next step in their walk
+    if len(movers) == 0:
+        raise ConfigError("cpc.geodesic: the temporal fit needs walks of at least two steps")
+    x = torch.from_numpy(z.astype(np.float32))
+    with torch.no_grad():
+        head[0].mean.copy_(x.mean(dim=0))
+        head[0].scale.copy_(1 / (x.std(dim=0) + 1e-6))
+    target = copy.deepcopy(head).requires_grad_(False)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    optimizer = torch.optim.Adam(head.parameters(), lr=cfg.learning_rate)
+    losses = []
+    for _ in trange(cfg.fit_steps, desc="geodesic", unit="batch", disable=not progress, mininterval=2):
+        s = movers[rng.integers(len(movers), size=cfg.batch_size)]
+        future = np.minimum(s + rng.geometric(1 - cfg.discount, size=len(s)) - 1, last[s])
+        g = np.where(rng.random(len(s)) < cfg.future_goals, future, rng.integers(len(z), size=len(s)))
+        reached = torch.from_numpy(g == s)
+        with torch.no_grad():
+            now, after, goal = target(x[np.r_[s, s + 1, g]]).split(len(s))
+            value_target = torch.where(reached, 0.0, -1 - cfg.discount * _distance(after, goal))
+            advantage = value_target + _distance(now, goal)
+        now, goal = head(x[np.r_[s, g]]).split(len(s))
+        weight = torch.where(advantage >= 0, cfg.expectile, 1 - cfg.expectile)
+        loss = (weight * (value_target + _distance(now, goal)).square()).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+        with torch.no_grad():
+            for p, q in zip(head.parameters(), target.parameters()):
+                q.lerp_(p, cfg.target_rate)
+    with torch.no_grad():
+        y = head(x[rng.permutation(len(x))[:DIAMETER_SAMPLE]])
+        diameter = float(torch.cdist(y, y).max())
+        head[-1].weight.mul_(2 / diameter)
+        head[-1].bias.mul_(2 / diameter)
+    return TemporalFit(diameter=diameter, loss=float(np.mean(losses[-max(1, len(losses) // 100) :])))

@@ -26,7 +26,7 @@ from pcrl.atomic import write_json
 from pcrl.config import Params
 from pcrl.cpc import embed, load_cpc, usable_embeddings
 from pcrl.data import read_parquet, sample_rows
-from pcrl.envs import make_env, maze_of, maze_view
+from pcrl.envs import geometry_of, make_env, maze_of, maze_view
 from pcrl.envs.gridworld import observation_table
 from pcrl.plotting import plot_clusters, plot_state_clusters
 
@@ -66,8 +66,10 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         goal_labels = kmeans.predict(usable_embeddings(embed(model, goals), args.cpc, distinct=False)).astype(int)
         counts = np.bincount(goal_labels, minlength=cfg.cluster.k)
         goal_cluster = int(counts.argmax())
-        table, regions = NO_CELL_TABLE, None
         truth = {name: data.truth[name][rows] for name in task.truth_fields}
+        table, regions = NO_CELL_TABLE, None
+        if cfg.kind == "antmaze":
+            regions = geometry_of(cfg).regions(np.stack([truth["x"], truth["y"]], axis=1), labels, cfg.cluster.k)
         one_goal = bool((goals == goals[0]).all())  # Pendulum, HalfCheetah; Reacher's moves with the target
         goal_xy = tuple(task.truth(goals[0]).values())[:2] if one_goal else None
         walls, limits = maze_view(cfg) if cfg.kind == "antmaze" else ((), None)
@@ -82,7 +84,7 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
             "k": cfg.cluster.k,
             "sizes": sizes.tolist(),
             "goal_cluster_size": int(sizes[goal_cluster]),
-            "regions": regions,  # GridWorld: connected pieces of the maze each cluster covers
+            "regions": regions,  # mazes: connected pieces of the maze each cluster covers
             "goal_cluster_regions": None if regions is None else regions[goal_cluster],
             "inertia": float(kmeans.inertia_),
         },

@@ -21,7 +21,7 @@ from pcrl.config import Params
 from pcrl.cpc import embed, save_cpc, train_cpc
 from pcrl.data import read_parquet
 from pcrl.errors import TrainingError
-from pcrl.geodesic import fit_geodesic, state_graph, subsample
+from pcrl.geodesic import fit_geodesic, fit_temporal, state_graph, subsample
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -36,13 +36,16 @@ def train(args: argparse.Namespace, params: Params) -> None:
             f" below {cfg.cpc.min_accuracy_ratio:g}×: the encoder has not learned (collapsed?); try a lower"
             " cpc.learning_rate or more cpc.epochs"
         )
-    geodesic = None
-    if cfg.cpc.geodesic is not None:  # global coordinates over the embedded collected states
-        settings = cfg.cpc.geodesic
+    settings, geodesic = cfg.cpc.geodesic, None
+    if settings is not None and settings.method == "graph":  # shortest paths over the collected states
         rows, gap = subsample(data.episode, settings.states)
         z = embed(result.model, data.obs[rows], local=True)
         graph = state_graph(data.obs[rows], z, gap, settings.neighbours)
         geodesic = asdict(fit_geodesic(result.model.geodesic, graph.z, graph.distances, settings, cfg.seed))
+    elif settings is not None:  # steps between states learnt from the walks
+        z = embed(result.model, data.obs, local=True)
+        fit = fit_temporal(result.model.geodesic, z, data.episode, settings, cfg.seed, progress=not args.no_progress)
+        geodesic = asdict(fit)
     with atomic_path(args.model) as tmp:
         save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
     write_tsv(args.curve, result.curve)

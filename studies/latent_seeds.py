@@ -8,6 +8,10 @@ alone, CPC variants), each run in its own folder with the stages' own CLIs.
 Writes, per env, preset and seed, the latent and Euclidean Spearman over all pairs and over the far
 third, the order accuracy, and how many regions of the maze the goal's k-means cluster covers; and
 prints the README's table (min / median / max over seeds). Runs ``--jobs`` seeds at once.
+
+``--data antmaze=path/to/trajectories.parquet`` reuses one collection for every seed of that env
+(an AntMaze collection takes half an hour): the seed then drives CPC, its head, k-means and the
+sampled pairs, not the walks.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ variants that might make it global on their own: embeddings off the unit sphere,
 instead of 10, five times Table A.2's walks."""
 
 
-def run_one(env: str, seed: int, preset: str, work: Path) -> dict:
+def run_one(env: str, seed: int, preset: str, work: Path, data: Path | None = None) -> dict:
     raw = yaml.safe_load((ROOT / "params.yaml").read_text())
     raw["env"] = env
     raw["envs"][env]["seed"] = seed
@@ -51,7 +55,7 @@ def run_one(env: str, seed: int, preset: str, work: Path) -> dict:
     if not (out / "clusters.png").exists():  # the last output: not done (or cut short), start over
         shutil.rmtree(out, ignore_errors=True)
         out.mkdir(parents=True)
-        _run_stages(raw, out, env, seed, preset)
+        _run_stages(raw, out, env, seed, preset, data)
     distance = json.loads((out / "distance.json").read_text())
     cluster = json.loads((out / "cluster.json").read_text())
     return {
@@ -62,11 +66,12 @@ def run_one(env: str, seed: int, preset: str, work: Path) -> dict:
     }
 
 
-def _run_stages(raw: dict, out: Path, env: str, seed: int, preset: str) -> None:
+def _run_stages(raw: dict, out: Path, env: str, seed: int, preset: str, data: Path | None) -> None:
     (out / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
-    data = out / "trajectories.parquet"
+    collect = [] if data else [["collect", "--out", str(out), "--metrics", str(out / "collect.json")]]
+    data = data or out / "trajectories.parquet"
     steps = [
-        ["collect", "--out", str(out), "--metrics", str(out / "collect.json")],
+        *collect,
         ["train_cpc", "--data", str(data), "--model", str(out / "cpc.pt"), "--metrics", str(out / "cpc.json"),
          "--curve", str(out / "cpc_curve.tsv")],  # fmt: skip
         ["distance", "--data", str(data), "--cpc", str(out / "cpc.pt"), "--metrics", str(out / "distance.json"),
@@ -110,7 +115,8 @@ def table(results: dict) -> str:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--envs", nargs="+", default=[], help="GridWorld env blocks of params.yaml")
+    p.add_argument("--envs", nargs="+", default=[], help="env blocks of params.yaml")
+    p.add_argument("--data", nargs="+", default=[], metavar="ENV=PARQUET", help="one collection for every seed of ENV")
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     p.add_argument("--presets", nargs="+", choices=sorted(PRESETS), default=["default", "paper"])
     p.add_argument("--jobs", type=int, default=2, help="runs at once (each uses one core)")
@@ -121,10 +127,11 @@ def main() -> None:
     if args.print_only:
         print(table(json.loads(Path(args.out).read_text())))
         return
+    collections = {env: Path(path).resolve() for env, path in (item.split("=", 1) for item in args.data)}
     jobs = [(env, preset, seed) for env in args.envs for preset in args.presets for seed in args.seeds]
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         work = Path(args.work or tmp)
-        done = list(pool.map(lambda job: run_one(job[0], job[2], job[1], work), jobs))
+        done = list(pool.map(lambda job: run_one(job[0], job[2], job[1], work, collections.get(job[0])), jobs))
     results: dict = {}
     for (env, preset, seed), result in zip(jobs, done):
         results.setdefault(env, {}).setdefault(preset, {})[str(seed)] = result

@@ -145,3 +145,16 @@ def test_a_flipped_ant_is_reported_and_righted_if_asked(recover):
     assert (upright > 0.9) if recover else (upright < 0)
     assert np.hypot(obs[0] - 4.0, obs[1] - 4.0) < 0.5  # where it lay
     assert not env.step(np.array([1.0, 0.0]))[4]["fallen"] or not recover
+
+
+@pytest.mark.parametrize("thin", [True, False])
+def test_regions_count_the_pieces_of_free_space_each_label_covers(thin):
+    g = MazeGeometry() if thin else MazeGeometry(thin_walls=())
+    rng = np.random.default_rng(0)
+    free = g.grid_xy[g.free]
+    xy = free[rng.integers(len(free), size=1500)] + rng.uniform(-0.1, 0.1, size=(1500, 2))
+    labels = np.where(xy[:, 0] < 5.0, 0, 1)  # 0: the left two cells, above and below the thin wall
+    lone = np.argmin(np.hypot(xy[:, 0] - 1.0, xy[:, 1] - 4.0))
+    labels[lone] = 2  # one state of another cluster among 0's: smaller than the ant, no piece
+    # the thin wall cuts 0 in two; the right column joins both rows through the passage
+    assert g.regions(xy, labels, 4) == ([2, 1, 0, 0] if thin else [1, 1, 0, 0])

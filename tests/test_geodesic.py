@@ -5,9 +5,9 @@ import pytest
 import torch
 from scipy import stats
 
-from pcrl.config import GeodesicConfig
+from pcrl.config import GeodesicConfig, TemporalConfig
 from pcrl.errors import ConfigError
-from pcrl.geodesic import fit_geodesic, make_head, state_graph, subsample
+from pcrl.geodesic import fit_geodesic, fit_temporal, make_head, state_graph, subsample
 from pcrl.maze import Maze
 
 
@@ -63,7 +63,7 @@ def test_the_head_learns_the_graph_distances():
     rows, gap = subsample(episode, states=len(episode))
     graph = state_graph(obs[rows], obs[rows], gap, neighbours=0)
     cfg = GeodesicConfig(states=len(episode), neighbours=0, dimensions=2, fit_steps=1500)
-    head = make_head(graph.z.shape[1], cfg.dimensions)
+    head = make_head(graph.z.shape[1], cfg)
     fit = fit_geodesic(head, graph.z, graph.distances, cfg, seed=0)
     with torch.no_grad():
         y = head(torch.from_numpy(graph.z)).numpy()
@@ -81,3 +81,51 @@ def test_regions_count_the_connected_pieces_of_each_cluster():
         labels[k] = 1 if r == 1 and c in (1, 5) else 2 if (r, c) == (3, 3) else 0  # two far corners share 1
     # 0 is cut by 1 and 2 into the top row's middle, the left and the right: 3 pieces
     assert maze.regions(labels, 4) == [3, 2, 1, 0]
+
+
+def _u_walks(arm: int, walks: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random walks along a U of two arms ``arm`` points long, 1 apart, joined at the bottom by one
+    step: a point on the left arm is 1 away from its twin on the right in the plane and 2 y + 1 steps
+    away along the U. Returns the points ``(N, 2)``, their walk and their position along the U."""
+    path = np.r_[[(0.0, y) for y in range(arm - 1, -1, -1)], [(1.0, y) for y in range(arm)]]
+    rng = np.random.default_rng(seed)
+    at, episode = [], []
+    for w in range(walks):
+        i = int(rng.integers(len(path)))
+        for _ in range(steps):
+            at.append(i)
+            episode.append(w)
+            i = int(np.clip(i + rng.choice([-1, 1]), 0, len(path) - 1))
+    at = np.array(at)
+    return path[at].astype(np.float32), np.array(episode), at
+
+
+def test_the_temporal_head_learns_steps_along_the_walks_not_the_inputs_geometry():
+    z, episode, at = _u_walks(arm=12, walks=150, steps=60, seed=0)
+    cfg = TemporalConfig(
+        method="temporal", dimensions=4, fit_steps=800, batch_size=128, learning_rate=1e-3, target_rate=0.1
+    )
+    head = make_head(z.shape[1], cfg)
+    fit = fit_temporal(head, z, episode, cfg, seed=0, progress=False)
+    points, first = np.unique(at, return_index=True)
+    with torch.no_grad():
+        y = head(torch.from_numpy(z[first])).numpy()
+    learnt = np.linalg.norm(y[:, None] - y[None], axis=-1)
+    plane = np.linalg.norm(z[first][:, None] - z[first][None], axis=-1)
+    steps = np.abs(points[:, None] - points[None]).astype(float)
+    iu = np.triu_indices(len(points), 1)
+    assert stats.spearmanr(plane[iu], steps[iu]).statistic < 0.5  # the input's geometry misleads
+    assert stats.spearmanr(learnt[iu], steps[iu]).statistic > 0.9
+    assert np.isclose(learnt.max(), 2.0, rtol=1e-4)  # every collected state measured: diameter exactly 2
+    assert 18 < fit.diameter < 30 and np.isfinite(fit.loss)  # 23 steps end to end
+
+
+def test_the_temporal_fit_is_repeatable_and_needs_walks_that_move():
+    z, episode, _ = _u_walks(arm=5, walks=20, steps=10, seed=1)
+    cfg = TemporalConfig(method="temporal", dimensions=2, fit_steps=20, batch_size=16)
+    a, b = torch.manual_seed(0) and make_head(2, cfg), torch.manual_seed(0) and make_head(2, cfg)
+    fit_temporal(a, z, episode, cfg, seed=3, progress=False)
+    fit_temporal(b, z, episode, cfg, seed=3, progress=False)
+    assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values()))
+    with pytest.raises(ConfigError, match="cpc.geodesic: .*at least two steps"):
+        fit_temporal(make_head(2, cfg), z[:3], np.arange(3), cfg, seed=0, progress=False)

@@ -1,5 +1,6 @@
 """Each stage as a subprocess: bad input gives one clear line, exit 1, and no output."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -210,6 +211,28 @@ def test_walks_that_never_meet_fail_train_cpc_with_the_key_to_change(tmp_path):
     assert not list(tmp_path.glob("cpc.*")) and not (tmp_path / "models" / "cpc.pt").exists()
     joined = params_with(tmp_path, **small, **cpc, envs__umaze__cpc__geodesic__neighbours=2)
     assert run(*train_cpc_args(joined, data, tmp_path), cwd=ROOT).returncode == 0
+
+
+def test_train_cpc_fits_a_temporal_head_that_embed_then_applies(tmp_path):
+    """``geodesic: {method: temporal}``: the head is saved with the encoder, ``load_cpc`` rebuilds it
+    (standardisation included) and the collected states span the diameter it was scaled to."""
+    from pcrl.cpc import embed, load_cpc
+    from pcrl.data import read_parquet
+
+    _, parquet = pendulum_data(tmp_path)
+    temporal = {"method": "temporal", "dimensions": 3, "fit_steps": 40, "batch_size": 32}
+    cpc = dict(envs__pendulum__cpc__context_length=4, envs__pendulum__cpc__predict_length=4,
+               envs__pendulum__cpc__min_accuracy_ratio=0.001, envs__pendulum__cpc__geodesic=temporal)  # fmt: skip
+    params = params_with(tmp_path, env="pendulum", envs__pendulum__collect__trajectories=4,
+                         envs__pendulum__collect__steps=40, **cpc)  # fmt: skip
+    result = run(*train_cpc_args(params, parquet.parent, tmp_path), cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    fit = json.loads((tmp_path / "cpc.json").read_text())["geodesic"]
+    assert set(fit) == {"diameter", "loss"} and fit["diameter"] > 0
+    model = load_cpc(tmp_path / "models" / "cpc.pt")
+    z = embed(model, read_parquet(parquet).obs)
+    assert z.shape == (160, 3)
+    assert np.isclose(np.linalg.norm(z[:, None] - z[None], axis=-1).max(), 2.0, rtol=1e-4)
 
 
 @pytest.mark.parametrize("damage", ["constant", "nan"])

@@ -75,8 +75,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse import coo_matrix, identity
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pcrl.errors import MazeError
 from pcrl.maze import Maze
@@ -334,6 +334,38 @@ class MazeGeometry:
             rows = a == src
             out[rows] = dijkstra(self._graph, directed=False, indices=int(src))[b[rows]]
         return out
+
+    def regions(self, xy: np.ndarray, labels: np.ndarray, k: int) -> list[int]:
+        """How many connected pieces of free space each label ``0..k-1`` of the states at world points
+        ``xy (N, 2)`` covers (0 for a label no state has).
+
+        Every free grid point takes the label of the nearest state along free space, then the
+        majority label within the ant's size (2 × ``ant_radius``, along free space): sampled states
+        are sparse, and a lone state of one cluster among another's would otherwise count as a piece.
+        Pieces smaller than the ant's square are not counted, for the same reason.
+        """
+        graph, free = self._graph, np.flatnonzero(self.free.ravel())
+        nodes, first = np.unique(self.node_of(xy), return_index=True)
+        reach, _, nearest = dijkstra(
+            graph, directed=False, indices=nodes, min_only=True, return_predecessors=True
+        )
+        label_at = np.full(graph.shape[0], -1)
+        label_at[nodes] = np.asarray(labels)[first]
+        seen = np.flatnonzero(np.isfinite(reach) & (nearest >= 0))
+        votes = np.zeros((graph.shape[0], k))
+        votes[seen, label_at[nearest[seen]]] = 1
+        step = (graph > 0).astype(float) + identity(graph.shape[0])
+        size = 2 * self.ant_radius
+        for _ in range(max(1, round(size / self.resolution))):
+            votes = step @ votes
+        label = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1)
+        smallest = size**2 / self.resolution**2  # grid points in the ant's square
+        pieces = []
+        for c in range(k):
+            points = free[label[free] == c]
+            _, piece = connected_components(graph[points][:, points], directed=False)
+            pieces.append(int((np.bincount(piece) >= smallest).sum()) if len(points) else 0)
+        return pieces
 
     def hand_reward(self, xy: np.ndarray, next_xy: np.ndarray) -> np.ndarray:
         """Progress along the direction field at the start point, ``(N,)`` (see the module doc)."""
