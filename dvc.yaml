@@ -225,6 +225,7 @@ stages:
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/rewards
+      - pcrl/statistics.py
       - pcrl/summary.py
       - pcrl/walker.py
       - metrics/${env}/ppo
@@ -234,6 +235,7 @@ stages:
     params:
       - env
       - seeds
+      - statistics
       - envs.${env}
     outs:
       - metrics/${env}/headline.json:
@@ -270,6 +272,7 @@ stages:
       - pcrl/params_trace.py
       - pcrl/plotting.py
       - pcrl/rewards
+      - pcrl/statistics.py
       - pcrl/summary.py
       - pcrl/walker.py
       - metrics/${env}/curves
@@ -277,6 +280,7 @@ stages:
     params:
       - env
       - seeds
+      - statistics.confidence
       - envs.${env}.kind
       - envs.${env}.ppo.schemes
     outs:

@@ -2,6 +2,10 @@
 # the whole pipeline. Budgets live in each env block, e.g. `-S envs.umaze.ppo.timesteps=5000`.
 env: umaze
 seeds: [0, 1, 2]  # PPO seeds: train_ppo is a DVC matrix over them
+statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/statistics.py)
+  resamples: 10000
+  confidence: 0.95
+  seed: 0
 
 envs:
   umaze:

@@ -423,11 +423,22 @@ EnvConfig = Annotated[
 KINDS = ("gridworld", "pendulum", "reacher", "halfcheetah", "antmaze")
 
 
+class StatisticsConfig(Block):
+    """Interval estimates over seeds in ``aggregate`` (``pcrl.statistics``)."""
+
+    resamples: Annotated[int, Field(ge=100)] = 10000
+    """Bootstrap resamples per interval."""
+    confidence: Annotated[float, Field(gt=0, lt=1)] = 0.95
+    seed: Annotated[int, Field(ge=0)] = 0
+    """Seeds the resampling: the same intervals on every run."""
+
+
 class Params(Block):
     env: str
     """The environment the pipeline runs on: a key of ``envs``."""
     seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
     """PPO seeds; ``train_ppo`` is a DVC matrix over them."""
+    statistics: StatisticsConfig = StatisticsConfig()
     envs: dict[str, EnvConfig]
 
     @model_validator(mode="after")

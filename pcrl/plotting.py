@@ -178,20 +178,19 @@ def plot_distances(
 
 
 def plot_learning_curves(
-    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
     title: str,
     ylabel: str,
     path: str | Path,
     colours: Mapping[str, str],
-    bounds: tuple[float, float] = (0.0, 1.0),
 ) -> None:
-    """Mean over seeds with a ±1 std band (clipped to ``bounds``), one line per scheme:
-    ``{scheme: (steps, mean, std)}``, in the scheme's colour."""
+    """Mean over seeds with a band (its confidence interval), one line per scheme:
+    ``{scheme: (steps, mean, low, high)}``, in the scheme's colour."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for scheme, (x, mean, std) in curves.items():
+    for scheme, (x, mean, low, high) in curves.items():
         color = colours.get(scheme)
         ax.plot(x, mean, label=scheme, color=color, lw=2)
-        ax.fill_between(x, np.clip(mean - std, *bounds), np.clip(mean + std, *bounds), color=color, alpha=0.2)
+        ax.fill_between(x, low, high, color=color, alpha=0.2)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(ylabel)
     ax.set_title(title)

@@ -1,5 +1,6 @@
-"""Aggregating PPO runs over seeds: final success, area under the success curve, mean curves, and
-the env's headline metrics (the few numbers ``dvc exp show`` and ``dvc metrics diff`` display)."""
+"""Aggregating PPO runs over seeds: final success, area under the success curve, mean curves, each
+with bootstrap confidence intervals (``pcrl.statistics``), and the env's headline metrics (the few
+numbers ``dvc exp show`` and ``dvc metrics diff`` display)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from pcrl.config import StatisticsConfig
 from pcrl.errors import DataError
+from pcrl.statistics import improvement, interval, mean, score_intervals
 
 
 def read_curve(path: Path) -> dict[str, np.ndarray]:
@@ -56,16 +59,34 @@ def collect_runs(folder: Path) -> dict[str, list[tuple[Path, dict[str, Any], dic
     return {s: sorted(r, key=lambda item: item[1]["seed"]) for s, r in runs.items()}
 
 
-def summarize(runs: dict[str, list]) -> dict[str, Any]:
+BASELINE = "sparse"
+"""The scheme every other one is compared with (probability of improvement)."""
+SCORES = ("success_rate", "success_auc")
+
+
+def summarize(runs: dict[str, list], cfg: StatisticsConfig) -> dict[str, Any]:
     """Per scheme: final success, sparse return, episode length and steps to goal (mean, std over
-    seeds; steps to goal over the seeds with a success, None without), AUC, sources."""
-    out = {}
+    seeds; steps to goal over the seeds with a success, None without), AUC, sources; for final
+    success and AUC the mean and IQM with confidence intervals (``intervals``), and for a scheme
+    other than ``sparse`` the probability that its run beats a ``sparse`` run (``improvement``)."""
+    out: dict[str, Any] = {}
+    scores = {
+        scheme: {
+            "success_rate": [run["final"]["success_rate"] for _, run, _ in items],
+            "success_auc": [area_under_curve(c) for _, _, c in items],
+        }
+        for scheme, items in runs.items()
+    }
     for scheme, items in runs.items():
         finals = [run["final"] for _, run, _ in items]
         out[scheme] = {
             "seeds": [run["seed"] for _, run, _ in items],
-            "success_rate": mean_std([f["success_rate"] for f in finals]),
-            "success_auc": mean_std([area_under_curve(c) for _, _, c in items]),
+            "success_rate": mean_std(scores[scheme]["success_rate"]),
+            "success_auc": mean_std(scores[scheme]["success_auc"]),
+            "intervals": {key: score_intervals(scores[scheme][key], cfg) for key in SCORES},
+            "improvement": {key: improvement(scores[scheme][key], scores[BASELINE][key], cfg) for key in SCORES}
+            if scheme != BASELINE and BASELINE in scores
+            else None,
             "sparse_return": mean_std([f["sparse_return"] for f in finals]),
             "mean_steps": mean_std([f["mean_steps"] for f in finals]),
             "steps_to_goal": mean_std([f["steps_to_goal"] for f in finals if f["steps_to_goal"] is not None])
@@ -97,7 +118,8 @@ def headline(
     walker: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
-    final success and success AUC (mean and std over seeds), latent vs Euclidean Spearman of the
+    final success and success AUC (mean and std over seeds, and the mean's 95 % interval), the
+    probability that a run of the scheme beats a ``sparse`` run, latent vs Euclidean Spearman of the
     distance check and their order accuracy, CPC's mean top-1 accuracy, and the walker's speed,
     heading error and falls for an env that has one. Rounded to 4 decimals so that tables stay
     narrow. No wall times: a clock in an output would make every re-run a change."""
@@ -105,6 +127,16 @@ def headline(
     for name, key in (("success", "success_rate"), ("auc", "success_auc")):
         out[name] = {scheme: _round(s[key]["mean"]) for scheme, s in summary.items()}
         out[f"{name}_std"] = {scheme: _round(s[key]["std"]) for scheme, s in summary.items()}
+        out[f"{name}_ci"] = {
+            scheme: {end: _round(s["intervals"][key]["mean"][end]) for end in ("low", "high")}
+            for scheme, s in summary.items()
+        }
+    out["improvement"] = {  # P(run of the scheme > run of sparse), on final success and on AUC
+        scheme: {name: _round(s["improvement"][key]["estimate"]) for name, key in (("success", "success_rate"),
+                                                                                 ("auc", "success_auc"))}
+        for scheme, s in summary.items()
+        if s["improvement"] is not None
+    }
     out["spearman"] = {
         "latent": _round(distance["latent"]["spearman"]),
         "euclidean": _round(distance["euclidean"]["spearman"]),
@@ -122,24 +154,38 @@ def _round(value: float) -> float:
     return round(float(value), 4)
 
 
-def mean_curve(items: list, key: str = "success_rate") -> dict[str, np.ndarray]:
-    """Mean and std of ``key`` over seeds at each evaluation (curves cut to the shortest)."""
+def mean_curve(items: list, cfg: StatisticsConfig, key: str = "success_rate") -> dict[str, np.ndarray]:
+    """Mean, std and the mean's confidence interval of ``key`` over seeds at each evaluation (curves
+    cut to the shortest)."""
     n = min(len(c["timesteps"]) for _, _, c in items)
     values = np.stack([c[key][:n] for _, _, c in items])
     steps = np.stack([c["timesteps"][:n] for _, _, c in items]).mean(axis=0)
     std = values.std(axis=0, ddof=1) if len(values) > 1 else np.zeros(n)
-    return {"timesteps": steps, "mean": values.mean(axis=0), "std": std}
+    bands = [interval((values[:, t],), mean, cfg) for t in range(n)]
+    low, high = (np.array([b[end] for b in bands]) for end in ("low", "high"))
+    return {"timesteps": steps, "mean": values.mean(axis=0), "std": std, "low": low, "high": high}
+
+
+def ci(stat: dict[str, float], percent: bool = False) -> str:
+    """``estimate [low, high]``."""
+    f = "{:.0%}" if percent else "{:.2f}"
+    return f"{f.format(stat['estimate'])} [{f.format(stat['low'])}, {f.format(stat['high'])}]"
 
 
 def markdown_table(env: str, summary: dict[str, Any]) -> str:
+    """Per scheme: final success and AUC (mean and IQM with 95 % bootstrap intervals over seeds),
+    the probability of beating ``sparse`` on each, mean steps."""
     lines = [
-        f"| {env} | final success (mean ± std) | success AUC | mean steps | seeds |",
-        "|---|---|---|---|---|",
+        f"| {env} | final success: mean [95 % CI] | IQM | success AUC: mean [CI] | IQM "
+        "| P(beats sparse): success | AUC | mean steps | seeds |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for scheme, s in summary.items():
-        sr, auc, steps = s["success_rate"], s["success_auc"], s["mean_steps"]
+        sr, auc, steps = s["intervals"]["success_rate"], s["intervals"]["success_auc"], s["mean_steps"]
+        better = s["improvement"]
+        p = ("—", "—") if better is None else (ci(better["success_rate"]), ci(better["success_auc"]))
         lines.append(
-            f"| {scheme} | {sr['mean']:.1%} ± {sr['std']:.1%} | {auc['mean']:.2f} ± {auc['std']:.2f} "
-            f"| {steps['mean']:.1f} ± {steps['std']:.1f} | {len(s['seeds'])} |"
+            f"| {scheme} | {ci(sr['mean'], True)} | {ci(sr['iqm'], True)} | {ci(auc['mean'])} | {ci(auc['iqm'])} "
+            f"| {p[0]} | {p[1]} | {steps['mean']:.1f} ± {steps['std']:.1f} | {len(s['seeds'])} |"
         )
     return "\n".join(lines) + "\n"

@@ -7,11 +7,13 @@
         --table metrics/umaze/summary.md --curves metrics/umaze/curves --diagnostics metrics/umaze/diagnostics
 
 ``headline.json`` (the env's one DVC metrics file): per scheme final success and success AUC, mean
-and std over seeds; latent and Euclidean Spearman; CPC mean top-1 accuracy; and AntMaze's walker
-quality (speed, heading error, falls).
+and std over seeds and the mean's 95 % bootstrap interval, and the probability that a run of the
+scheme beats a ``sparse`` run; latent and Euclidean Spearman; CPC mean top-1 accuracy; and
+AntMaze's walker quality (speed, heading error, falls).
 ``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse
-return and steps, per-seed success, the run files — plus the env's params.
-``curves/<scheme>.tsv``: the mean success curve with its std (the DVC plot).
+return and steps, per-seed success, the run files; mean and IQM of success and AUC with intervals,
+the probability of improvement over ``sparse`` with its interval — plus the env's params.
+``curves/<scheme>.tsv``: the mean success curve with its std and its bootstrap interval (the DVC plot).
 ``diagnostics/<learner>.tsv``: SB3's training diagnostics per PPO update, mean over seeds at each
 step (``pcrl.diagnostics``); the learner is the scheme, except the ``cluster`` scheme's two
 (``cluster_to_cluster.tsv``, ``cluster_to_goal.tsv``), whose updates are of two different policies.
@@ -40,7 +42,7 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         raise DataError(f"{args.runs}: runs missing for {missing} (re-run train_ppo)")
     runs = {s: [r for r in runs[s] if r[1]["seed"] in params.seeds] for s in params.active.ppo.schemes}
     diagnostics = seed_means(Path(args.runs), params.active.ppo.schemes, params.seeds)  # read before any write
-    summary = summarize(runs)
+    summary = summarize(runs, params.statistics)
     write_json(
         args.summary,
         {
@@ -61,10 +63,10 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
     write_json(args.headline, numbers, sort_keys=False)  # in the order a reader compares them
     write_text(args.table, markdown_table(params.env, summary))
     for scheme, items in runs.items():
-        c = mean_curve(items)
+        c = mean_curve(items, params.statistics)
         rows = [
-            {"timesteps": int(t), "success_rate": m, "success_std": s}
-            for t, m, s in zip(c["timesteps"], c["mean"], c["std"])
+            {"timesteps": int(t), "success_rate": m, "success_std": s, "success_low": lo, "success_high": hi}
+            for t, m, s, lo, hi in zip(c["timesteps"], c["mean"], c["std"], c["low"], c["high"])
         ]
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
     for learner, rows in diagnostics.items():

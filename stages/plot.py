@@ -1,4 +1,5 @@
-"""Draw the learning curves: success rate on the sparse task per scheme, mean ± std over seeds
+"""Draw the learning curves: success rate on the sparse task per scheme, mean over seeds with its
+bootstrap confidence band
 (paper Figure 'Success Rate in GridWorld Environments'), and PPO's training diagnostics (approx KL,
 clip fraction, entropy loss, explained variance, value and policy-gradient loss, learning rate; mean
 over seeds) per learner, one panel each.
@@ -26,7 +27,7 @@ def plot(args: argparse.Namespace, params: Params) -> None:
     curves, learners = {}, {}
     for scheme in params.active.ppo.schemes:  # every input read before any figure is written
         c = read_curve(Path(args.curves) / f"{scheme}.tsv")
-        curves[scheme] = (c["timesteps"], c["success_rate"], c["success_std"])
+        curves[scheme] = (c["timesteps"], c["success_rate"], c["success_low"], c["success_high"])
         files = learner_files(Path(args.diagnostics), scheme)
         if not files:
             raise DataError(f"{args.diagnostics}/{scheme}.tsv: file not found (run the aggregate stage)")
@@ -34,7 +35,7 @@ def plot(args: argparse.Namespace, params: Params) -> None:
     n = len(params.seeds)
     seeds = f"{n} seed{'s' * (n > 1)}"
     colours = rewards.colours()
-    title = f"{params.env}: success on the sparse task ({seeds}, ±1 std)"
+    title = f"{params.env}: success on the sparse task ({seeds}, mean and {params.statistics.confidence:.0%} CI)"
     plot_learning_curves(curves, title, "success rate", args.figure, colours)
     title = f"{params.env}: PPO training diagnostics (mean over {seeds})"
     plot_diagnostics(learners, PANELS, title, args.diagnostics_figure, colours)

@@ -6,13 +6,19 @@ from pcrl.report import control_table, results_table
 def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
     (tmp_path / "umaze").mkdir()
     stat = {"mean": 0.5, "std": 0.25}
-    scheme = {"success_rate": stat, "success_auc": stat}
-    (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": {"sparse": scheme, "cluster": scheme}}))
+    mean = {"mean": {"estimate": 0.5, "low": 0.25, "high": 0.75}}
+    p = {"estimate": 0.5, "low": 0.2, "high": 0.8}
+    scheme = {"success_rate": stat, "success_auc": stat, "intervals": {"success_rate": mean, "success_auc": mean}}
+    cluster = scheme | {"improvement": {"success_rate": p, "success_auc": p}}
+    (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": {"sparse": scheme, "cluster": cluster}}))
     fit = {"spearman": 0.8, "pearson": 0.7}
     bands = {"latent": {"far": {"spearman": 0.6}}, "euclidean": {"far": {"spearman": None}}}  # None: too few pairs
     (tmp_path / "umaze" / "distance.json").write_text(json.dumps({"latent": fit, "euclidean": fit, "bands": bands}))
     table = results_table(tmp_path)
-    assert "| umaze | 61% → 98% | 50% ± 25% | 50% ± 25% | 0.50 ± 0.25 / 0.50 ± 0.25 | 0.80 / 0.80 | 0.60 / — |" in table
+    assert (
+        "| umaze | 61% → 98% | 50% [25%, 75%] | 50% [25%, 75%] | 0.50 [0.25, 0.75] / 0.50 [0.25, 0.75] "
+        "| 0.50 [0.20, 0.80] / 0.50 [0.20, 0.80] | 0.80 / 0.80 | 0.60 / — |" in table
+    )
     assert "| four_rooms | 71% → 98% | not run |" in table
     assert "| serpentine | — | not run |" in table  # our own maze: no paper figure
 
@@ -20,12 +26,15 @@ def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
 def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
     (tmp_path / "reacher").mkdir()
     rate, auc = {"mean": 0.9, "std": 0.1}, {"mean": 0.6, "std": 0.0}
-    schemes = {s: {"success_rate": rate, "success_auc": auc} for s in ("sparse", "hand", "embedding")}
+    intervals = {"success_rate": {"mean": {"estimate": 0.9, "low": 0.8, "high": 1.0}}}
+    scheme = {"success_rate": rate, "success_auc": auc, "intervals": intervals}
+    schemes = {s: scheme for s in ("sparse", "hand", "embedding")}
     summary = {"schemes": schemes, "params": {"ppo": {"timesteps": 300_000}}}
     (tmp_path / "reacher" / "summary.json").write_text(json.dumps(summary))
     fits = {"latent": {"spearman": 0.81}, "euclidean": {"spearman": 0.42}}
     (tmp_path / "reacher" / "distance.json").write_text(json.dumps(fits))
     table = control_table(tmp_path)
     row = next(line for line in table.splitlines() if line.startswith("| reacher"))
-    assert "| 300k | 90% ± 10% (0.60) | 90% ± 10% (0.60) | — | 90% ± 10% (0.60) | 0.81 / 0.42 |" in row
+    cell = "90% [80%, 100%] (0.60)"
+    assert f"| 300k | {cell} | {cell} | — | {cell} | 0.81 / 0.42 |" in row
     assert "| pendulum |" in table and "not run" in next(r for r in table.splitlines() if r.startswith("| pendulum"))

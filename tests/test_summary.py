@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pytest
 
+from pcrl.config import StatisticsConfig
 from pcrl.errors import DataError
 from pcrl.summary import (
     area_under_curve,
@@ -38,12 +39,25 @@ def _write_run(folder, scheme, seed, rates):
 def test_summary_over_seeds(tmp_path):
     for seed, rates in enumerate([[0, 0.5, 1.0], [0, 0.5, 0.5], [0, 1.0, 0.0]]):
         _write_run(tmp_path, "cluster", seed, rates)
+    for seed, rates in enumerate([[0, 0, 0], [0, 0, 0.5], [0, 0, 0]]):
+        _write_run(tmp_path, "sparse", seed, rates)
     runs = collect_runs(tmp_path)
-    s = summarize(runs)["cluster"]
+    cfg = StatisticsConfig(resamples=2000)
+    summary = summarize(runs, cfg)
+    s = summary["cluster"]
     assert s["success_rate"] == {"mean": 0.5, "std": 0.5}
     assert s["seeds"] == [0, 1, 2] and len(s["runs"]) == 3
-    curve = mean_curve(runs["cluster"])
+    mean = s["intervals"]["success_rate"]["mean"]
+    assert mean["estimate"] == 0.5 and 0.0 <= mean["low"] < 0.5 < mean["high"] <= 1.0
+    assert s["intervals"]["success_rate"]["iqm"]["estimate"] == 0.5  # 3 seeds: IQM trims nothing
+    # cluster's finals 1, .5, 0 against sparse's 0, .5, 0: 1 beats all 3; .5 beats two, ties one;
+    # 0 ties two, loses one. A tie counts one half: (3 + 2.5 + 1) / 9
+    assert s["improvement"]["success_rate"]["estimate"] == pytest.approx(6.5 / 9)
+    assert summary["sparse"]["improvement"] is None
+    curve = mean_curve(runs["cluster"], cfg)
     assert curve["mean"].tolist() == pytest.approx([0, 2 / 3, 0.5])
+    assert curve["low"][0] == curve["high"][0] == 0  # every seed at 0: a point
+    assert (curve["low"] <= curve["mean"]).all() and (curve["mean"] <= curve["high"]).all()
 
 
 def test_no_runs_is_an_error(tmp_path):
@@ -60,7 +74,13 @@ def test_malformed_run_file_names_the_file(tmp_path):
 
 def test_headline_holds_the_few_numbers_a_reader_compares():
     stat = {"mean": 0.123456, "std": 0.05}
-    summary = {s: {"success_rate": stat, "success_auc": {"mean": 0.5, "std": 0.0}} for s in ("sparse", "cluster")}
+    point = {"estimate": 0.5, "low": 0.5, "high": 0.5}
+    ci = {"success_rate": {"mean": {"estimate": 0.12, "low": 0.1, "high": 0.15}}, "success_auc": {"mean": point}}
+    summary = {
+        s: {"success_rate": stat, "success_auc": {"mean": 0.5, "std": 0.0}, "intervals": ci, "improvement": None}
+        for s in ("sparse", "cluster")
+    }
+    summary["cluster"]["improvement"] = {"success_rate": {"estimate": 0.66666}, "success_auc": point}
     cpc = {"accuracy_mean": 0.41, "accuracy_per_k": {"k01": 0.6}}
     distance = {
         "latent": {"spearman": 0.81, "pearson": 0.8},
@@ -72,7 +92,10 @@ def test_headline_holds_the_few_numbers_a_reader_compares():
         "success": {"sparse": 0.1235, "cluster": 0.1235},
         "success_std": {"sparse": 0.05, "cluster": 0.05},
         "auc": {"sparse": 0.5, "cluster": 0.5},
+        "success_ci": {"sparse": {"low": 0.1, "high": 0.15}, "cluster": {"low": 0.1, "high": 0.15}},
         "auc_std": {"sparse": 0.0, "cluster": 0.0},
+        "auc_ci": {"sparse": {"low": 0.5, "high": 0.5}, "cluster": {"low": 0.5, "high": 0.5}},
+        "improvement": {"cluster": {"success": 0.6667, "auc": 0.5}},
         "spearman": {"latent": 0.81, "euclidean": 0.72},
         "order": {"latent": 0.9123, "euclidean": 0.86},
         "cpc_accuracy": 0.41,
