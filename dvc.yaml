@@ -197,6 +197,7 @@ stages:
       - envs.${env}.kind
       - envs.${env}.task
       - envs.${env}.ppo
+      - ppo_presets
     outs:
       - models/${env}/ppo/seed${item.seed}
       - metrics/${env}/ppo/seed${item.seed}:
@@ -236,6 +237,7 @@ stages:
       - env
       - seeds
       - statistics
+      - ppo_presets
       - envs.${env}
     outs:
       - metrics/${env}/headline.json:
@@ -283,6 +285,7 @@ stages:
       - statistics.confidence
       - envs.${env}.kind
       - envs.${env}.ppo.schemes
+      - ppo_presets
     outs:
       - metrics/${env}/figures/learning_curves.png:
           cache: false

@@ -6,6 +6,21 @@ statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/stat
   resamples: 10000
   confidence: 0.95
   seed: 0
+# Named PPO settings an env block takes with `ppo.preset` (they replace the block's own), e.g.
+# `dvc exp run -S envs.umaze.ppo.preset=ppo2`.
+ppo_presets:
+  ppo2:  # stable-baselines (v2) PPO2's defaults, the library the paper trains with
+    n_steps: 128
+    batch_size: 256  # nminibatches 4: n_steps * n_envs / 4 at n_envs 8
+    n_epochs: 4  # noptepochs
+    learning_rate: 0.00025
+    gae_lambda: 0.95  # lam
+    gamma: 0.99
+    ent_coef: 0.01
+    clip_range: 0.2
+    clip_range_vf: 0.2  # cliprange_vf None: the value is clipped at cliprange
+    max_grad_norm: 0.5
+    learning_rate_decay: false
 
 envs:
   umaze:
@@ -64,6 +79,7 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
@@ -75,10 +91,12 @@ envs:
       n_envs: 8
       workers: 2
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -141,6 +159,7 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
@@ -152,10 +171,12 @@ envs:
       n_envs: 8
       workers: 2
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -218,6 +239,7 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
@@ -229,10 +251,12 @@ envs:
       n_envs: 8
       workers: 2
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -295,6 +319,7 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
@@ -306,10 +331,12 @@ envs:
       n_envs: 8
       workers: 2
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -366,6 +393,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: true  # see README, "Design choices for the control envs"
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -422,6 +450,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -478,6 +507,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -587,6 +617,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256

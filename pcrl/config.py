@@ -311,6 +311,9 @@ class DistanceConfig(Block):
 
 
 class PpoConfig(Block):
+    preset: str | None = None
+    """A key of the top-level ``ppo_presets``: its settings replace this block's (``load_params``
+    merges them before validation, so runs record the values they used). None: this block as is."""
     schemes: Annotated[list[str], Field(min_length=1)]
     """Reward schemes trained, one PPO run per scheme and seed: names of ``pcrl.rewards`` (GridWorld:
     ``sparse``, ``cluster``; control envs: ``sparse``, ``hand``, ``raw``, ``embedding``), checked
@@ -337,6 +340,9 @@ class PpoConfig(Block):
     """Share of ``timesteps`` the ``cluster`` scheme gives its first policy (to the goal's cluster).
     None: the share of spawn cells outside the goal's cluster (each policy gets steps in proportion
     to the start states it serves). An even split did as well or better on all three mazes (README)."""
+    cluster_bonus: Annotated[float, Field(ge=0)] = 1.0
+    """What the ``cluster_bonus`` scheme adds to the reward when an episode first enters the goal's
+    cluster: as much as reaching the goal."""
     # Table A.4; the rest are stable-baselines3's PPO defaults.
     gamma: Probability = 0.99
     ent_coef: Annotated[float, Field(ge=0)] = 0.01
@@ -345,6 +351,9 @@ class PpoConfig(Block):
     """Decay the learning rate linearly to 0 over each learner's share of ``timesteps`` (rl-zoo's
     ``lin_`` schedules): the final policies stop drifting. Off: constant (Table A.4)."""
     clip_range: PositiveFloat = 0.2
+    clip_range_vf: PositiveFloat | None = None
+    """Clip each value update to this distance from the old value (stable-baselines' PPO2 does, at
+    ``clip_range``); None: no value clipping (SB3's default)."""
     max_grad_norm: PositiveFloat = 0.5
     batch_size: PositiveInt = 128
     """Minibatch size of each gradient step (Table A.4: 128; SB3's ``batch_size``)."""
@@ -439,7 +448,28 @@ class Params(Block):
     seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
     """PPO seeds; ``train_ppo`` is a DVC matrix over them."""
     statistics: StatisticsConfig = StatisticsConfig()
+    ppo_presets: dict[str, dict[str, Any]] = {}
+    """Named sets of ``ppo`` settings an env block takes with ``ppo.preset``."""
     envs: dict[str, EnvConfig]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_ppo_presets(cls, raw: Any) -> Any:
+        """Each env's ``ppo`` block with its preset's settings merged over it."""
+        if not isinstance(raw, dict) or not isinstance(raw.get("envs"), dict):
+            return raw
+        presets = raw.get("ppo_presets") or {}
+        envs = {}
+        for name, env in raw["envs"].items():
+            ppo = env.get("ppo") if isinstance(env, dict) else None
+            preset = ppo.get("preset") if isinstance(ppo, dict) else None
+            if preset is not None:
+                if preset not in presets or not isinstance(presets[preset], dict):
+                    known = ", ".join(map(repr, presets)) or "none"
+                    raise ValueError(f"envs.{name}.ppo.preset: {preset!r} is not one of ppo_presets ({known})")
+                env = {**env, "ppo": {**ppo, **presets[preset]}}
+            envs[name] = env
+        return {**raw, "envs": envs}
 
     @model_validator(mode="after")
     def _env_is_known(self) -> Params:

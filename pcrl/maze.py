@@ -100,15 +100,31 @@ class Maze:
         nxt = (cell[0] + dr, cell[1] + dc)
         return nxt if self.is_free(*nxt) else cell
 
+    def pieces(self, cells: np.ndarray) -> np.ndarray:
+        """For cells ``(M,)`` (indices into ``free_cells``), the id 0, 1, ... of the connected piece of
+        the maze each belongs to, moving through those cells only."""
+        return connected_components(self.adjacency[cells][:, cells], directed=False)[1]
+
     def regions(self, labels: np.ndarray, k: int) -> list[int]:
         """How many connected pieces of the maze each label ``0..k-1`` of the free cells covers
         (``labels[i]`` labels ``free_cells[i]``; 0 for a label no cell has)."""
-        pieces, adjacency = [], self.adjacency.tocsr()
+        counts = []
         for label in range(k):
             cells = np.flatnonzero(labels == label)
-            sub = adjacency[cells][:, cells]
-            pieces.append(int(connected_components(sub, directed=False)[0]) if len(cells) else 0)
-        return pieces
+            counts.append(int(self.pieces(cells).max()) + 1 if len(cells) else 0)
+        return counts
+
+    def cut_to_goal_piece(self, labels: np.ndarray, k: int) -> np.ndarray:
+        """``labels`` (of ``free_cells``, values < ``k``) with the goal's label kept only on the piece
+        of the maze that holds the goal: its other pieces get labels of their own, k, k + 1, ..."""
+        goal_label = labels[self.index[self.goal]]
+        same = np.flatnonzero(labels == goal_label)
+        piece = self.pieces(same)
+        goal_piece = piece[np.searchsorted(same, self.index[self.goal])]
+        out = labels.copy()
+        far = piece != goal_piece
+        out[same[far]] = k + np.unique(piece[far], return_inverse=True)[1]
+        return out
 
     @cached_property
     def adjacency(self):  # scipy sparse matrix, (N, N)

@@ -12,7 +12,9 @@ What counts as a read:
 - a method or computed property of a block (``model_dump()``, ``ppo.n_evals``): the whole block,
   since it may use any field of it;
 - ``params.active``: nothing by itself (the env's key is in every templated path already); what is
-  then read from the env block counts under ``envs.<env>``.
+  then read from the env block counts under ``envs.<env>``;
+- anything under ``envs.<env>.ppo``: also ``ppo_presets``, where the block's values may come from
+  (``ppo.preset``; ``load_params`` merges them before a stage sees them).
 
 The view pickles as itself, so runs in worker processes (``train_ppo``) record their reads too.
 """
@@ -20,12 +22,14 @@ The view pickles as itself, so runs in worker processes (``train_ppo``) record t
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel
 
 TRACE_ENV = "PCRL_TRACE_PARAMS"
+_PPO_BLOCK = re.compile(r"envs\.[^.]+\.ppo(\.|$)")
 
 
 class Traced:
@@ -69,6 +73,8 @@ class Traced:
     def _record(self, key: str) -> None:
         with open(self._log, "a") as f:
             f.write(f"{self._stage}\t{key}\n")
+            if _PPO_BLOCK.match(key):  # its values may come from a preset
+                f.write(f"{self._stage}\tppo_presets\n")
 
 
 def traced(params: BaseModel, stage: str) -> BaseModel:

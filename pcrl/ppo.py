@@ -175,6 +175,7 @@ def build_ppo(
         gamma=cfg.gamma,
         gae_lambda=cfg.gae_lambda,
         clip_range=cfg.clip_range,
+        clip_range_vf=cfg.clip_range_vf,
         ent_coef=cfg.ent_coef,
         max_grad_norm=cfg.max_grad_norm,
         policy_kwargs={"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init},

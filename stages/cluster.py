@@ -6,7 +6,10 @@ of GridWorld', and the embedding panels of the Pendulum, Reacher and HalfCheetah
         --metrics metrics/umaze/cluster.json --figure metrics/umaze/figures/clusters.png
 
 A maze clusters every free cell and draws the maze coloured by cluster; ``clusters.json`` maps
-each cell to its cluster and names the goal's cluster (the ``cluster`` reward scheme reads it).
+each cell to its cluster and names the goal's cluster (the ``cluster`` reward schemes read it). A
+k-means cluster may cover several separate pieces of the maze (``regions`` in the metrics): the
+goal's cluster in ``clusters.json`` is then only the piece that holds the goal, and each of its
+other pieces gets a cluster id of its own (k, k + 1, ...), so that no scheme pays for entering them.
 A control env clusters ``cluster.states`` collected states and draws them over two ground-truth
 coordinates (Pendulum: angle × angular velocity; Reacher: the two joint angles; HalfCheetah: x
 and height; AntMaze: x, y), the goal's cluster being the one most goal states fall in; it has no
@@ -50,7 +53,10 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
         labels = kmeans.labels_.astype(int)
         goal_cluster = int(labels[maze.index[maze.goal]])
-        cells = [[int(r), int(c), int(k)] for (r, c), k in zip(maze.free_cells, labels)]
+        # The rewards' table: pieces of the goal's cluster away from the goal are not the goal's
+        # cluster (a bonus for entering them would lead away from the goal): each gets an id of its own.
+        table_labels = maze.cut_to_goal_piece(labels, cfg.cluster.k)
+        cells = [[int(r), int(c), int(k)] for (r, c), k in zip(maze.free_cells, table_labels)]
         table: dict[str, Any] = {"goal_cluster": goal_cluster, "cells": cells}
         regions: list[int] | None = maze.regions(labels, cfg.cluster.k)
         draw = lambda xy: plot_clusters(maze, labels, xy, cfg.cluster.k, title, args.figure)  # noqa: E731

@@ -32,7 +32,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
     rewards.check_schemes(params.env, cfg)
     if args.seed not in params.seeds:
         raise ConfigError(f"seeds: --seed {args.seed} is not one of {params.seeds}")
-    clusters = read_clusters(args.clusters) if "cluster" in cfg.ppo.schemes else None
+    clusters = read_clusters(args.clusters) if {"cluster", "cluster_bonus"} & set(cfg.ppo.schemes) else None
     cpc = Path(args.cpc) if "embedding" in cfg.ppo.schemes else None
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training

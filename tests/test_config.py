@@ -56,6 +56,7 @@ def test_shipped_params_are_valid():
         ("envs.pendulum.kind", "cartpole", "envs.pendulum: 'cartpole' is not one of 'gridworld', "),
         ("envs.antmaze.cpc.geodesic", {"method": "tsne"}, "envs.antmaze.cpc.geodesic: 'tsne' is not one of 'graph'"),
         ("envs.antmaze.cpc.geodesic", {"method": "temporal", "discount": 1.0}, "geodesic.discount: .*less than 1"),
+        ("envs.umaze.ppo.preset", "ppo3", r"envs.umaze.ppo.preset: 'ppo3' is not one of ppo_presets \('ppo2'\)"),
         ("envs.umaze.cpc.geodesic.fit_steps", 0, "envs.umaze.cpc.geodesic.fit_steps: .*greater than 0"),
         ("envs.umaze.cpc.geodesic.discount", 0.9, "envs.umaze.cpc.geodesic.discount: Extra inputs"),
         ("envs.pendulum.task.goal_angle", -0.1, "envs.pendulum.task.goal_angle: .*greater than 0"),
@@ -129,3 +130,16 @@ def test_any_params_validate_or_fail_on_one_line_naming_the_key(tmp_path, key, v
 def test_a_smoke_run_may_lower_timesteps_alone(tmp_path):
     ppo = load_params(write(tmp_path, with_change("envs.umaze.ppo.timesteps", 5000))).envs["umaze"].ppo
     assert ppo.eval_every > ppo.timesteps and ppo.n_evals == 1
+
+
+def test_a_ppo_preset_replaces_the_blocks_settings_and_runs_record_them(tmp_path):
+    raw = with_change("envs.umaze.ppo.preset", "ppo2")
+    umaze = load_params(write(tmp_path, raw)).envs["umaze"].ppo
+    preset = PARAMS["ppo_presets"]["ppo2"]
+    assert umaze.preset == "ppo2" and umaze.model_dump() | preset == umaze.model_dump()  # every preset value
+    assert (umaze.n_epochs, umaze.batch_size, umaze.clip_range_vf) == (4, 256, 0.2)  # PPO2's, not the block's
+    assert umaze.timesteps == PARAMS["envs"]["umaze"]["ppo"]["timesteps"]  # what the preset leaves alone
+    assert load_params(ROOT / "params.yaml").envs["umaze"].ppo.n_epochs == PARAMS["envs"]["umaze"]["ppo"]["n_epochs"]
+    raw["ppo_presets"]["ppo2"]["n_epochs"] = 0  # a bad preset value is refused where a block takes it
+    with pytest.raises(ConfigError, match=r"envs\.umaze\.ppo\.n_epochs: .*greater than 0"):
+        load_params(write(tmp_path, raw))

@@ -129,3 +129,28 @@ def test_the_temporal_fit_is_repeatable_and_needs_walks_that_move():
     assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values()))
     with pytest.raises(ConfigError, match="cpc.geodesic: .*at least two steps"):
         fit_temporal(make_head(2, cfg), z[:3], np.arange(3), cfg, seed=0, progress=False)
+
+
+def test_a_split_goal_cluster_is_cut_to_the_piece_that_holds_the_goal():
+    """A maze built to split: the goal's cluster also holds the two far top corners, which are
+    pieces of their own; the cluster rewards must not pay for entering them."""
+    from pcrl.envs.gridworld import GridWorld
+    from pcrl.rewards.cluster import GoalClusterReward, spawn_partition
+
+    maze = Maze.parse("#######\n#.....#\n#.###.#\n#..G..#\n#######")
+    cells = [tuple(int(v) for v in c) for c in maze.free_cells]
+    cell = {c: i for i, c in enumerate(cells)}
+    labels = np.zeros(maze.n_free, dtype=int)
+    for c in ((1, 1), (1, 5), (3, 2), (3, 3), (3, 4)):
+        labels[cell[c]] = 1  # the goal's row middle, and the two top corners
+    assert maze.regions(labels, 2) == [3, 3]  # 0: the top middle, the left and the right sides
+    cut = maze.cut_to_goal_piece(labels, 2)
+    assert {c for c in cells if cut[cell[c]] == 1} == {(3, 2), (3, 3), (3, 4)}
+    assert sorted({int(cut[cell[(1, 1)]]), int(cut[cell[(1, 5)]])}) == [2, 3]  # one new id per piece
+    assert (cut[labels == 0] == 0).all()
+    table = {c: int(cut[cell[c]]) for c in cells}
+    outside, inside = spawn_partition(table, 1, maze.goal)
+    assert (1, 1) in outside and (1, 5) in outside and set(inside) == {(3, 2), (3, 4)}
+    env = GoalClusterReward(GridWorld(maze), table, goal_cluster=1)
+    env.reset(seed=0, options={"cell": (1, 2)})
+    assert env.step(2)[1:3] == (0.0, False)  # left into the far corner (1, 1): no reward

@@ -192,6 +192,17 @@ def test_cluster_run_trains_each_policy_for_its_share(tiny_cfg, tmp_path):
     assert result.curve[-1]["timesteps"] == sum(steps.values())
 
 
+def test_cluster_bonus_scheme_is_one_policy_from_anywhere_paid_once_for_the_goals_cluster(tiny_cfg, tmp_path):
+    ppo = tiny_cfg.ppo.model_copy(update={"timesteps": 1280, "eval_every": 1280, "cluster_bonus": 0.5})
+    run = scheme_run(RunSpec(tiny_cfg, ppo, "cluster_bonus", 0, tmp_path, clusters=tiny_clusters(), progress=False))
+    (learner,) = run.learners
+    assert learner.name == "cluster_bonus" and learner.share == 1.0
+    assert start_cells(learner.model) == OUTSIDE | INSIDE  # the whole task, like sparse
+    env = learner.model.get_env().envs[0]
+    env.reset(seed=0, options={"cell": (1, 2)})
+    assert [env.step(a)[1:3] for a in (1, 3, 1)] == [(0.5, False), (0.0, False), (0.0, False)]
+
+
 def wrappers(env):
     """The chain of Gymnasium wrappers around an env, outermost first."""
     while hasattr(env, "env"):
@@ -218,3 +229,13 @@ def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, d
     spec = RunSpec(cfg, ppo, "embedding", 0, tmp_path / "m", cpc=tmp_path / "cpc.pt")
     with pytest.raises(DataError, match="same point" if damage == "constant" else "not finite"):
         scheme_run(spec)
+
+
+@pytest.mark.parametrize("clip_vf", [None, 0.2])
+def test_value_clipping_reaches_sb3(tiny_cfg, clip_vf):
+    """The ppo2 preset clips value updates as stable-baselines' PPO2 does; SB3's default does not."""
+    from pcrl.envs import make_env
+    from pcrl.ppo import build_ppo
+
+    model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo.model_copy(update={"clip_range_vf": clip_vf}), seed=0)
+    assert (model.clip_range_vf if clip_vf is None else model.clip_range_vf(1.0)) == clip_vf

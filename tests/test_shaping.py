@@ -52,3 +52,17 @@ def test_two_step_policy_dispatches_per_episode():
     infos = [{"goal_cluster_reached": f} for f in (False, True, True, False)]
     assert policy(np.zeros((4, 3)), infos).tolist() == [1, 2, 2, 1]
     assert policy(np.zeros((1, 3)), infos[1:2]).tolist() == [2]
+
+
+def test_cluster_bonus_is_paid_once_per_episode_on_top_of_the_task_reward():
+    from pcrl.rewards.cluster_bonus import GoalClusterBonus
+
+    env = GoalClusterBonus(GridWorld(MAZE), CLUSTERS, goal_cluster=1, bonus=0.25)
+    env.reset(seed=0, options={"cell": (2, 3)})
+    steps = [env.step(a) for a in (1, 3, 1, 1)]  # right into the cluster, back out, in again, to the goal
+    assert [s[1] for s in steps] == [0.25, 0.0, 0.0, 1.0]
+    assert [s[2] for s in steps] == [False, False, False, True]  # entering the cluster ends nothing
+    env.reset(seed=0, options={"cell": (2, 3)})
+    assert env.step(1)[1] == 0.25  # a new episode pays again
+    env.reset(seed=0, options={"cell": (1, 4)})  # starts inside the cluster: no bonus at all
+    assert [env.step(a)[1] for a in (3, 1)] == [0.0, 0.0]

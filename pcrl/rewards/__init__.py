@@ -4,6 +4,7 @@
 |---|---|---|
 | ``sparse`` | every env | the task's own: 1 at the goal, 0 elsewhere |
 | ``cluster`` | GridWorld | §5.1's two-step policy: reach the goal's CPC cluster, then the goal |
+| ``cluster_bonus`` | GridWorld | one policy: the sparse reward + a bonus on first entering the goal's cluster |
 | ``hand`` | control envs | the env's hand-shaped reward (Appendix A.3) |
 | ``raw`` | control envs | ``-‖s - s_g‖²`` (+ the sparse reward for AntMaze) |
 | ``embedding`` | control envs | ``-‖z - z_g‖²`` in the CPC embedding (+ the task's control penalty) |
@@ -103,7 +104,7 @@ def _discover() -> dict[str, Scheme]:
 
 SCHEMES: dict[str, Scheme] = _discover()
 """Every scheme, by name (in module-name order)."""
-ORDER = ("sparse", "cluster", "hand", "raw", "embedding")
+ORDER = ("sparse", "cluster", "cluster_bonus", "hand", "raw", "embedding")
 """The order of the shipped schemes in tables (others follow in name order)."""
 
 
