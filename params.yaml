@@ -6,6 +6,7 @@ statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/stat
   resamples: 10000
   confidence: 0.95
   seed: 0
+  success_levels: [0.8, 0.9]  # steps to first reach these success rates, per scheme
 # Named PPO settings an env block takes with `ppo.preset` (they replace the block's own), e.g.
 # `dvc exp run -S envs.umaze.ppo.preset=ppo2`.
 ppo_presets:

@@ -440,6 +440,8 @@ class StatisticsConfig(Block):
     confidence: Annotated[float, Field(gt=0, lt=1)] = 0.95
     seed: Annotated[int, Field(ge=0)] = 0
     """Seeds the resampling: the same intervals on every run."""
+    success_levels: list[Probability] = [0.8, 0.9]
+    """Success rates whose first crossing is reported per scheme (``steps_to`` in summary.json)."""
 
 
 class Params(Block):

@@ -15,7 +15,11 @@ import argparse
 import json
 from pathlib import Path
 
-from pcrl.rewards import schemes_for
+import numpy as np
+
+from pcrl.config import StatisticsConfig
+from pcrl.rewards import ORDER, schemes_for
+from pcrl.statistics import improvement, interval, mean
 from pcrl.summary import ci
 
 PAPER_SUCCESS: dict[str, tuple[float, float] | None] = {  # paper, Table "Success Rate in GridWorld
@@ -43,9 +47,12 @@ def _mean(scheme: dict, key: str = "success_rate") -> str:
 
 
 def results_table(folder: Path) -> str:
+    """One row per maze and scheme: final success and AUC (mean over seeds [95 % interval]), the
+    probability that a run of the scheme beats a ``sparse`` run, and (on the maze's first row) how
+    well latent and Euclidean distance rank pairs of cells by their path distance."""
     lines = [
-        "| maze | paper: sparse → cluster | ours: sparse | ours: cluster | success AUC sparse / cluster "
-        "| P(cluster beats sparse): success / AUC | Spearman latent / Euclidean | far third: latent / Euclidean |",
+        "| maze | paper: sparse → cluster | scheme | final success | success AUC | P(beats sparse): success / AUC "
+        "| Spearman latent / Euclidean | far third: latent / Euclidean |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for env, paper in PAPER_SUCCESS.items():
@@ -56,20 +63,71 @@ def results_table(folder: Path) -> str:
             continue
         schemes = json.loads(summary_path.read_text())["schemes"]
         d = json.loads(distance_path.read_text())
-        sparse, cluster = schemes["sparse"], schemes["cluster"]
         far = {name: d["bands"][name]["far"]["spearman"] for name in ("latent", "euclidean")}
-        lines.append(
-            f"| {env} | {claim} | {_mean(sparse)} | {_mean(cluster)} "
-            f"| {_mean(sparse, 'success_auc')} / {_mean(cluster, 'success_auc')} "
-            f"| {ci(cluster['improvement']['success_rate'])} / {ci(cluster['improvement']['success_auc'])} "
-            f"| {d['latent']['spearman']:.2f} / {d['euclidean']['spearman']:.2f} "
-            f"| {_corr(far['latent'])} / {_corr(far['euclidean'])} |"
+        distance = (
+            f"{d['latent']['spearman']:.2f} / {d['euclidean']['spearman']:.2f} "
+            f"| {_corr(far['latent'])} / {_corr(far['euclidean'])}"
         )
+        for name in _in_order(schemes):
+            s, better = schemes[name], schemes[name].get("improvement")
+            p = "—" if better is None else f"{ci(better['success_rate'])} / {ci(better['success_auc'])}"
+            lines.append(f"| {env} | {claim} | {name} | {_mean(s)} | {_mean(s, 'success_auc')} | {p} | {distance} |")
+            env, claim, distance = "", "", " | "  # the maze's own columns on its first row only
     return "\n".join(lines)
+
+
+def _in_order(schemes: dict) -> list[str]:
+    """Scheme names in the tables' order (``pcrl.rewards.ORDER``, others after)."""
+    return sorted(schemes, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
 
 
 def _corr(value: float | None) -> str:
     return "—" if value is None else f"{value:.2f}"
+
+
+REPORT_STATISTICS = StatisticsConfig()
+"""The intervals of the tables computed here (the aggregate stage's own come from params)."""
+
+
+def matched_budget_table(folder: Path, cfg: StatisticsConfig = REPORT_STATISTICS) -> str:
+    """The mazes compared where the paper's table would have been taken: at the first evaluation at
+    which ``sparse`` (mean over seeds) reaches the paper's success without clustering, each
+    scheme's success there (mean [interval]) and the probability that its run beats a sparse run;
+    and the steps each scheme takes to first reach each of ``cfg.success_levels``."""
+    levels = "".join(f"| steps to {level:.0%} (seeds reaching) " for level in cfg.success_levels)
+    lines = [
+        f"| maze | paper's sparse | budget | scheme | success at the budget | P(beats sparse) there {levels}|",
+        "|---|---|---|---|---|---|" + "---|" * len(cfg.success_levels),
+    ]
+    for env, paper in PAPER_SUCCESS.items():
+        path = folder / env / "summary.json"
+        if paper is None or not path.exists():
+            continue
+        schemes = json.loads(path.read_text())["schemes"]
+        sparse = _seed_curves(schemes["sparse"])
+        hit = np.flatnonzero(sparse.mean(axis=0) >= paper[0])
+        at = int(hit[0]) if len(hit) else sparse.shape[1] - 1  # never reached: the end of training
+        budget = f"{schemes['sparse']['curves']['timesteps'][at] // 1000}k" + ("" if len(hit) else " (never)")
+        for name in _in_order(schemes):
+            s = schemes[name]
+            rates = _seed_curves(s)[:, at]
+            better = "—" if name == "sparse" else ci(improvement(rates.tolist(), sparse[:, at].tolist(), cfg))
+            steps = [_steps(s["steps_to"].get(f"{level:g}")) for level in cfg.success_levels]
+            success = ci(interval((rates,), mean, cfg), percent=True)
+            lines.append(f"| {env} | {paper[0]:.0%} | {budget} | {name} | {success} | {better} | {' | '.join(steps)} |")
+    return "\n".join(lines)
+
+
+def _seed_curves(scheme: dict) -> np.ndarray:
+    """``(seeds, evaluations)`` success rates of a scheme's runs."""
+    return np.array(list(scheme["curves"]["success_rate"].values()))
+
+
+def _steps(to: dict | None) -> str:
+    if to is None or to["steps"] is None:
+        return "—" if to is None else f"never (0/{to['seeds']})"
+    k = {end: f"{to['steps'][end] / 1000:.0f}k" for end in ("estimate", "low", "high")}
+    return f"{k['estimate']} [{k['low']}, {k['high']}] ({to['reached']}/{to['seeds']})"
 
 
 def control_table(folder: Path) -> str:
@@ -102,7 +160,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--metrics", default="metrics", help="folder with one subfolder per env")
     folder = Path(p.parse_args().metrics)
-    print(results_table(folder), control_table(folder), sep="\n\n")
+    print(results_table(folder), matched_budget_table(folder), control_table(folder), sep="\n\n")
 
 
 if __name__ == "__main__":

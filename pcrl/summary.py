@@ -93,9 +93,30 @@ def summarize(runs: dict[str, list], cfg: StatisticsConfig) -> dict[str, Any]:
             if any(f["steps_to_goal"] is not None for f in finals)
             else None,
             "per_seed_success": {str(run["seed"]): run["final"]["success_rate"] for _, run, _ in items},
+            "steps_to": {f"{level:g}": steps_to(items, level, cfg) for level in cfg.success_levels},
+            "curves": {  # per seed, for comparisons at a matched budget (pcrl.report)
+                "timesteps": [int(t) for t in items[0][2]["timesteps"]],
+                "success_rate": {str(run["seed"]): c["success_rate"].tolist() for _, run, c in items},
+            },
             "runs": [str(p) for p, _, _ in items],
         }
     return out
+
+
+def first_reach(curve: dict[str, np.ndarray], level: float) -> float | None:
+    """The first evaluation's timestep at which the success rate is at least ``level``; None if never."""
+    hit = np.flatnonzero(curve["success_rate"] >= level)
+    return float(curve["timesteps"][hit[0]]) if len(hit) else None
+
+
+def steps_to(items: list, level: float, cfg: StatisticsConfig) -> dict[str, Any]:
+    """How many seeds reach ``level`` success, and over those the steps it took with an interval."""
+    steps = [s for _, _, c in items if (s := first_reach(c, level)) is not None]
+    return {
+        "reached": len(steps),
+        "seeds": len(items),
+        "steps": interval((np.asarray(steps),), mean, cfg) if steps else None,
+    }
 
 
 def read_json(path: Path) -> dict[str, Any]:

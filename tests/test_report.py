@@ -15,10 +15,11 @@ def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
     bands = {"latent": {"far": {"spearman": 0.6}}, "euclidean": {"far": {"spearman": None}}}  # None: too few pairs
     (tmp_path / "umaze" / "distance.json").write_text(json.dumps({"latent": fit, "euclidean": fit, "bands": bands}))
     table = results_table(tmp_path)
-    assert (
-        "| umaze | 61% → 98% | 50% [25%, 75%] | 50% [25%, 75%] | 0.50 [0.25, 0.75] / 0.50 [0.25, 0.75] "
-        "| 0.50 [0.20, 0.80] / 0.50 [0.20, 0.80] | 0.80 / 0.80 | 0.60 / — |" in table
-    )
+    lines = table.splitlines()
+    row = lines.index(next(line for line in lines if line.startswith("| umaze")))
+    scores = "50% [25%, 75%] | 0.50 [0.25, 0.75]"
+    assert lines[row] == f"| umaze | 61% → 98% | sparse | {scores} | — | 0.80 / 0.80 | 0.60 / — |"
+    assert lines[row + 1] == f"|  |  | cluster | {scores} | 0.50 [0.20, 0.80] / 0.50 [0.20, 0.80] |  |  |"
     assert "| four_rooms | 71% → 98% | not run |" in table
     assert "| serpentine | — | not run |" in table  # our own maze: no paper figure
 
@@ -38,3 +39,28 @@ def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
     cell = "90% [80%, 100%] (0.60)"
     assert f"| 300k | {cell} | {cell} | — | {cell} | 0.81 / 0.42 |" in row
     assert "| pendulum |" in table and "not run" in next(r for r in table.splitlines() if r.startswith("| pendulum"))
+
+
+def test_matched_budget_table_compares_where_sparse_reaches_the_papers_figure(tmp_path):
+    from pcrl.report import matched_budget_table
+
+    (tmp_path / "umaze").mkdir()
+    steps = [0, 10_000, 20_000, 30_000]
+
+    def scheme(curves, to80):
+        return {"curves": {"timesteps": steps, "success_rate": {str(i): c for i, c in enumerate(curves)}},
+                "steps_to": {"0.8": to80, "0.9": {"reached": 0, "seeds": len(curves), "steps": None}}}  # fmt: skip
+
+    never = {"reached": 0, "seeds": 3, "steps": None}
+    reach = {"reached": 2, "seeds": 3, "steps": {"estimate": 25_000, "low": 20_000, "high": 30_000}}
+    schemes = {
+        # sparse's mean passes the paper's 61 % at 20k (0.3, 0.6, 0.9 -> 0.6 at 10k is not enough)
+        "sparse": scheme([[0, 0.3, 0.7, 0.9], [0, 0.6, 0.6, 0.9], [0, 0.9, 0.6, 0.9]], reach),
+        "cluster": scheme([[0, 0, 0.1, 0.2], [0, 0, 0.2, 0.2], [0, 0, 0.3, 0.2]], never),
+    }
+    (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": schemes}))
+    rows = {line.split(" | ")[3]: line for line in matched_budget_table(tmp_path).splitlines()[2:]}
+    assert list(rows) == ["sparse", "cluster"]  # table order, whatever the file's
+    assert rows["sparse"].startswith("| umaze | 61% | 20k | sparse | 63% [")
+    assert "25k [20k, 30k] (2/3)" in rows["sparse"]
+    assert "| 20% [10%, 30%] | 0.00 [0.00, 0.00] | never (0/3) | never (0/3) |" in rows["cluster"]

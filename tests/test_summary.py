@@ -54,6 +54,11 @@ def test_summary_over_seeds(tmp_path):
     # 0 ties two, loses one. A tie counts one half: (3 + 2.5 + 1) / 9
     assert s["improvement"]["success_rate"]["estimate"] == pytest.approx(6.5 / 9)
     assert summary["sparse"]["improvement"] is None
+    # 80 % first reached at step 200 (seed 0) and 100 (seed 2); seed 1 never gets there
+    to80 = s["steps_to"]["0.8"]
+    assert (to80["reached"], to80["seeds"], to80["steps"]["estimate"]) == (2, 3, 150.0)
+    assert summary["sparse"]["steps_to"]["0.8"] == {"reached": 0, "seeds": 3, "steps": None}
+    assert s["curves"]["timesteps"] == [0, 100, 200] and s["curves"]["success_rate"]["1"] == [0, 0.5, 0.5]
     curve = mean_curve(runs["cluster"], cfg)
     assert curve["mean"].tolist() == pytest.approx([0, 2 / 3, 0.5])
     assert curve["low"][0] == curve["high"][0] == 0  # every seed at 0: a point

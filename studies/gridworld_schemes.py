@@ -1,0 +1,97 @@
+"""The GridWorld schemes side by side (issue: honest statistics): ``sparse``, ``cluster`` and
+``cluster_bonus`` under each PPO preset (the block's own, SB3's defaults with Table A.4; and
+``ppo2``, stable-baselines' PPO2 defaults), over ``--seeds``, with the pipeline's own stage CLIs.
+
+    python studies/gridworld_schemes.py --envs umaze four_rooms --seeds 0 1 2 3 4 --out metrics/gridworld_schemes
+
+Per maze: collect, train_cpc and cluster once (the env's own seed), then per preset train_ppo for
+every seed and aggregate, in ``--out/<preset>/<maze>/`` (summary.json, headline.json, curves); then
+prints, per preset, the report's results table and its matched-budget table. Resumable: a seed or
+preset whose outputs exist is not run again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from pcrl.report import matched_budget_table, results_table  # noqa: E402
+
+SCHEMES = ["sparse", "cluster", "cluster_bonus"]
+PRESETS = {"sb3": None, "ppo2": "ppo2"}
+"""Study name -> ``ppo.preset``."""
+
+
+def stage(name: str, params: Path, *args: str) -> None:
+    cmd = [sys.executable, "-m", f"stages.{name}", "--params", str(params), "--no-progress", *args]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"{params}: {name} failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
+
+
+def run_env(env: str, seeds: list[int], out: Path) -> None:
+    shared = out / "shared" / env
+    shared.mkdir(parents=True, exist_ok=True)
+    for preset_name, preset in PRESETS.items():
+        raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+        raw["env"], raw["seeds"] = env, seeds
+        raw["envs"][env]["ppo"] |= {"schemes": SCHEMES, "preset": preset}
+        folder = out / preset_name / env
+        folder.mkdir(parents=True, exist_ok=True)
+        params = folder / "params.yaml"
+        params.write_text(yaml.safe_dump(raw, sort_keys=False))
+        data, cpc, clusters = shared / "trajectories.parquet", shared / "cpc.pt", shared / "clusters.json"
+        if not clusters.exists():  # the embedding does not depend on the PPO preset
+            stage("collect", params, "--out", str(shared), "--metrics", str(shared / "collect.json"))
+            stage("train_cpc", params, "--data", str(data), "--model", str(cpc), "--metrics",
+                  str(shared / "cpc.json"), "--curve", str(shared / "cpc_curve.tsv"))  # fmt: skip
+            stage("distance", params, "--data", str(data), "--cpc", str(cpc), "--metrics",
+                  str(shared / "distance.json"), "--figure", str(shared / "distance.png"),
+                  "--heatmap", str(shared / "latent_to_goal.png"))  # fmt: skip
+            stage("cluster", params, "--data", str(data), "--cpc", str(cpc), "--clusters", str(clusters),
+                  "--metrics", str(shared / "cluster.json"), "--figure", str(shared / "clusters.png"))  # fmt: skip
+        for seed in seeds:
+            runs = folder / "ppo" / f"seed{seed}"
+            if not runs.exists():
+                print(f"{env} {preset_name} seed {seed}", flush=True)
+                stage("train_ppo", params, "--seed", str(seed), "--clusters", str(clusters), "--cpc", str(cpc),
+                      "--models", str(folder / "models" / f"seed{seed}"), "--metrics", str(runs))  # fmt: skip
+        (folder / "distance.json").write_bytes((shared / "distance.json").read_bytes())
+        stage("aggregate", params, "--runs", str(folder / "ppo"), "--cpc-metrics", str(shared / "cpc.json"),
+              "--distance-metrics", str(shared / "distance.json"), "--walker-metrics", str(walker_stub(out)),
+              "--headline", str(folder / "headline.json"), "--summary", str(folder / "summary.json"),
+              "--table", str(folder / "summary.md"), "--curves", str(folder / "curves"),
+              "--diagnostics", str(folder / "diagnostics"))  # fmt: skip
+
+
+def walker_stub(out: Path) -> Path:
+    """A GridWorld has no walker: the train_walker stage's ``{"walker": null}``."""
+    path = out / "shared" / "walker.json"
+    path.write_text('{"walker": null}\n')
+    return path
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--envs", nargs="+", required=True, help="GridWorld env blocks of params.yaml")
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    p.add_argument("--out", required=True, help="output folder (kept: reruns resume)")
+    p.add_argument("--print-only", action="store_true", help="print the tables of an existing --out, run nothing")
+    args = p.parse_args()
+    out = Path(args.out)
+    if not args.print_only:
+        for env in args.envs:
+            run_env(env, args.seeds, out)
+    for preset_name in PRESETS:
+        print(f"\n### PPO preset: {preset_name}\n")
+        print(results_table(out / preset_name), matched_budget_table(out / preset_name), sep="\n\n")
+
+
+if __name__ == "__main__":
+    main()
