@@ -74,6 +74,7 @@ def repo(tmp_path_factory) -> Path:
             env["task"].update(low_level_steps=2, max_steps=20)
             env["collect"].update(trajectories=8, hold_steps=5)
             env["ppo"].update(eval_episodes=4)
+            env["cpc"]["geodesic"].update(fit_steps=50, batch_size=64)  # the temporal head: a few TD steps
     (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     sh("git", "init", "-q", cwd=dest)
     sh("git", "add", "-A", cwd=dest)
