@@ -139,7 +139,8 @@ def headline(
     walker: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
-    final success and success AUC (mean and std over seeds, and the mean's 95 % interval), the
+    final success and success AUC (mean and std over seeds; for success also the mean's 95 %
+    interval), the
     probability that a run of the scheme beats a ``sparse`` run, latent vs Euclidean Spearman of the
     distance check and their order accuracy, CPC's mean top-1 accuracy, and the walker's speed,
     heading error and falls for an env that has one. Rounded to 4 decimals so that tables stay
@@ -148,10 +149,11 @@ def headline(
     for name, key in (("success", "success_rate"), ("auc", "success_auc")):
         out[name] = {scheme: _round(s[key]["mean"]) for scheme, s in summary.items()}
         out[f"{name}_std"] = {scheme: _round(s[key]["std"]) for scheme, s in summary.items()}
-        out[f"{name}_ci"] = {
-            scheme: {end: _round(s["intervals"][key]["mean"][end]) for end in ("low", "high")}
-            for scheme, s in summary.items()
-        }
+        if name == "success":  # AUC's interval is in summary.json: the headline stays narrow
+            out["success_ci"] = {
+                scheme: {end: _round(s["intervals"][key]["mean"][end]) for end in ("low", "high")}
+                for scheme, s in summary.items()
+            }
     out["improvement"] = {  # P(run of the scheme > run of sparse), on final success and on AUC
         scheme: {name: _round(s["improvement"][key]["estimate"]) for name, key in (("success", "success_rate"),
                                                                                  ("auc", "success_auc"))}

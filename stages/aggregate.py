@@ -7,7 +7,7 @@
         --table metrics/umaze/summary.md --curves metrics/umaze/curves --diagnostics metrics/umaze/diagnostics
 
 ``headline.json`` (the env's one DVC metrics file): per scheme final success and success AUC, mean
-and std over seeds and the mean's 95 % bootstrap interval, and the probability that a run of the
+and std over seeds, the mean success's 95 % bootstrap interval, and the probability that a run of the
 scheme beats a ``sparse`` run; latent and Euclidean Spearman; CPC mean top-1 accuracy; and
 AntMaze's walker quality (speed, heading error, falls).
 ``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse

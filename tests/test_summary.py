@@ -99,7 +99,6 @@ def test_headline_holds_the_few_numbers_a_reader_compares():
         "auc": {"sparse": 0.5, "cluster": 0.5},
         "success_ci": {"sparse": {"low": 0.1, "high": 0.15}, "cluster": {"low": 0.1, "high": 0.15}},
         "auc_std": {"sparse": 0.0, "cluster": 0.0},
-        "auc_ci": {"sparse": {"low": 0.5, "high": 0.5}, "cluster": {"low": 0.5, "high": 0.5}},
         "improvement": {"cluster": {"success": 0.6667, "auc": 0.5}},
         "spearman": {"latent": 0.81, "euclidean": 0.72},
         "order": {"latent": 0.9123, "euclidean": 0.86},
