@@ -381,7 +381,9 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null
       cluster_first_fraction: 0.5
+      cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
       timesteps: 200000
       eval_every: 10000
@@ -438,7 +440,9 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null
       cluster_first_fraction: 0.5
+      cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
       timesteps: 500000
       eval_every: 25000
@@ -495,7 +499,9 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
+      preset: null
       cluster_first_fraction: 0.5
+      cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
       timesteps: 400000
       eval_every: 20000
@@ -605,7 +611,9 @@ envs:
       pairs: 2000
       bands: 10
     ppo:
+      preset: null
       cluster_first_fraction: 0.5
+      cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
       timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (README)
       eval_every: 5000
