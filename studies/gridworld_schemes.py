@@ -1,4 +1,4 @@
-"""The GridWorld schemes side by side (issue: honest statistics): ``sparse``, ``cluster`` and
+"""The GridWorld schemes side by side, with interval statistics: ``sparse``, ``cluster`` and
 ``cluster_bonus`` under each PPO preset (the block's own, SB3's defaults with Table A.4; and
 ``ppo2``, stable-baselines' PPO2 defaults), over ``--seeds``, with the pipeline's own stage CLIs.
 
