@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pcrl.config import StatisticsConfig
-from pcrl.rewards import ORDER, schemes_for
+from pcrl.rewards import in_table_order, schemes_for
 from pcrl.statistics import improvement, interval, mean
 from pcrl.summary import ci
 
@@ -68,17 +68,12 @@ def results_table(folder: Path) -> str:
             f"{d['latent']['spearman']:.2f} / {d['euclidean']['spearman']:.2f} "
             f"| {_corr(far['latent'])} / {_corr(far['euclidean'])}"
         )
-        for name in _in_order(schemes):
+        for name in in_table_order(schemes):
             s, better = schemes[name], schemes[name].get("improvement")
             p = "—" if better is None else f"{ci(better['success_rate'])} / {ci(better['success_auc'])}"
             lines.append(f"| {env} | {claim} | {name} | {_mean(s)} | {_mean(s, 'success_auc')} | {p} | {distance} |")
             env, claim, distance = "", "", " | "  # the maze's own columns on its first row only
     return "\n".join(lines)
-
-
-def _in_order(schemes: dict) -> list[str]:
-    """Scheme names in the tables' order (``pcrl.rewards.ORDER``, others after)."""
-    return sorted(schemes, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
 
 
 def _corr(value: float | None) -> str:
@@ -108,7 +103,7 @@ def matched_budget_table(folder: Path, cfg: StatisticsConfig = REPORT_STATISTICS
         hit = np.flatnonzero(sparse.mean(axis=0) >= paper[0])
         at = int(hit[0]) if len(hit) else sparse.shape[1] - 1  # never reached: the end of training
         budget = f"{schemes['sparse']['curves']['timesteps'][at] // 1000}k" + ("" if len(hit) else " (never)")
-        for name in _in_order(schemes):
+        for name in in_table_order(schemes):
             s = schemes[name]
             rates = _seed_curves(s)[:, at]
             better = "—" if name == "sparse" else ci(improvement(rates.tolist(), sparse[:, at].tolist(), cfg))

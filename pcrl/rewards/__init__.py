@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -108,10 +108,14 @@ ORDER = ("sparse", "cluster", "cluster_bonus", "hand", "raw", "embedding")
 """The order of the shipped schemes in tables (others follow in name order)."""
 
 
+def in_table_order(names: Iterable[str]) -> list[str]:
+    """Scheme names in the tables' order (:data:`ORDER`, others after in name order)."""
+    return sorted(names, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+
+
 def schemes_for(kind: str) -> list[str]:
     """The schemes an env ``kind`` can train under, in table order."""
-    names = [s.name for s in SCHEMES.values() if kind in s.kinds]
-    return sorted(names, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+    return in_table_order(s.name for s in SCHEMES.values() if kind in s.kinds)
 
 
 def colours() -> dict[str, str]:

@@ -15,11 +15,12 @@ import gymnasium as gym
 from pcrl.envs import make_env
 from pcrl.errors import DataError
 from pcrl.rewards import Learner, Scheme, SchemeRun, Trainer
+from pcrl.rewards.cluster import GoalClusterReached
 
 Cell = tuple[int, int]
 
 
-class GoalClusterBonus(gym.Wrapper):
+class GoalClusterBonus(GoalClusterReached):
     """Adds ``bonus`` to the reward of the step on which the agent first enters the goal's cluster
     in an episode (none for an episode that starts inside it); termination is the task's.
 
@@ -33,23 +34,13 @@ class GoalClusterBonus(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, cell_cluster: Mapping[Cell, int], goal_cluster: int, bonus: float) -> None:
-        super().__init__(env)
-        self.cell_cluster, self.goal_cluster, self.bonus = dict(cell_cluster), goal_cluster, bonus
-        self.paid = False
-
-    def _inside(self, info: dict[str, Any]) -> bool:
-        return self.cell_cluster[tuple(info["cell"])] == self.goal_cluster
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        self.paid = self._inside(info)
-        return obs, info
+        super().__init__(env, cell_cluster, goal_cluster)
+        self.bonus = bonus
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        if not self.paid and self._inside(info):
-            self.paid, reward = True, reward + self.bonus
-        return obs, reward, terminated, truncated, info
+        before = self.reached
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, reward + self.bonus * (self.reached and not before), terminated, truncated, info
 
 
 def build(trainer: Trainer) -> SchemeRun:
