@@ -1,7 +1,7 @@
 # Parameters of every stage. `env` picks the environment; `dvc exp run -S env=four_rooms` switches
 # the whole pipeline. Budgets live in each env block, e.g. `-S envs.umaze.ppo.timesteps=5000`.
 env: umaze
-seeds: [0, 1, 2]  # PPO seeds: train_ppo is a DVC matrix over them
+seeds: [0, 1, 2, 3, 4]  # PPO seeds of every env: train_ppo is a DVC matrix over them
 statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/statistics.py)
   resamples: 10000
   confidence: 0.95
@@ -444,7 +444,7 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 500000
+      timesteps: 1000000  # the paper: near-perfect embedding performance by 750k
       eval_every: 25000
       eval_episodes: 100
       eval_deterministic: true

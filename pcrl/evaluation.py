@@ -10,7 +10,7 @@ start states.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -31,9 +31,19 @@ class Evaluation:
     steps_to_goal: float | None
     """Mean number of steps until the goal was first reached, over the successful episodes (None
     if there were none); the episode length when the goal ends the episode."""
+    at_end: dict[str, float] = field(default_factory=dict)
+    """Mean over episodes of each tracked truth field where the episode ended (``evaluate``'s
+    ``tracked``), e.g. HalfCheetah's x."""
 
     def as_dict(self) -> dict[str, float | None]:
-        return asdict(self)
+        """The numbers as one curve row: the tracked fields as ``end_<field>``."""
+        numbers = {
+            "success_rate": self.success_rate,
+            "sparse_return": self.sparse_return,
+            "mean_steps": self.mean_steps,
+            "steps_to_goal": self.steps_to_goal,
+        }
+        return numbers | {f"end_{name}": value for name, value in self.at_end.items()}
 
 
 StepMany = Callable[[Sequence[gym.Env], np.ndarray], list[tuple[Any, float, bool, bool, dict[str, Any]]]]
@@ -46,9 +56,15 @@ def step_each(envs: Sequence[gym.Env], actions: np.ndarray) -> list[tuple[Any, f
 
 
 def evaluate(
-    act: Act, make_env: Callable[[], gym.Env], episodes: int, seed: int, step_many: StepMany = step_each
+    act: Act,
+    make_env: Callable[[], gym.Env],
+    episodes: int,
+    seed: int,
+    step_many: StepMany = step_each,
+    tracked: Sequence[str] = (),
 ) -> Evaluation:
-    """Runs ``episodes`` episodes in lock step, one batched ``act`` and one ``step_many`` call per step."""
+    """Runs ``episodes`` episodes in lock step, one batched ``act`` and one ``step_many`` call per
+    step; records the ``tracked`` fields of the last step's ``info`` of each episode."""
     envs = [make_env() for _ in range(episodes)]
     obs, infos = map(list, zip(*(env.reset(seed=seed + i) for i, env in enumerate(envs))))
     returns = np.zeros(episodes)
@@ -56,6 +72,7 @@ def evaluate(
     success = np.zeros(episodes, dtype=bool)
     goal_step = np.zeros(episodes, dtype=np.int64)  # the step the goal was first reached
     active = np.ones(episodes, dtype=bool)
+    at_end = np.zeros((len(tracked), episodes))
     while active.any():
         idx = np.flatnonzero(active)
         actions = act(np.stack([obs[i] for i in idx]), [infos[i] for i in idx])
@@ -67,6 +84,7 @@ def evaluate(
                 success[i], goal_step[i] = True, lengths[i]
             if terminated or truncated:
                 active[i] = False
+                at_end[:, i] = [infos[i][name] for name in tracked]
     for env in envs:
         env.close()
     return Evaluation(
@@ -74,6 +92,7 @@ def evaluate(
         sparse_return=float(returns.mean()),
         mean_steps=float(lengths.mean()),
         steps_to_goal=float(goal_step[success].mean()) if success.any() else None,
+        at_end={name: float(values.mean()) for name, values in zip(tracked, at_end, strict=True)},
     )
 
 

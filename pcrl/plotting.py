@@ -178,24 +178,29 @@ def plot_distances(
 
 
 def plot_learning_curves(
-    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]],
     title: str,
-    ylabel: str,
     path: str | Path,
     colours: Mapping[str, str],
 ) -> None:
-    """Mean over seeds with a band (its confidence interval), one line per scheme:
+    """One panel per entry of ``panels`` (``{y label: curves}``, side by side), in each the mean
+    over seeds with a band (its confidence interval), one line per scheme: ``curves`` is
     ``{scheme: (steps, mean, low, high)}``, in the scheme's colour."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for scheme, (x, mean, low, high) in curves.items():
-        color = colours.get(scheme)
-        ax.plot(x, mean, label=scheme, color=color, lw=2)
-        ax.fill_between(x, low, high, color=color, alpha=0.2)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend()
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.2), squeeze=False)
+    for ax, (ylabel, curves) in zip(axes.flat, panels.items()):
+        for scheme, (x, mean, low, high) in curves.items():
+            color = colours.get(scheme)
+            ax.plot(x, mean, label=scheme, color=color, lw=2)
+            ax.fill_between(x, low, high, color=color, alpha=0.2)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    if len(panels) == 1:
+        axes.flat[0].set_title(title)
+    else:
+        fig.suptitle(title)
+        fig.tight_layout()
     save(fig, path)
 
 

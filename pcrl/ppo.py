@@ -38,7 +38,7 @@ from pcrl import rewards
 from pcrl.atomic import atomic_path
 from pcrl.config import EnvConfig, PpoConfig
 from pcrl.diagnostics import LEARN_KWARGS, record_diagnostics
-from pcrl.envs import load_walker
+from pcrl.envs import load_walker, tracked_fields
 from pcrl.envs.antmaze import batched_vec_env, step_batch
 from pcrl.evaluation import evaluate, step_each
 from pcrl.walker import Policy
@@ -221,7 +221,7 @@ def train_run(spec: RunSpec) -> RunResult:
     step_many = functools.partial(step_batch, walker=walker) if walker is not None else step_each
 
     def record() -> None:
-        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many)
+        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many, tracked_fields(spec.env))
         steps = sum(int(learner.model.num_timesteps) for learner in learners)
         result.curve.append({"timesteps": steps, **ev.as_dict()})
         bar.set_postfix(success=f"{ev.success_rate:.2f}")

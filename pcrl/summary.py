@@ -100,7 +100,21 @@ def summarize(runs: dict[str, list], cfg: StatisticsConfig) -> dict[str, Any]:
             },
             "runs": [str(p) for p, _, _ in items],
         }
+        if tracked := tracked_columns(items):  # where the episodes end, e.g. HalfCheetah's x
+            out[scheme]["at_end"] = {
+                column.removeprefix("end_"): {
+                    "final": score_intervals([c[column][-1] for _, _, c in items], cfg)["mean"],
+                    "per_seed": {str(run["seed"]): float(c[column][-1]) for _, run, c in items},
+                    "curves": {str(run["seed"]): c[column].tolist() for _, run, c in items},
+                }
+                for column in tracked
+            }
     return out
+
+
+def tracked_columns(items: list) -> list[str]:
+    """The ``end_<field>`` columns of a scheme's curves (``pcrl.evaluation``'s tracked fields)."""
+    return [k for k in items[0][2] if k.startswith("end_")]
 
 
 def first_reach(curve: dict[str, np.ndarray], level: float) -> float | None:
@@ -173,8 +187,10 @@ def headline(
     return out
 
 
-def _round(value: float) -> float:
-    return round(float(value), 4)
+def _round(value: float | None) -> float | None:
+    """4 decimals; None stays None (a number that is undefined, e.g. the order share when no pair
+    of pairs is far enough apart)."""
+    return None if value is None else round(float(value), 4)
 
 
 def mean_curve(items: list, cfg: StatisticsConfig, key: str = "success_rate") -> dict[str, np.ndarray]:
@@ -198,10 +214,11 @@ def ci(stat: dict[str, float], percent: bool = False) -> str:
 def markdown_table(env: str, summary: dict[str, Any]) -> str:
     """Per scheme: final success and AUC (mean and IQM with 95 % bootstrap intervals over seeds),
     the probability of beating ``sparse`` on each, mean steps."""
+    tracked = list(next(iter(summary.values())).get("at_end", {}))
     lines = [
         f"| {env} | final success: mean [95 % CI] | IQM | success AUC: mean [CI] | IQM "
-        "| P(beats sparse): success | AUC | mean steps | seeds |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| P(beats sparse): success | AUC | mean steps | seeds |" + "".join(f" {t} at episode end |" for t in tracked),
+        "|---|---|---|---|---|---|---|---|---|" + "---|" * len(tracked),
     ]
     for scheme, s in summary.items():
         sr, auc, steps = s["intervals"]["success_rate"], s["intervals"]["success_auc"], s["mean_steps"]
@@ -210,5 +227,6 @@ def markdown_table(env: str, summary: dict[str, Any]) -> str:
         lines.append(
             f"| {scheme} | {ci(sr['mean'], True)} | {ci(sr['iqm'], True)} | {ci(auc['mean'])} | {ci(auc['iqm'])} "
             f"| {p[0]} | {p[1]} | {steps['mean']:.1f} ± {steps['std']:.1f} | {len(s['seeds'])} |"
+            + "".join(f" {ci(s['at_end'][t]['final'])} |" for t in tracked)
         )
     return "\n".join(lines) + "\n"

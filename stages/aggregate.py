@@ -13,7 +13,8 @@ AntMaze's walker quality (speed, heading error, falls).
 ``summary.json`` (committed, not a DVC metric): everything per scheme — final success, AUC, sparse
 return and steps, per-seed success, the run files; mean and IQM of success and AUC with intervals,
 the probability of improvement over ``sparse`` with its interval — plus the env's params.
-``curves/<scheme>.tsv``: the mean success curve with its std and its bootstrap interval (the DVC plot).
+``curves/<scheme>.tsv``: the mean success curve with its std and its bootstrap interval (the DVC plot),
+and for an env with tracked fields (HalfCheetah's x) their mean at episode end with its interval.
 ``diagnostics/<learner>.tsv``: SB3's training diagnostics per PPO update, mean over seeds at each
 step (``pcrl.diagnostics``); the learner is the scheme, except the ``cluster`` scheme's two
 (``cluster_to_cluster.tsv``, ``cluster_to_goal.tsv``), whose updates are of two different policies.
@@ -29,7 +30,7 @@ from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import Params
 from pcrl.diagnostics import seed_means
 from pcrl.errors import DataError
-from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, summarize
+from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, summarize, tracked_columns
 
 
 def aggregate(args: argparse.Namespace, params: Params) -> None:
@@ -68,6 +69,10 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
             {"timesteps": int(t), "success_rate": m, "success_std": s, "success_low": lo, "success_high": hi}
             for t, m, s, lo, hi in zip(c["timesteps"], c["mean"], c["std"], c["low"], c["high"])
         ]
+        for column in tracked_columns(items):  # e.g. end_x, end_x_low, end_x_high
+            t = mean_curve(items, params.statistics, column)
+            for row, m, lo, hi in zip(rows, t["mean"], t["low"], t["high"]):
+                row |= {column: m, f"{column}_low": lo, f"{column}_high": hi}
         write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
     for learner, rows in diagnostics.items():
         write_tsv(Path(args.diagnostics) / f"{learner}.tsv", rows)

@@ -1,6 +1,7 @@
 """Draw the learning curves: success rate on the sparse task per scheme, mean over seeds with its
 bootstrap confidence band
-(paper Figure 'Success Rate in GridWorld Environments'), and PPO's training diagnostics (approx KL,
+(paper Figure 'Success Rate in GridWorld Environments'), beside it each tracked field at episode
+end (HalfCheetah's x), and PPO's training diagnostics (approx KL,
 clip fraction, entropy loss, explained variance, value and policy-gradient loss, learning rate; mean
 over seeds) per learner, one panel each.
 
@@ -17,6 +18,7 @@ from pathlib import Path
 from pcrl import cli, rewards
 from pcrl.config import Params
 from pcrl.diagnostics import PANELS, as_columns, learner_files, read_diagnostics
+from pcrl.envs import tracked_fields
 from pcrl.errors import DataError
 from pcrl.plotting import plot_diagnostics, plot_learning_curves
 from pcrl.summary import read_curve
@@ -24,10 +26,18 @@ from pcrl.summary import read_curve
 
 def plot(args: argparse.Namespace, params: Params) -> None:
     rewards.check_schemes(params.env, params.active)
-    curves, learners = {}, {}
+    panels: dict[str, dict] = {"success rate": {}}
+    learners = {}
     for scheme in params.active.ppo.schemes:  # every input read before any figure is written
         c = read_curve(Path(args.curves) / f"{scheme}.tsv")
-        curves[scheme] = (c["timesteps"], c["success_rate"], c["success_low"], c["success_high"])
+        panels["success rate"][scheme] = (c["timesteps"], c["success_rate"], c["success_low"], c["success_high"])
+        for name in tracked_fields(params.active):  # e.g. HalfCheetah's x where the episodes end
+            column = f"end_{name}"
+            if column not in c:
+                raise DataError(f"{args.curves}/{scheme}.tsv: no {column} column (re-run aggregate)")
+            panels.setdefault(f"{name} at episode end", {})[scheme] = (
+                c["timesteps"], c[column], c[f"{column}_low"], c[f"{column}_high"]
+            )
         files = learner_files(Path(args.diagnostics), scheme)
         if not files:
             raise DataError(f"{args.diagnostics}/{scheme}.tsv: file not found (run the aggregate stage)")
@@ -36,7 +46,7 @@ def plot(args: argparse.Namespace, params: Params) -> None:
     seeds = f"{n} seed{'s' * (n > 1)}"
     colours = rewards.colours()
     title = f"{params.env}: success on the sparse task ({seeds}, mean and {params.statistics.confidence:.0%} CI)"
-    plot_learning_curves(curves, title, "success rate", args.figure, colours)
+    plot_learning_curves(panels, title, args.figure, colours)
     title = f"{params.env}: PPO training diagnostics (mean over {seeds})"
     plot_diagnostics(learners, PANELS, title, args.diagnostics_figure, colours)
 

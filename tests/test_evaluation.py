@@ -4,7 +4,7 @@ import pytest
 from conftest import ROOT
 
 from pcrl.config import load_params
-from pcrl.envs import make_env
+from pcrl.envs import make_env, tracked_fields
 from pcrl.envs.gridworld import GridWorld
 from pcrl.evaluation import evaluate
 from pcrl.maze import MOVES, Maze
@@ -64,7 +64,7 @@ class ScriptedEnv(gym.Env):
         self.t += 1
         success = self.succeeds_at is not None and self.t >= self.succeeds_at
         end = self.t >= self.ends_at
-        info = {"is_success": success}
+        info = {"is_success": success, "x": 10.0 * self.t}  # x: a truth field that grows each step
         return np.zeros(1, np.float32), float(success), end and self.terminates, end and not self.terminates, info
 
 
@@ -84,6 +84,34 @@ def test_only_episodes_the_env_calls_successful_count():
     assert ev.sparse_return == 0.5 and ev.mean_steps == (3 + 2 + 5 + 2) / 4
     only_falls = evaluate(act, scripted(falls, falls), episodes=2, seed=0)
     assert (only_falls.success_rate, only_falls.steps_to_goal) == (0.0, None)
+
+
+def test_tracked_fields_are_recorded_where_each_episode_ends():
+    """The mean over episodes of the field on each episode's last step: not the first, not the
+    running value of the longest episode."""
+    short = {"ends_at": 2, "terminates": True, "succeeds_at": 2}
+    long = {"ends_at": 6, "terminates": False, "succeeds_at": None}
+    act = lambda obs, infos: np.zeros(len(obs), int)  # noqa: E731
+    ev = evaluate(act, scripted(short, long, long), episodes=3, seed=0, tracked=("x",))
+    assert ev.at_end == {"x": (20.0 + 60.0 + 60.0) / 3}
+    assert ev.as_dict()["end_x"] == ev.at_end["x"]
+    untracked = evaluate(act, scripted(short), episodes=1, seed=0)
+    assert list(untracked.as_dict()) == ["success_rate", "sparse_return", "mean_steps", "steps_to_goal"]
+
+
+def test_halfcheetah_tracks_x_and_the_mazes_track_nothing():
+    assert tracked_fields(ENVS["halfcheetah"]) == ("x",)
+    assert tracked_fields(ENVS["umaze"]) == tracked_fields(ENVS["antmaze"]) == ()
+    make = lambda: make_env(ENVS["halfcheetah"], max_steps=5)  # noqa: E731
+    ev = evaluate(lambda obs, infos: np.ones((len(obs), 6)), make, episodes=2, seed=0, tracked=("x",))
+    env = make()
+    env.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = env.step(np.ones(6))
+    env.reset(seed=1)
+    for _ in range(5):
+        other, *_ = env.step(np.ones(6))
+    assert ev.at_end["x"] == pytest.approx((obs[0] + other[0]) / 2)
 
 
 def test_an_env_without_is_success_is_refused():

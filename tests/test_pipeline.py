@@ -69,6 +69,8 @@ def repo(tmp_path_factory) -> Path:
         if env["kind"] != "gridworld":  # trajectories of 30 steps: shorter windows
             env["cpc"].update(context_length=4, predict_length=4, window_stride=2)
             env["cluster"]["states"] = 200
+        if env["kind"] == "halfcheetah":  # evaluation episodes of 1000 steps would dominate the run
+            env["task"]["max_steps"] = 60
         if env["kind"] == "antmaze":  # a walker of a few updates, 2 walker steps per direction
             env["walker"].update(timesteps=512, n_envs=2, n_steps=256, batch_size=64, n_epochs=1, quality_steps=40)
             env["task"].update(low_level_steps=2, max_steps=20)
@@ -226,7 +228,7 @@ def test_exp_run_switches_the_pipeline_to_another_maze(repo):
     assert (repo / "metrics" / "umaze" / "summary.json").read_bytes() == umaze_summary
 
 
-@pytest.mark.parametrize("env", ["pendulum", "antmaze"])
+@pytest.mark.parametrize("env", ["halfcheetah", "antmaze"])
 def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
     """``dvc exp run -S env=...`` switches the whole pipeline (runs last: it leaves the copy on ``env``)."""
     sh("dvc", "exp", "run", "-S", f"env={env}", cwd=repo)
@@ -240,6 +242,12 @@ def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
     distance = json.loads((m / "distance.json").read_text())
     assert -1 <= distance["latent"]["spearman"] <= 1
     assert (repo / "metrics" / "umaze" / "summary.json").is_file()  # the other env's results stay
+    curve = (m / "curves" / "raw.tsv").read_text().splitlines()[0].split("\t")
+    if env == "halfcheetah":  # where the cheetahs end up, over training, with its interval
+        assert {"end_x", "end_x_low", "end_x_high"} <= set(curve)
+        assert all(set(s["at_end"]) == {"x"} for s in summary["schemes"].values())
+    else:
+        assert not any(c.startswith("end_") for c in curve)
     walker = json.loads((m / "walker.json").read_text())
     headline = json.loads((m / "headline.json").read_text())
     if env == "antmaze":  # the walker was trained, measured and reported

@@ -9,6 +9,7 @@ from pcrl.summary import (
     area_under_curve,
     collect_runs,
     headline,
+    markdown_table,
     mean_curve,
     mean_std,
     read_json,
@@ -26,13 +27,13 @@ def test_area_under_curve_is_the_mean_rate_over_training():
     assert area_under_curve(curve) == pytest.approx(0.75)
 
 
-def _write_run(folder, scheme, seed, rates):
+def _write_run(folder, scheme, seed, rates, end_x=None):
     run = folder / f"seed{seed}"
     run.mkdir(parents=True, exist_ok=True)
     final = {"success_rate": rates[-1], "sparse_return": rates[-1], "mean_steps": 10.0, "steps_to_goal": 5.0}
     (run / f"{scheme}.json").write_text(json.dumps({"scheme": scheme, "seed": seed, "final": final}))
-    rows = ["timesteps\tsuccess_rate\tsparse_return\tmean_steps\tsteps_to_goal"]
-    rows += [f"{i * 100}\t{r}\t{r}\t10\t" for i, r in enumerate(rates)]
+    rows = ["timesteps\tsuccess_rate\tsparse_return\tmean_steps\tsteps_to_goal" + ("\tend_x" if end_x else "")]
+    rows += [f"{i * 100}\t{r}\t{r}\t10\t" + (f"\t{end_x[i]}" if end_x else "") for i, r in enumerate(rates)]
     (run / f"{scheme}_curve.tsv").write_text("\n".join(rows) + "\n")
 
 
@@ -63,6 +64,22 @@ def test_summary_over_seeds(tmp_path):
     assert curve["mean"].tolist() == pytest.approx([0, 2 / 3, 0.5])
     assert curve["low"][0] == curve["high"][0] == 0  # every seed at 0: a point
     assert (curve["low"] <= curve["mean"]).all() and (curve["mean"] <= curve["high"]).all()
+
+
+def test_a_tracked_field_is_summarised_where_the_last_evaluation_left_it(tmp_path):
+    for seed, xs in enumerate([[0.0, 4.0, 2.0], [0.0, 1.0, 6.0]]):
+        _write_run(tmp_path, "raw", seed, [0, 0, 0], end_x=xs)
+        _write_run(tmp_path, "sparse", seed, [0, 0, 0], end_x=[0.0, -1.0, -3.0])
+    summary = summarize(collect_runs(tmp_path), StatisticsConfig(resamples=2000))
+    x = summary["raw"]["at_end"]["x"]
+    assert x["final"]["estimate"] == 4.0 and x["final"]["low"] == 2.0 and x["final"]["high"] == 6.0
+    assert x["per_seed"] == {"0": 2.0, "1": 6.0} and x["curves"]["1"] == [0.0, 1.0, 6.0]
+    table = markdown_table("halfcheetah", summary)
+    assert "| x at episode end |" in table.splitlines()[0]
+    assert table.splitlines()[2].endswith("| 4.00 [2.00, 6.00] |") and "-3.00 [-3.00, -3.00]" in table
+    _write_run(tmp_path / "untracked", "sparse", 0, [0, 1])
+    plain = summarize(collect_runs(tmp_path / "untracked"), StatisticsConfig(resamples=2000))
+    assert "at_end" not in plain["sparse"] and "episode end" not in markdown_table("umaze", plain)
 
 
 def test_no_runs_is_an_error(tmp_path):
@@ -104,6 +121,8 @@ def test_headline_holds_the_few_numbers_a_reader_compares():
         "order": {"latent": 0.9123, "euclidean": 0.86},
         "cpc_accuracy": 0.41,
     }
+    no_far_pairs = {name: {"compared": 0, "fraction_right": None} for name in ("latent", "euclidean")}
+    assert headline(summary, cpc, distance | {"order": no_far_pairs})["order"] == {"latent": None, "euclidean": None}
 
 
 def test_read_json_names_a_damaged_file(tmp_path):

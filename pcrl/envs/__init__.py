@@ -52,6 +52,7 @@ __all__ = [
     "make_env",
     "maze_of",
     "step_schema",
+    "tracked_fields",
 ]
 
 CONTROL_TASKS: dict[str, type[SparseGoalTask]] = {
@@ -170,6 +171,12 @@ def ground_truth(cfg: EnvConfig) -> Callable[[dict[str, Any]], dict[str, Any]]:
         return _cell
     fields = AntMaze.truth_fields if cfg.kind == "antmaze" else CONTROL_TASKS[cfg.kind].truth_fields
     return lambda info: {name: info[name] for name in fields}
+
+
+def tracked_fields(cfg: EnvConfig) -> tuple[str, ...]:
+    """The truth fields evaluation records at episode end (:attr:`SparseGoalTask.tracked`); none
+    for the mazes."""
+    return CONTROL_TASKS[cfg.kind].tracked if cfg.kind in CONTROL_TASKS else ()
 
 
 def _cell(info: dict[str, Any]) -> dict[str, Any]:

@@ -16,6 +16,9 @@ HalfCheetah-v5's: the rest pose at x = 0 with small noise.
 ## Episode end
 Terminated on reaching the goal; truncated after ``max_steps`` (1000).
 
+## Tracked
+Evaluation records the mean x where its episodes end (``end_x``), at every evaluation.
+
 ## Goal state s_g
 The rest pose moved to x = ``goal_x``, at rest.
 
@@ -48,6 +51,7 @@ class HalfCheetah(SparseGoalTask):
     env_id = "HalfCheetah-v5"
     env_kwargs = {"exclude_current_positions_from_observation": False}
     truth_fields = ("x", "z")
+    tracked = ("x",)  # where the cheetahs that miss the goal end up
 
     def __init__(
         self, max_steps: int = 1000, goal_terminates: bool = True, goal_x: float = 10.0, hand_alpha: float = 0.01

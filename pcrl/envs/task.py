@@ -11,6 +11,7 @@ so that a vectorised wrapper can shape the rewards of all parallel envs at once:
   the goal is the distance to the nearest of them;
 - :meth:`hand_reward` — the hand-shaped reward of Appendix A.3;
 - :meth:`goal_distance` — the task's true distance to the goal (what the distance check ranks by).
+- :attr:`tracked` — truth fields evaluation follows over training (HalfCheetah's ``x``).
 
 ``info`` carries the ground truth (e.g. ``theta``, ``omega``) and ``is_success``.
 """
@@ -30,6 +31,9 @@ class SparseGoalTask(gym.Wrapper):
     truth_fields: ClassVar[tuple[str, ...]]
     """Ground-truth fields written with every collected step; the first two are the axes of the
     cluster figure."""
+    tracked: ClassVar[tuple[str, ...]] = ()
+    """Truth fields each evaluation records where its episodes end (mean over episodes, the
+    ``end_<field>`` columns of a learning curve): what a run that never reaches the goal did."""
 
     def __init__(self, max_steps: int, goal_terminates: bool = True) -> None:
         super().__init__(
