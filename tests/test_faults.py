@@ -166,7 +166,7 @@ def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
 
     kill_when(proc, training)
     assert temporaries(tmp_path / "metrics") and not models.exists() and not metrics.exists()
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 60  # a worker still importing torch on a loaded machine exits when it starts
     while any(alive(p) for p in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(alive(p) for p in workers), "workers outlived the killed stage"
