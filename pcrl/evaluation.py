@@ -10,7 +10,7 @@ start states.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -37,13 +37,9 @@ class Evaluation:
 
     def as_dict(self) -> dict[str, float | None]:
         """The numbers as one curve row: the tracked fields as ``end_<field>``."""
-        numbers = {
-            "success_rate": self.success_rate,
-            "sparse_return": self.sparse_return,
-            "mean_steps": self.mean_steps,
-            "steps_to_goal": self.steps_to_goal,
-        }
-        return numbers | {f"end_{name}": value for name, value in self.at_end.items()}
+        numbers = asdict(self)
+        at_end = numbers.pop("at_end")
+        return numbers | {f"end_{name}": value for name, value in at_end.items()}
 
 
 StepMany = Callable[[Sequence[gym.Env], np.ndarray], list[tuple[Any, float, bool, bool, dict[str, Any]]]]
