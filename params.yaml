@@ -464,6 +464,65 @@ envs:
       net_arch: [64, 64]
       normalize_reward: true
       log_std_init: 0.0
+  reacher_features:  # §6.1: the embedding as the policy's input (features) against as its reward
+    kind: reacher
+    seed: 0
+    walker: null  # only antmaze drives its agent with a pre-trained walker
+    task:
+      max_steps: 50
+      goal_radius: 0.02
+      hand_alpha: 0.1
+    collect:
+      hold_steps: 1
+      trajectories: 200
+      steps: 500
+    cpc:
+      encoder: mlp
+      hidden_dim: 64
+      embedding_dim: 64
+      standardize: true
+      normalize_embedding: true
+      context_dim: 256
+      context_length: 20
+      predict_length: 20
+      epochs: 10
+      batch_size: 32
+      learning_rate: 0.001
+      window_stride: 10
+      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
+      min_accuracy_ratio: 3.0
+    cluster:
+      k: 4
+      tsne_perplexity: 30.0
+      states: 3000
+    distance:
+      bands: 10
+      pairs: 2000
+    ppo:
+      preset: null
+      cluster_first_fraction: 0.5
+      cluster_bonus: 1.0
+      schemes: [sparse, features, embedding]
+      timesteps: 1000000  # reacher's: its sparse and embedding runs, to the bit
+      eval_every: 25000
+      eval_episodes: 100
+      eval_deterministic: true
+      n_envs: 8
+      workers: 2
+      gamma: 0.99
+      ent_coef: 0.0
+      learning_rate: 0.001
+      learning_rate_decay: false
+      clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      max_grad_norm: 0.5
+      batch_size: 128
+      n_steps: 256
+      n_epochs: 10
+      gae_lambda: 0.95
+      net_arch: [64, 64]
+      normalize_reward: true
+      log_std_init: 0.0
   halfcheetah:
     kind: halfcheetah
     seed: 0

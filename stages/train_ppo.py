@@ -33,7 +33,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
     if args.seed not in params.seeds:
         raise ConfigError(f"seeds: --seed {args.seed} is not one of {params.seeds}")
     clusters = read_clusters(args.clusters) if {"cluster", "cluster_bonus"} & set(cfg.ppo.schemes) else None
-    cpc = Path(args.cpc) if "embedding" in cfg.ppo.schemes else None
+    cpc = Path(args.cpc) if rewards.NEEDS_CPC & set(cfg.ppo.schemes) else None
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training
     walker = Path(args.walker) if walker_for(cfg, args.walker) is not None else None  # fails early too

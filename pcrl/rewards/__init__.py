@@ -7,6 +7,7 @@
 | ``cluster_bonus`` | GridWorld | one policy: the sparse reward + a bonus on first entering the goal's cluster |
 | ``hand`` | control envs | the env's hand-shaped reward (Appendix A.3) |
 | ``raw`` | control envs | ``-‖s - s_g‖²`` (+ the sparse reward for AntMaze) |
+| ``features`` | control envs | the sparse reward, the CPC embedding appended to the policy's input (§6.1) |
 | ``embedding`` | control envs | ``-‖z - z_g‖²`` in the CPC embedding (+ the task's control penalty) |
 
 A scheme module defines ``SCHEME``, a :class:`Scheme`: its name, the env kinds it applies to, its
@@ -104,8 +105,10 @@ def _discover() -> dict[str, Scheme]:
 
 SCHEMES: dict[str, Scheme] = _discover()
 """Every scheme, by name (in module-name order)."""
-ORDER = ("sparse", "cluster", "cluster_bonus", "hand", "raw", "embedding")
+ORDER = ("sparse", "cluster", "cluster_bonus", "hand", "raw", "features", "embedding")
 """The order of the shipped schemes in tables (others follow in name order)."""
+NEEDS_CPC = frozenset({"features", "embedding"})
+"""The schemes that read the CPC encoder."""
 
 
 def in_table_order(names: Iterable[str]) -> list[str]:
