@@ -162,6 +162,90 @@ stages:
       - metrics/${env}/figures/latent_to_goal.png:
           cache: false
 
+  # §6.2, texture-agnostic CPC: Pendulum frames over textures, CPC against an autoencoder. Only an
+  # env with a `textures` block (pendulum) does work here; every other env writes none.json.
+  collect_frames:
+    cmd: python -m stages.collect_frames --out data/${env}/frames
+    deps:
+      - stages/__init__.py
+      - stages/collect_frames.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/data.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/exploration.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/textures.py
+      - pcrl/walker.py
+    params:
+      - env
+      - envs.${env}.kind
+      - envs.${env}.seed
+      - envs.${env}.task
+      - envs.${env}.textures
+    outs:
+      - data/${env}/frames
+
+  train_frames:
+    cmd: python -m stages.train_frames --data data/${env}/frames --out models/${env}/frames
+    deps:
+      - stages/__init__.py
+      - stages/train_frames.py
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/autoencoder.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/cpc.py
+      - pcrl/data.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/geodesic.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/walker.py
+      - data/${env}/frames
+    params:
+      - env
+      - envs.${env}.seed
+      - envs.${env}.textures
+    outs:
+      - models/${env}/frames
+
+  texture:
+    cmd: python -m stages.texture --models models/${env}/frames --out metrics/${env}/texture
+    deps:
+      - stages/__init__.py
+      - stages/texture.py
+      - pcrl/__init__.py
+      - pcrl/analysis.py
+      - pcrl/atomic.py
+      - pcrl/autoencoder.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/cpc.py
+      - pcrl/data.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/geodesic.py
+      - pcrl/maze.py
+      - pcrl/params_trace.py
+      - pcrl/plotting.py
+      - pcrl/texture_probe.py
+      - pcrl/textures.py
+      - pcrl/walker.py
+      - models/${env}/frames
+    params:
+      - env
+      - envs.${env}.textures
+    outs:
+      - metrics/${env}/texture:
+          cache: false
+
   train_ppo:
     matrix:
       seed: ${seeds}

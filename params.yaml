@@ -27,6 +27,7 @@ envs:
   umaze:
     kind: gridworld
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
@@ -107,6 +108,7 @@ envs:
   four_rooms:
     kind: gridworld
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
@@ -187,6 +189,7 @@ envs:
   block_maze:
     kind: gridworld
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
@@ -267,6 +270,7 @@ envs:
   serpentine:  # a long winding corridor: shortest paths up to ~8x a 100-step walk's reach
     kind: gridworld
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 300  # the far end is ~127 moves from the goal
@@ -405,9 +409,39 @@ envs:
       net_arch: [64, 64]
       normalize_reward: true
       log_std_init: 0.0
+    textures:  # §6.2 (stages collect_frames, train_frames, texture): frames over 3 families, wood held out
+      size: 64
+      train: [bricks, sand, cloth]
+      held_out: wood
+      collect:
+        trajectories: 200
+        steps: 150
+        hold_steps: 1
+      cpc:  # Table A.2: two 3x3 convolutions of stride 2, GRU context; the autoencoder's budget too
+        encoder: conv
+        hidden_dim: 16
+        embedding_dim: 32
+        standardize: true
+        normalize_embedding: true
+        context_dim: 256
+        context_length: 10
+        predict_length: 10
+        epochs: 10
+        batch_size: 32
+        learning_rate: 0.001
+        window_stride: 10
+        geodesic: null
+        min_accuracy_ratio: 3.0
+      probe:
+        states: 1000
+        instances: 8
+        k: 4
+        ridge: 1.0
+        seed: 1
   reacher:
     kind: reacher
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 50
@@ -467,6 +501,7 @@ envs:
   reacher_features:  # §6.1: the embedding as the policy's input (features) against as its reward
     kind: reacher
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 50
@@ -526,6 +561,7 @@ envs:
   halfcheetah:
     kind: halfcheetah
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 1000
@@ -585,6 +621,7 @@ envs:
   antmaze:
     kind: antmaze
     seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
     task:
       # HIRO's U at its 8 m scale; G the goal cell (its centre is (0, 0), the goal the 2 m square
       # around it), S the start cell. A thin wall replaces the U's inner wall: it leaves a passage at

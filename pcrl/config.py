@@ -310,6 +310,52 @@ class DistanceConfig(Block):
     to the goal state is averaged (``goal.profile`` in distance.json, the figure's third panel)."""
 
 
+TEXTURE_FAMILIES = ("bricks", "sand", "cloth", "wood")
+"""The background families ``pcrl.textures`` draws, in the order of their ``texture`` index."""
+
+
+class ProbeConfig(Block):
+    """The states the texture stage renders on every family and compares (``pcrl.texture_probe``)."""
+
+    states: Annotated[int, Field(ge=20)] = 1000
+    """Probe states (θ uniform on the circle, ω uniform in ±8): half fit the linear probe, half test it."""
+    instances: PositiveInt = 8
+    """Background instances per family: state i is drawn on instance i mod ``instances``."""
+    k: Annotated[int, Field(ge=2)] = 4
+    """k-means clusters of each family's embeddings (the paper's texture figure shows 4)."""
+    ridge: Annotated[float, Field(ge=0)] = 1.0
+    """L2 penalty of the linear probe (scikit-learn ``Ridge``'s ``alpha``)."""
+    seed: Annotated[int, Field(ge=0)] = 1
+    """Draws the probe states and their backgrounds, apart from the collection's."""
+
+
+class TexturesConfig(Block):
+    """§6.2: Pendulum from RGB frames over procedural backgrounds; CPC against an autoencoder."""
+
+    size: Annotated[int, Field(ge=16)] = 64
+    """Frames are ``size × size`` RGB."""
+    train: Annotated[list[str], Field(min_length=1)] = ["bricks", "sand", "cloth"]
+    """Families the collected frames are drawn over (``pcrl.textures.FAMILIES``)."""
+    held_out: str = "wood"
+    """The family neither encoder sees in training."""
+    collect: CollectConfig = CollectConfig()
+    cpc: CpcConfig = CpcConfig(encoder="conv")
+    """CPC on frames (Table A.2: two 3 × 3 convolutions of stride 2, GRU context). The autoencoder
+    uses the same encoder and the same budget: epochs, batch and window stride, learning rate."""
+    probe: ProbeConfig = ProbeConfig()
+
+    @model_validator(mode="after")
+    def _known_families(self) -> TexturesConfig:
+        for name in [*self.train, self.held_out]:
+            if name not in TEXTURE_FAMILIES:
+                raise ValueError(f"{name!r} is not a texture family ({', '.join(TEXTURE_FAMILIES)})")
+        if self.held_out in self.train:
+            raise ValueError(f"held_out: {self.held_out!r} is also a training family")
+        if self.cpc.encoder != "conv":
+            raise ValueError("cpc.encoder: frames need the conv encoder")
+        return self
+
+
 class PpoConfig(Block):
     preset: str | None = None
     """A key of the top-level ``ppo_presets``: its settings replace this block's (``load_params``
@@ -391,11 +437,15 @@ class EnvBlock(Block):
     cluster: ClusterConfig = ClusterConfig()
     distance: DistanceConfig = DistanceConfig()
     ppo: PpoConfig
+    textures: TexturesConfig | None = None
+    """§6.2's texture study (the collect_frames, train_frames and texture stages); pendulum only."""
 
     @model_validator(mode="after")
     def _walker_only_for_antmaze(self) -> EnvBlock:
         if self.walker is not None and self.kind != "antmaze":  # type: ignore[attr-defined]
             raise ValueError(f"walker: only antmaze has one; set it to null for kind {self.kind!r}")  # type: ignore[attr-defined]
+        if self.textures is not None and self.kind != "pendulum":  # type: ignore[attr-defined]
+            raise ValueError(f"textures: only pendulum has them; set it to null for kind {self.kind!r}")  # type: ignore[attr-defined]
         return self
 
 

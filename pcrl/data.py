@@ -13,7 +13,13 @@ Parquet (what the later stages read): one row per step with
 
 MCAP (for Foxglove and ``mcap`` tools): the same steps, one JSON-schema channel per stream
 (``/observation``, ``/action``, ``/reward``, ``/ground_truth``), zstd chunks, log time = step index
-at 10 ms per step (no wall clock, so equal inputs give equal bytes).
+at 10 ms per step (no wall clock, so equal inputs give equal bytes). A frame observation (uint8
+``(H, W, 3)``, e.g. the textured Pendulum's) goes to ``/observation`` as a ``foxglove.CompressedImage``
+(PNG, base64 in JSON as Foxglove reads it), which Foxglove's Image panel shows.
+
+Frames (uint8 ``(H, W, 3)`` observations, e.g. the textured Pendulum's) are stored in ``obs`` as
+``fixed_size_binary[H·W·3]``, the pixels in row-major RGB order: one value per row, where a uint8
+list would cost Parquet a repetition level per pixel (writing ~10× slower).
 
 Both files carry a ``pcrl`` metadata record (env name, observation shape, row count); the readers
 check it, the page/chunk checksums and the step sequence, so a truncated or corrupted file raises
@@ -22,6 +28,8 @@ check it, the page/chunk checksums and the step sequence, so a truncated or corr
 
 from __future__ import annotations
 
+import base64
+import io
 import json
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -35,6 +43,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
+from PIL import Image
 
 from pcrl.atomic import atomic_paths
 from pcrl.errors import DataError, first_line
@@ -55,6 +64,13 @@ class StepSchema:
     """None for a discrete action (int64), else the length of a float32 vector."""
     truth: dict[str, str] = field(default_factory=dict)
     """Ground-truth field name -> ``int32`` or ``float32``."""
+    obs_dtype: str = "float32"
+    """``float32`` (states) or ``uint8`` (RGB frames ``(H, W, 3)``)."""
+
+    @property
+    def frames(self) -> bool:
+        """Observations are RGB frames: logged to MCAP as compressed images."""
+        return self.obs_dtype == "uint8"
 
     @property
     def obs_dim(self) -> int:
@@ -65,7 +81,7 @@ class StepSchema:
         fields = [
             pa.field("episode", pa.int32()),
             pa.field("t", pa.int32()),
-            pa.field("obs", pa.list_(pa.float32(), self.obs_dim)),
+            pa.field("obs", pa.binary(self.obs_dim) if self.frames else pa.list_(pa.float32(), self.obs_dim)),
             pa.field("action", action),
             pa.field("reward", pa.float32()),
             pa.field("terminated", pa.bool_()),
@@ -82,7 +98,7 @@ class Trajectories:
     episode: np.ndarray
     t: np.ndarray
     obs: np.ndarray
-    """``(N, *obs_shape)`` float32."""
+    """``(N, *obs_shape)`` float32 (states) or uint8 (frames)."""
     action: np.ndarray
     reward: np.ndarray
     terminated: np.ndarray
@@ -105,6 +121,8 @@ class TrajectoryWriter:
         self.meta = dict(
             meta, obs_shape=list(schema.obs_shape), action_dim=schema.action_dim, truth=schema.truth
         )
+        if schema.frames:  # states keep the metadata (and bytes) they always had
+            self.meta["obs_dtype"] = schema.obs_dtype
         self._arrow = schema.arrow(self.meta)
         self._parquet = pq.ParquetWriter(
             parquet,
@@ -119,9 +137,9 @@ class TrajectoryWriter:
         self._mcap.start(profile="", library="pcrl")
         self._channels = {
             topic: self._mcap.register_channel(
-                topic, "json", self._mcap.register_schema(topic.strip("/"), "jsonschema", s)
+                topic, "json", self._mcap.register_schema(name, "jsonschema", s)
             )
-            for topic, s in _json_schemas(schema).items()
+            for topic, (name, s) in _json_schemas(schema).items()
         }
         self._rows: list[dict[str, Any]] = []
         self._obs: list[np.ndarray] = []
@@ -139,7 +157,7 @@ class TrajectoryWriter:
         truncated: bool,
         truth: dict[str, Any],
     ) -> None:
-        obs = np.asarray(obs, np.float32).ravel()
+        obs = np.asarray(obs, self.schema.obs_dtype).ravel()
         row = {
             "episode": int(episode),
             "t": int(t),
@@ -154,7 +172,9 @@ class TrajectoryWriter:
         log_time = self.n_rows * STEP_NS
         key = {"episode": row["episode"], "t": row["t"]}
         payloads = {
-            "/observation": {**key, "obs": obs},
+            "/observation": {**key, **_compressed_image(obs, self.schema.obs_shape, log_time)}
+            if self.schema.frames
+            else {**key, "obs": obs},
             "/action": {**key, "action": row["action"]},
             "/reward": {**key, **{k: row[k] for k in ("reward", "terminated", "truncated")}},
             "/ground_truth": {**key, **{k: row[k] for k in self.schema.truth}},
@@ -167,8 +187,8 @@ class TrajectoryWriter:
                 data=orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY),
                 sequence=self.n_rows,
             )
-        # Buffer observations as float32 arrays: as Python lists, a row group of GridWorld states
-        # takes ~30x the memory.
+        # Buffer observations as arrays: as Python lists, a row group of GridWorld states takes
+        # ~30x the memory.
         self._obs.append(obs.copy())
         self._rows.append(row)
         self.n_rows += 1
@@ -179,7 +199,12 @@ class TrajectoryWriter:
     def _flush(self) -> None:
         if self._rows:
             columns = {name: [r[name] for r in self._rows] for name in self._rows[0]}
-            obs = pa.FixedSizeListArray.from_arrays(pa.array(np.concatenate(self._obs)), self.schema.obs_dim)
+            flat = np.concatenate(self._obs)
+            if self.schema.frames:
+                kind, buffer = pa.binary(self.schema.obs_dim), pa.py_buffer(flat.tobytes())
+                obs = pa.FixedSizeBinaryArray.from_buffers(kind, len(self._obs), [None, buffer])
+            else:
+                obs = pa.FixedSizeListArray.from_arrays(pa.array(flat), self.schema.obs_dim)
             arrays = [obs if f.name == "obs" else pa.array(columns[f.name], f.type) for f in self._arrow]
             self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self._arrow))
             self._rows, self._obs = [], []
@@ -254,10 +279,14 @@ def read_mcap(path: str | Path) -> Trajectories:
         raise DataError(f"{path}: corrupt MCAP file (channel message counts differ: {lengths})")
     obs, act, rew, truth = (streams[c] for c in CHANNELS)
     truth_keys = [k for k in (truth[0] if truth else {}) if k not in ("episode", "t")]
+    try:
+        states = [_decoded_image(m) if "format" in m else m["obs"] for m in obs]
+    except Exception as err:
+        raise DataError(f"{path}: corrupt MCAP file (an image does not decode: {first_line(err)})") from None
     columns = {
         "episode": [m["episode"] for m in obs],
         "t": [m["t"] for m in obs],
-        "obs": [m["obs"] for m in obs],
+        "obs": states,
         "action": [m["action"] for m in act],
         **{k: [m[k] for m in rew] for k in ("reward", "terminated", "truncated")},
         **{k: [m[k] for m in truth] for k in truth_keys},
@@ -274,7 +303,7 @@ def read_mcap(path: str | Path) -> Trajectories:
 
 
 def _schema_from_meta(meta: dict[str, Any]) -> pa.Schema:
-    return StepSchema(tuple(meta["obs_shape"]), meta["action_dim"], meta["truth"]).arrow(
+    return StepSchema(tuple(meta["obs_shape"]), meta["action_dim"], meta["truth"], meta.get("obs_dtype", "float32")).arrow(
         {k: v for k, v in meta.items() if k != "rows"}
     )
 
@@ -296,7 +325,12 @@ def _checked(path: Path, table: pa.Table, meta: dict[str, Any]) -> Trajectories:
             raise DataError(f"{path}: corrupt file (episode/step numbering is broken)")
     obs_shape = tuple(meta["obs_shape"])
     obs_col = table["obs"].combine_chunks()
-    obs = obs_col.values.to_numpy(zero_copy_only=False).reshape(len(table), *obs_shape)
+    if pa.types.is_fixed_size_binary(obs_col.type):  # frames
+        size = obs_col.type.byte_width
+        pixels = np.frombuffer(obs_col.buffers()[1], np.uint8)[obs_col.offset * size :]
+        obs = pixels[: len(table) * size].reshape(len(table), *obs_shape)
+    else:
+        obs = obs_col.values.to_numpy(zero_copy_only=False).reshape(len(table), *obs_shape)
     action_col = table["action"].combine_chunks()
     if pa.types.is_fixed_size_list(action_col.type):
         action = action_col.values.to_numpy(zero_copy_only=False).reshape(len(table), -1)
@@ -316,13 +350,41 @@ def _checked(path: Path, table: pa.Table, meta: dict[str, Any]) -> Trajectories:
     )
 
 
-def _json_schemas(schema: StepSchema) -> dict[str, bytes]:
+def _compressed_image(obs: np.ndarray, shape: tuple[int, ...], log_time: int) -> dict[str, Any]:
+    """A frame as a ``foxglove.CompressedImage`` message (PNG: lossless, so it reads back exact)."""
+    png = io.BytesIO()
+    Image.fromarray(obs.reshape(shape)).save(png, format="PNG")
+    return {
+        "timestamp": {"sec": log_time // 1_000_000_000, "nsec": log_time % 1_000_000_000},
+        "frame_id": "camera",
+        "format": "png",
+        "data": base64.b64encode(png.getvalue()).decode(),
+    }
+
+
+def _decoded_image(message: dict[str, Any]) -> bytes:
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(message["data"])))).tobytes()
+
+
+IMAGE_SCHEMA = {
+    "timestamp": {
+        "type": "object",
+        "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
+    },
+    "frame_id": {"type": "string"},
+    "format": {"type": "string"},
+    "data": {"type": "string", "contentEncoding": "base64"},
+}
+"""Foxglove's ``foxglove.CompressedImage`` in JSON Schema (bytes as base64, as Foxglove's JSON does)."""
+
+
+def _json_schemas(schema: StepSchema) -> dict[str, tuple[str, bytes]]:
     num = {"type": "number"}
     key = {"episode": {"type": "integer"}, "t": {"type": "integer"}}
     action = {"type": "integer"} if schema.action_dim is None else {"type": "array", "items": num}
     truth = {k: ({"type": "integer"} if v.startswith("int") else num) for k, v in schema.truth.items()}
     props = {
-        "/observation": {**key, "obs": {"type": "array", "items": num}},
+        "/observation": {**key, **IMAGE_SCHEMA} if schema.frames else {**key, "obs": {"type": "array", "items": num}},
         "/action": {**key, "action": action},
         "/reward": {
             **key,
@@ -332,8 +394,11 @@ def _json_schemas(schema: StepSchema) -> dict[str, bytes]:
         },
         "/ground_truth": {**key, **truth},
     }
+    names = {topic: topic.strip("/") for topic in props}
+    if schema.frames:
+        names["/observation"] = "foxglove.CompressedImage"
     return {
-        topic: json.dumps({"type": "object", "properties": p, "required": list(p)}).encode()
+        topic: (names[topic], json.dumps({"type": "object", "properties": p, "required": list(p)}).encode())
         for topic, p in props.items()
     }
 

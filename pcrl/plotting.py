@@ -240,3 +240,47 @@ def plot_diagnostics(
     fig.suptitle(title)
     fig.tight_layout()
     save(fig, path)
+
+
+def plot_texture_examples(frames: Mapping[str, np.ndarray], held_out: str, path: str | Path) -> None:
+    """A row of example frames per texture family (§6.2's backgrounds); the held-out one marked."""
+    rows, cols = len(frames), max(len(f) for f in frames.values())
+    fig, axes = plt.subplots(rows, cols, figsize=(1.6 * cols, 1.7 * rows), squeeze=False)
+    for ax_row, (family, examples) in zip(axes, frames.items()):
+        for ax, frame in zip(ax_row, examples):
+            ax.imshow(frame, interpolation="nearest")
+        for ax in ax_row:
+            ax.set_xticks([])
+            ax.set_yticks([])
+        ax_row[0].set_ylabel(f"{family}\n(held out)" if family == held_out else family)
+    fig.suptitle("Pendulum frames over the texture families")
+    save(fig, path)
+
+
+def plot_texture_clusters(
+    theta: np.ndarray,
+    omega: np.ndarray,
+    labels: Mapping[str, Mapping[str, np.ndarray]],
+    scores: Mapping[str, Mapping[str, float]],
+    k: int,
+    title: str,
+    path: str | Path,
+) -> None:
+    """The paper's texture figure for each encoder (rows) and family (columns): the probe states
+    drawn at the rod tip's position (radius 1 + ω/16, so that speeds spread out), coloured by the
+    k-means cluster of their embeddings over that family. ``scores[encoder][family]``: the ARI
+    with the held-out family, shown in the panel's title."""
+    colors = np.array(_colors(k))
+    encoders, families = list(labels), list(next(iter(labels.values())))
+    fig, axes = plt.subplots(len(encoders), len(families), figsize=(2.9 * len(families), 3.0 * len(encoders)), squeeze=False)
+    radius = 1 + omega / 16
+    for ax_row, encoder in zip(axes, encoders):
+        for ax, family in zip(ax_row, families):
+            ax.scatter(radius * np.sin(theta), radius * np.cos(theta), c=colors[labels[encoder][family]], s=5)
+            score = scores[encoder].get(family)
+            ax.set_title(f"{encoder}, {family}" + ("" if score is None else f"\nARI with held out {score:.2f}"), fontsize=9)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+    fig.suptitle(title)
+    save(fig, path)
