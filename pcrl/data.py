@@ -303,7 +303,8 @@ def read_mcap(path: str | Path) -> Trajectories:
 
 
 def _schema_from_meta(meta: dict[str, Any]) -> pa.Schema:
-    return StepSchema(tuple(meta["obs_shape"]), meta["action_dim"], meta["truth"], meta.get("obs_dtype", "float32")).arrow(
+    dtype = meta.get("obs_dtype", "float32")
+    return StepSchema(tuple(meta["obs_shape"]), meta["action_dim"], meta["truth"], dtype).arrow(
         {k: v for k, v in meta.items() if k != "rows"}
     )
 

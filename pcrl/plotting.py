@@ -272,13 +272,15 @@ def plot_texture_clusters(
     with the held-out family, shown in the panel's title."""
     colors = np.array(_colors(k))
     encoders, families = list(labels), list(next(iter(labels.values())))
-    fig, axes = plt.subplots(len(encoders), len(families), figsize=(2.9 * len(families), 3.0 * len(encoders)), squeeze=False)
+    size = (2.9 * len(families), 3.0 * len(encoders))
+    fig, axes = plt.subplots(len(encoders), len(families), figsize=size, squeeze=False)
     radius = 1 + omega / 16
     for ax_row, encoder in zip(axes, encoders):
         for ax, family in zip(ax_row, families):
             ax.scatter(radius * np.sin(theta), radius * np.cos(theta), c=colors[labels[encoder][family]], s=5)
             score = scores[encoder].get(family)
-            ax.set_title(f"{encoder}, {family}" + ("" if score is None else f"\nARI with held out {score:.2f}"), fontsize=9)
+            note = "" if score is None else f"\nARI with held out {score:.2f}"
+            ax.set_title(f"{encoder}, {family}{note}", fontsize=9)
             ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])

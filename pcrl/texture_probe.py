@@ -103,7 +103,8 @@ def compare(
     z_fit = np.concatenate([z[f][fit] for f in train])
     y_fit = np.concatenate([y[fit]] * len(train))
     r2_held_out = probe_r2(z_fit, y_fit, z[held_out][test], y[test], ridge)
-    r2_train = probe_r2(z_fit, y_fit, np.concatenate([z[f][test] for f in train]), np.concatenate([y[test]] * len(train)), ridge)
+    z_test = np.concatenate([z[f][test] for f in train])
+    r2_train = probe_r2(z_fit, y_fit, z_test, np.concatenate([y[test]] * len(train)), ridge)
     labels = {family: clusters(zf, k, seed) for family, zf in z.items()}
     pairs = [(a, b) for i, a in enumerate(train) for b in train[i + 1 :]]
 

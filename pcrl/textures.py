@@ -113,7 +113,8 @@ def render(theta: np.ndarray, backgrounds: np.ndarray) -> np.ndarray:
     over ``backgrounds (N, S, S, 3)``: an anti-aliased capsule from the frame's centre, and the pivot."""
     n, size = len(theta), backgrounds.shape[1]
     centre = (size - 1) / 2
-    tip = np.stack([centre + ROD_LENGTH * size * np.sin(theta), centre - ROD_LENGTH * size * np.cos(theta)], axis=1)
+    length = ROD_LENGTH * size  # θ counter-clockwise from upright, as Pendulum-v1's renderer draws it
+    tip = np.stack([centre - length * np.sin(theta), centre - length * np.cos(theta)], axis=1)
     y, x = np.mgrid[:size, :size].astype(np.float32)
     px, py = x[None] - centre, y[None] - centre  # (1, S, S) from the pivot
     dx, dy = (tip[:, 0] - centre)[:, None, None], (tip[:, 1] - centre)[:, None, None]
@@ -179,6 +180,10 @@ class TexturedPendulum(gym.Wrapper):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         return self._frame(obs), reward, terminated, truncated, {**info, "texture": self._family}
+
+    def unwrapped_background(self) -> np.ndarray:
+        """This episode's background ``(S, S, 3)`` without the rod."""
+        return self._background
 
     def _frame(self, obs: np.ndarray) -> np.ndarray:
         return render(angle_of(obs[None, 0], obs[None, 1]), self._background[None])[0]

@@ -21,8 +21,8 @@ from pcrl.atomic import atomic_dir, write_json
 from pcrl.config import Params
 from pcrl.data import StepSchema, write_trajectories
 from pcrl.envs import make_env
-from pcrl.textures import TRUTH, TexturedPendulum
 from pcrl.exploration import random_exploration
+from pcrl.textures import TRUTH, TexturedPendulum
 
 
 def collect(args: argparse.Namespace, params: Params) -> None:
@@ -35,7 +35,8 @@ def collect(args: argparse.Namespace, params: Params) -> None:
         steps = textures.collect.steps
         env = TexturedPendulum(make_env(cfg, max_steps=steps, goal_terminates=False), textures.train, textures.size)
         schema = StepSchema((textures.size, textures.size, 3), 1, TRUTH, obs_dtype="uint8")
-        meta = {"env": params.env, "seed": cfg.seed, "textures": textures.model_dump(include={"size", "train", "collect"})}
+        recorded = textures.model_dump(include={"size", "train", "collect"})
+        meta = {"env": params.env, "seed": cfg.seed, "textures": recorded}
         with write_trajectories(out / "frames.parquet", out / "frames.mcap", schema, meta) as writer:
             random_exploration(
                 env,

@@ -85,7 +85,9 @@ def build(trainer: Trainer) -> SchemeRun:
         lambda: make_env(cfg, walker), trainer.seed, wrap=lambda venv: EmbeddingFeatures(venv, features, dim)
     )
     act = trainer.greedy(model)
-    return SchemeRun([Learner("features", model, 1.0)], lambda obs, infos: act(features(obs)), lambda: make_env(cfg, walker))
+    return SchemeRun(
+        [Learner("features", model, 1.0)], lambda obs, infos: act(features(obs)), lambda: make_env(cfg, walker)
+    )
 
 
 SCHEME = Scheme("features", kinds=CONTROL_KINDS, colour="#17becf", build=build)
