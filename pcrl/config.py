@@ -320,7 +320,7 @@ class ProbeConfig(Block):
     states: Annotated[int, Field(ge=20)] = 1000
     """Probe states (θ uniform on the circle, ω uniform in ±8): half fit the linear probe, half test it."""
     instances: PositiveInt = 8
-    """Background instances per family: state i is drawn on instance i mod ``instances``."""
+    """Background instances per family; each state is drawn over a random one of them."""
     k: Annotated[int, Field(ge=2)] = 4
     """k-means clusters of each family's embeddings (the paper's texture figure shows 4)."""
     ridge: Annotated[float, Field(ge=0)] = 1.0

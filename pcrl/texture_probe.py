@@ -48,11 +48,13 @@ def probe_states(n: int, seed: int) -> ProbeStates:
 
 
 def frames_on(family: str, states: ProbeStates, size: int, instances: int, seed: int) -> np.ndarray:
-    """Every probe state over ``family``: state i on background instance ``i % instances``, the
-    instances drawn from ``seed`` and the family's name (the same backgrounds for every encoder)."""
+    """Every probe state over one of ``instances`` backgrounds of ``family``, drawn with the
+    instances from ``seed`` and the family's name: the same frames for every encoder, and which
+    state gets which background unrelated between families (else the backgrounds would split the
+    states the same way in every family, and the cluster agreement would reward attending to them)."""
     rng = np.random.default_rng([seed, *family.encode()])
     backgrounds = np.stack([make_texture(family, size, rng) for _ in range(instances)])
-    return render(states.theta, backgrounds[np.arange(len(states.theta)) % instances])
+    return render(states.theta, backgrounds[rng.integers(instances, size=len(states.theta))])
 
 
 def probe_r2(

@@ -17,7 +17,7 @@ PARAMS = load_params(ROOT / "params.yaml")
 def test_every_module_with_a_scheme_is_registered_under_its_own_name():
     modules = [m.name for m in pkgutil.iter_modules(pcrl.rewards.__path__)]
     with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rewards.{m}"), "SCHEME")]
-    assert sorted(SCHEMES) == sorted(with_scheme) == ["cluster", "cluster_bonus", "embedding", "hand", "raw", "sparse"]
+    assert sorted(SCHEMES) == sorted(with_scheme) == ["cluster", "cluster_bonus", "embedding", "features", "hand", "raw", "sparse"]
     assert all(name == scheme.name for name, scheme in SCHEMES.items())
     assert all(set(scheme.kinds) <= set(KINDS) for scheme in SCHEMES.values())
 
@@ -25,7 +25,7 @@ def test_every_module_with_a_scheme_is_registered_under_its_own_name():
 def test_schemes_per_kind_in_table_order():
     assert schemes_for("gridworld") == ["sparse", "cluster", "cluster_bonus"]
     for kind in ("pendulum", "reacher", "halfcheetah", "antmaze"):
-        assert schemes_for(kind) == ["sparse", "hand", "raw", "embedding"]
+        assert schemes_for(kind) == ["sparse", "hand", "raw", "features", "embedding"]
     assert set(colours()) == set(SCHEMES)
 
 
