@@ -36,7 +36,8 @@ def test_training_follows_from_the_seed():
     obs, episode = frames()
     a = train_autoencoder(obs, episode, CFG, seed=1, progress=False)
     b = train_autoencoder(obs, episode, CFG, seed=1, progress=False)
-    assert a.loss == b.loss and all(torch.equal(x, y) for x, y in zip(a.model.state_dict().values(), b.model.state_dict().values()))
+    weights = zip(a.model.state_dict().values(), b.model.state_dict().values())
+    assert a.loss == b.loss and all(torch.equal(x, y) for x, y in weights)
 
 
 def test_a_saved_autoencoder_loads_back_to_the_same_embeddings(tmp_path):

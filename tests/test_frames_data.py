@@ -87,7 +87,8 @@ def test_state_trajectories_keep_their_float_layout_and_metadata(tmp_path):
 
 def test_an_image_that_does_not_decode_is_named(tmp_path, monkeypatch):
     good = data._compressed_image
-    monkeypatch.setattr(data, "_compressed_image", lambda *a: {**good(*a), "data": base64.b64encode(b"no png").decode()})
+    garbage = base64.b64encode(b"no png").decode()
+    monkeypatch.setattr(data, "_compressed_image", lambda *a: {**good(*a), "data": garbage})
     _, mcap, _ = collect_frames(tmp_path)
     with pytest.raises(DataError, match=f"{mcap}: corrupt MCAP file .an image does not decode"):
         read_mcap(mcap)

@@ -17,7 +17,8 @@ PARAMS = load_params(ROOT / "params.yaml")
 def test_every_module_with_a_scheme_is_registered_under_its_own_name():
     modules = [m.name for m in pkgutil.iter_modules(pcrl.rewards.__path__)]
     with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rewards.{m}"), "SCHEME")]
-    assert sorted(SCHEMES) == sorted(with_scheme) == ["cluster", "cluster_bonus", "embedding", "features", "hand", "raw", "sparse"]
+    shipped = ["cluster", "cluster_bonus", "embedding", "features", "hand", "raw", "sparse"]
+    assert sorted(SCHEMES) == sorted(with_scheme) == shipped
     assert all(name == scheme.name for name, scheme in SCHEMES.items())
     assert all(set(scheme.kinds) <= set(KINDS) for scheme in SCHEMES.values())
 

@@ -59,7 +59,8 @@ def test_the_textured_pendulum_draws_its_own_angle_over_one_background_per_episo
     for _ in range(5):
         obs, _, _, _, info = env.step(env.action_space.sample())
         state = env.unwrapped.state
-        assert np.array_equal(obs, render(np.array([angle_of(np.cos(state[0]), np.sin(state[0]))]), background[None])[0])
+        theta = angle_of(np.cos(state[0]), np.sin(state[0]))
+        assert np.array_equal(obs, render(np.array([theta]), background[None])[0])
         assert info["texture"] == family and set(info) >= {"theta", "omega", "is_success"}
     backgrounds = {env.reset()[1]["texture"] for _ in range(20)}
     assert backgrounds == {0, 2}
