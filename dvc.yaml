@@ -386,8 +386,10 @@ metrics:
   - metrics/serpentine/headline.json
   - metrics/pendulum/headline.json
   - metrics/reacher/headline.json
+  - metrics/reacher_features/headline.json
   - metrics/halfcheetah/headline.json
   - metrics/antmaze/headline.json
+  - metrics/pendulum/texture/texture.json
 
 plots:
   - umaze success rate:
@@ -424,6 +426,12 @@ plots:
         metrics/reacher/curves/hand.tsv: success_rate
         metrics/reacher/curves/raw.tsv: success_rate
         metrics/reacher/curves/embedding.tsv: success_rate
+  - reacher_features success rate:
+      x: timesteps
+      y:
+        metrics/reacher_features/curves/sparse.tsv: success_rate
+        metrics/reacher_features/curves/features.tsv: success_rate
+        metrics/reacher_features/curves/embedding.tsv: success_rate
   - halfcheetah success rate:
       x: timesteps
       y:
@@ -477,6 +485,7 @@ plots:
         metrics/serpentine/cpc_curve.tsv: loss
         metrics/pendulum/cpc_curve.tsv: loss
         metrics/reacher/cpc_curve.tsv: loss
+        metrics/reacher_features/cpc_curve.tsv: loss
         metrics/halfcheetah/cpc_curve.tsv: loss
         metrics/antmaze/cpc_curve.tsv: loss
   - metrics/umaze/figures
@@ -485,5 +494,8 @@ plots:
   - metrics/serpentine/figures
   - metrics/pendulum/figures
   - metrics/reacher/figures
+  - metrics/reacher_features/figures
   - metrics/halfcheetah/figures
   - metrics/antmaze/figures
+  - metrics/pendulum/texture/frames.png
+  - metrics/pendulum/texture/clusters.png

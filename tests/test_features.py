@@ -11,7 +11,7 @@ from pcrl.cpc import CPC, embed, save_cpc
 from pcrl.envs import Reacher
 from pcrl.ppo import RunSpec, train_run
 from pcrl.rewards.embedding import frozen_embedding
-from pcrl.rewards.features import EmbeddingFeatures, with_embedding
+from pcrl.rewards.features import ObservationMap, with_embedding
 
 CPC_CFG = CpcConfig(hidden_dim=16, embedding_dim=5, context_dim=8, context_length=2, predict_length=1)
 
@@ -35,7 +35,7 @@ def counting(model: CPC):
 def test_every_env_sees_its_state_and_its_embedding_from_one_forward_pass_per_step():
     model = encoder()
     features, calls = counting(model)
-    venv = EmbeddingFeatures(DummyVecEnv([lambda: Reacher(max_steps=7)] * 3), features, 5)
+    venv = ObservationMap(DummyVecEnv([lambda: Reacher(max_steps=7)] * 3), features, 15)
     assert venv.observation_space.shape == (15,)
     inner = venv.venv
     venv.seed(0)
@@ -51,7 +51,7 @@ def test_every_env_sees_its_state_and_its_embedding_from_one_forward_pass_per_st
 
 def test_a_final_observation_is_mapped_too():
     model = encoder()
-    venv = EmbeddingFeatures(DummyVecEnv([lambda: Reacher(max_steps=2)]), with_embedding(frozen_embedding(model)), 5)
+    venv = ObservationMap(DummyVecEnv([lambda: Reacher(max_steps=2)]), with_embedding(frozen_embedding(model)), 15)
     venv.seed(1)
     venv.reset()
     venv.step(np.zeros((1, 2)))

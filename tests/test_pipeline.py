@@ -48,6 +48,11 @@ def sh(*cmd: str, cwd: Path) -> subprocess.CompletedProcess:
     return result
 
 
+TINY_TEXTURES = {"size": 16, "collect": {"trajectories": 6, "steps": 30, "hold_steps": 1}, "probe": {"states": 40}}
+TINY_TEXTURE_CPC = {"epochs": 1, "context_length": 4, "predict_length": 3, "window_stride": 1,
+                    "min_accuracy_ratio": 0.01}  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
     """A git copy of the tracked (and new, not ignored) files, with tiny budgets and 2 seeds."""
@@ -77,8 +82,12 @@ def repo(tmp_path_factory) -> Path:
             env["collect"].update(trajectories=8, hold_steps=5)
             env["ppo"].update(eval_episodes=4)
             env["cpc"]["geodesic"].update(fit_steps=50, batch_size=64)  # the temporal head: a few TD steps
-    (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    params["envs"]["pendulum"]["textures"].update(TINY_TEXTURES)
+    params["envs"]["pendulum"]["textures"]["cpc"].update(TINY_TEXTURE_CPC)
+    (dest / "params.yaml").write_text(yaml.safe_dump({**params, "env": "pendulum"}, sort_keys=False))
     sh("git", "init", "-q", cwd=dest)
+    sh("dvc", "repro", "texture", cwd=dest)  # the texture study's stages, traced like the rest
+    (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     sh("git", "add", "-A", cwd=dest)
     sh("git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "copy", cwd=dest)
     sh("dvc", "repro", cwd=dest)
@@ -135,6 +144,15 @@ def test_repro_writes_every_output(repo):
     diagnostics = (m / "diagnostics" / "sparse.tsv").read_text().splitlines()
     assert diagnostics[0].split("\t")[:5] == ["timesteps", "learner", "learner_timesteps", "n_updates", "seeds"]
     assert len(diagnostics) == 1 + 1024 // (2 * 64)  # one row per PPO update (TINY budget)
+
+
+def test_the_texture_study_ran_for_pendulum_and_wrote_markers_for_umaze(repo):
+    study = json.loads((repo / "metrics" / "pendulum" / "texture" / "texture.json").read_text())
+    assert study["held_out"] == "wood" and set(study) >= {"cpc", "autoencoder"}
+    encoders = {p.name for p in (repo / "models" / "pendulum" / "frames").iterdir()}
+    assert encoders == {"cpc.pt", "autoencoder.pt", "train.json"}
+    assert json.loads((repo / "metrics" / "umaze" / "texture" / "texture.json").read_text()) == {"textures": None}
+    assert [p.name for p in (repo / "data" / "umaze" / "frames").iterdir()] == ["none.json"]
 
 
 def test_second_repro_has_nothing_to_do(repo):

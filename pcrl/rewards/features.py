@@ -6,7 +6,7 @@ the reward is the task's own sparse one. This is §6.1's "embeddings as features
 asks whether the embedding *adds* anything: an embedding alone would also test whether it keeps
 the fingertip-to-target offset at the task's precision (0.02), which is a different question.
 
-:class:`EmbeddingFeatures` is the VecEnv wrapper: the observations of all parallel envs (and the
+:class:`ObservationMap` is the VecEnv wrapper: the observations of all parallel envs (and the
 final observation of an env whose episode just ended) go through the encoder in one forward pass.
 """
 
@@ -46,20 +46,19 @@ def with_embedding(embed: Callable[[torch.Tensor], torch.Tensor]) -> Features:
     return features
 
 
-class EmbeddingFeatures(VecEnvWrapper):
-    """Observations ``s`` of every env become ``features(s)``; rewards and episode ends unchanged.
+class ObservationMap(VecEnvWrapper):
+    """Observations ``s`` of every env become ``features(s)``, of ``dim`` entries, for the whole
+    batch in one call; rewards and episode ends unchanged.
 
     An env whose episode just ended reports its final state in ``info["terminal_observation"]``
     (PPO bootstraps a truncated episode's value from it): that one is mapped too, in the same call.
     """
 
-    def __init__(self, venv: VecEnv, features: Features, embedding_dim: int) -> None:
+    def __init__(self, venv: VecEnv, features: Features, dim: int) -> None:
         inner = venv.observation_space
         if not isinstance(inner, spaces.Box) or len(inner.shape) != 1:
-            raise ValueError(f"EmbeddingFeatures: needs flat Box observations, not {inner}")
-        low = np.concatenate([inner.low, np.full(embedding_dim, -np.inf, np.float32)])
-        high = np.concatenate([inner.high, np.full(embedding_dim, np.inf, np.float32)])
-        super().__init__(venv, observation_space=spaces.Box(low, high, dtype=np.float32))
+            raise ValueError(f"ObservationMap: needs flat Box observations, not {inner}")
+        super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, (dim,), np.float32))
         self.features = features
 
     def reset(self) -> np.ndarray:
@@ -80,9 +79,9 @@ def build(trainer: Trainer) -> SchemeRun:
         raise DataError("the features scheme needs the train_cpc stage's output (models/<env>/cpc.pt)")
     cfg, walker, cpc = trainer.env, trainer.walker, load_cpc(trainer.cpc)
     features = with_embedding(frozen_embedding(cpc))
-    dim = features(np.zeros((1, *cpc.obs_shape), np.float32)).shape[1] - int(np.prod(cpc.obs_shape))
+    dim = features(np.zeros((1, *cpc.obs_shape), np.float32)).shape[1]
     model = trainer.learner(
-        lambda: make_env(cfg, walker), trainer.seed, wrap=lambda venv: EmbeddingFeatures(venv, features, dim)
+        lambda: make_env(cfg, walker), trainer.seed, wrap=lambda venv: ObservationMap(venv, features, dim)
     )
     act = trainer.greedy(model)
     return SchemeRun(
