@@ -278,6 +278,11 @@ class CpcConfig(Block):
     """Passes over every window start of the data set (Table A.2)."""
     batch_size: Annotated[int, Field(ge=2)] = 32
     """Windows per batch; the other windows of the batch are the negatives."""
+    negatives: Literal["batch", "walk"] = "batch"
+    """Where a batch's windows come from. ``batch``: anywhere in the data set, so the negatives are
+    mostly other walks (the paper's in-batch InfoNCE). ``walk``: one walk per batch, so the
+    negatives share everything that stays fixed along a walk (the textured Pendulum's background)
+    and only what changes within it can tell the future apart."""
     learning_rate: PositiveFloat = 1e-3
     window_stride: PositiveInt = 1
     """An epoch visits every ``window_stride``-th window start. Neighbouring windows overlap in all

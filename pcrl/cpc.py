@@ -13,7 +13,7 @@ future steps past that episode's end are masked out, both as positives and as ne
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -229,11 +229,8 @@ def train_cpc(
     bar = tqdm(total=cfg.epochs * per_epoch, desc="train_cpc", unit="batch", disable=not progress)
     step = 0
     for epoch in range(cfg.epochs):
-        order = rng.permutation(starts)
-        for i in range(per_epoch):
-            windows, valid = gather_windows(
-                data, episode, order[i * batch : (i + 1) * batch], length, cfg.context_length
-            )
+        for rows in batches(starts, episode, batch, per_epoch, rng, cfg.negatives):
+            windows, valid = gather_windows(data, episode, rows, length, cfg.context_length)
             loss, accuracy = info_nce(*model(windows), valid)
             if not torch.isfinite(loss):
                 raise TrainingError(
@@ -253,9 +250,28 @@ def train_cpc(
                 )
                 bar.set_postfix(loss=f"{loss.item():.3f}")
     bar.close()
-    held = rng.permutation(starts)[: max(batch, len(starts) // cfg.window_stride)]  # one epoch's worth
+    if cfg.negatives == "batch":  # one epoch's worth of windows
+        held = rng.permutation(starts)[: max(batch, len(starts) // cfg.window_stride)]
+    else:  # batches as training draws them: evaluate_cpc takes them in order
+        held = np.concatenate(list(batches(starts, episode, batch, per_epoch, rng, cfg.negatives)))
     final_loss, final_accuracy = evaluate_cpc(model, data, episode, held, batch)
     return CpcResult(model, curve, final_loss, final_accuracy, len(starts))
+
+
+def batches(
+    starts: np.ndarray, episode: np.ndarray, batch: int, n: int, rng: np.random.Generator, negatives: str
+) -> Iterator[np.ndarray]:
+    """``n`` batches of ``batch`` window starts (``CpcConfig.negatives``): slices of one shuffle of
+    every start (``batch``), or each drawn from one walk, picked in proportion to its starts (``walk``)."""
+    if negatives == "batch":
+        order = rng.permutation(starts)
+        for i in range(n):
+            yield order[i * batch : (i + 1) * batch]
+        return
+    walks, first, counts = np.unique(episode[starts], return_index=True, return_counts=True)
+    for walk in rng.choice(len(walks), size=n, p=counts / counts.sum()):
+        own = starts[first[walk] : first[walk] + counts[walk]]
+        yield rng.choice(own, size=batch, replace=len(own) < batch)
 
 
 @torch.no_grad()

@@ -33,7 +33,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
     textures = cfg.textures
     if textures is None:
         with atomic_dir(args.out) as out:
-            write_json(out / "none.json", {"textures": None, "kind": cfg.kind})
+            write_json(out / "none.json", {"textures": None})
         return
     torch.set_num_threads(1)  # bit-for-bit repeatable
     data = read_frames(Path(args.data))

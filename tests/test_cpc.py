@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from pcrl.config import CpcConfig
-from pcrl.cpc import CPC, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
+from pcrl.cpc import CPC, batches, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
 from pcrl.data import read_parquet
 from pcrl.errors import DataError, TrainingError
 
@@ -205,3 +205,23 @@ def test_window_stride_shortens_an_epoch(tiny_cfg, tiny_data):
     strided = train_cpc(data.obs, data.episode, cfg, seed=0, progress=False)
     steps = lambda r: r.curve[-1]["step"]  # noqa: E731
     assert steps(strided) == max(1, full.windows // 3 // cfg.batch_size) < steps(full)
+
+
+def test_walk_negatives_draw_each_batch_from_one_walk_in_proportion_to_its_windows():
+    episode = np.repeat(np.arange(4), [30, 30, 30, 90])
+    starts = window_starts(episode, 5)
+    rng = np.random.default_rng(0)
+    drawn = list(batches(starts, episode, 8, 400, rng, "walk"))
+    walks = [np.unique(episode[rows]) for rows in drawn]
+    assert all(len(w) == 1 and len(rows) == 8 for w, rows in zip(walks, drawn))
+    assert all(np.isin(rows, starts).all() for rows in drawn)
+    share = np.mean([w[0] == 3 for w in walks])
+    assert share == pytest.approx(86 / (3 * 26 + 86), abs=0.06)  # the long walk, by its window starts
+
+
+def test_batch_negatives_are_slices_of_one_shuffle_of_every_start():
+    episode = np.repeat(np.arange(3), 20)
+    starts = window_starts(episode, 4)
+    drawn = list(batches(starts, episode, 6, 5, np.random.default_rng(1), "batch"))
+    assert np.array_equal(np.concatenate(drawn), np.random.default_rng(1).permutation(starts)[:30])
+    assert len({int(np.unique(episode[rows]).size) for rows in drawn} - {1}) > 0  # batches mix walks
