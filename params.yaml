@@ -72,6 +72,7 @@ envs:
       predict_length: 10
       epochs: 2
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
     cluster:
       states: 3000
@@ -153,6 +154,7 @@ envs:
       predict_length: 10
       epochs: 2
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
     cluster:
       states: 3000
@@ -234,6 +236,7 @@ envs:
       predict_length: 10
       epochs: 2
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
     cluster:
       states: 3000
@@ -315,6 +318,7 @@ envs:
       predict_length: 10
       epochs: 2
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
     cluster:
       states: 3000
@@ -373,6 +377,7 @@ envs:
       predict_length: 10
       epochs: 10
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 5
       geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
@@ -428,10 +433,12 @@ envs:
         predict_length: 10
         epochs: 10
         batch_size: 32
+        negatives: batch  # the paper's in-batch InfoNCE; textures.negatives sets each CPC's
         learning_rate: 0.001
         window_stride: 10
         geodesic: null
         min_accuracy_ratio: 3.0
+      negatives: [batch, walk]  # one CPC each: negatives from the batch (the paper's), or from the window's walk
       probe:
         states: 1000
         instances: 8
@@ -462,6 +469,7 @@ envs:
       predict_length: 20
       epochs: 10
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 10
       geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
@@ -522,6 +530,7 @@ envs:
       predict_length: 20
       epochs: 10
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 10
       geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
@@ -582,6 +591,7 @@ envs:
       predict_length: 50
       epochs: 5
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 20
       geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
@@ -686,6 +696,7 @@ envs:
       predict_length: 30
       epochs: 5
       batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 20
       geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"

@@ -347,6 +347,10 @@ class TexturesConfig(Block):
     cpc: CpcConfig = CpcConfig(encoder="conv")
     """CPC on frames (Table A.2: two 3 × 3 convolutions of stride 2, GRU context). The autoencoder
     uses the same encoder and the same budget: epochs, batch and window stride, learning rate."""
+    negatives: Annotated[list[Literal["batch", "walk"]], Field(min_length=1)] = ["batch", "walk"]
+    """One CPC is trained per entry, with ``cpc.negatives`` set to it (``cpc_<entry>.pt``): the
+    paper's in-batch negatives, which mostly come from other walks and so other backgrounds, and
+    negatives from the same walk, which share its background."""
     probe: ProbeConfig = ProbeConfig()
 
     @model_validator(mode="after")
@@ -358,7 +362,15 @@ class TexturesConfig(Block):
             raise ValueError(f"held_out: {self.held_out!r} is also a training family")
         if self.cpc.encoder != "conv":
             raise ValueError("cpc.encoder: frames need the conv encoder")
+        if self.cpc.negatives != "batch":  # each CPC's is set from the list
+            raise ValueError("cpc.negatives: leave it at batch and set textures.negatives, the list of CPCs to train")
+        if len(set(self.negatives)) != len(self.negatives):
+            raise ValueError("negatives: an entry is listed twice")
         return self
+
+    def cpc_configs(self) -> dict[str, CpcConfig]:
+        """The CPCs to train, by name (``cpc_batch``, ``cpc_walk``)."""
+        return {f"cpc_{mode}": self.cpc.model_copy(update={"negatives": mode}) for mode in self.negatives}
 
 
 class PpoConfig(Block):

@@ -3,12 +3,12 @@
     python -m stages.texture --params params.yaml --models models/pendulum/frames --out metrics/pendulum/texture
 
 Renders ``textures.probe.states`` Pendulum states over every family (the held-out one included)
-and compares CPC's and the autoencoder's embeddings of them (:mod:`pcrl.texture_probe`): linear
-probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted Rand index of its k-means clusters
+and compares their embeddings by every CPC (``cpc_batch``, ``cpc_walk``) and by the autoencoder
+(:mod:`pcrl.texture_probe`): linear probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted Rand index of its k-means clusters
 against each training family's, and the cross-texture distance relative to the distance between
 states. Writes ``<out>/texture.json`` (both encoders' numbers and their training numbers),
 ``<out>/frames.png`` (example frames of every family) and ``<out>/clusters.png`` (the paper's
-texture figure for both encoders).
+texture figure for every encoder).
 
 For an env without a ``textures`` block it writes ``<out>/texture.json`` as ``{"textures": null}``.
 """
@@ -46,7 +46,8 @@ def texture(args: argparse.Namespace, params: Params) -> None:
     models = Path(args.models)
     if (models / "none.json").is_file():
         raise DataError(f"{models}: holds no encoders (train_frames ran for an env without textures)")
-    encoders = {"cpc": load_cpc(models / "cpc.pt"), "autoencoder": load_autoencoder(models / "autoencoder.pt")}
+    encoders = {name: load_cpc(models / f"{name}.pt") for name in textures.cpc_configs()}
+    encoders["autoencoder"] = load_autoencoder(models / "autoencoder.pt")
     training = read_training(models / "train.json")
     probe = textures.probe
     states = probe_states(probe.states, probe.seed)
@@ -54,7 +55,7 @@ def texture(args: argparse.Namespace, params: Params) -> None:
     frames = {f: frames_on(f, states, textures.size, probe.instances, probe.seed) for f in families}
     results, labels = {}, {}
     for name, model in encoders.items():
-        source = str(models / f"{'cpc' if name == 'cpc' else 'autoencoder'}.pt")
+        source = str(models / f"{name}.pt")
         encode = lambda obs, m=model, s=source: usable_embeddings(embed(m, obs), s)  # noqa: E731
         results[name], labels[name] = compare(
             encode, frames, states, textures.train, textures.held_out, probe.k, probe.ridge, probe.seed

@@ -1,12 +1,15 @@
 """Train CPC and the autoencoder baseline on the Pendulum frames, on equal terms (paper §6.2).
 
-    python -m stages.train_frames --params params.yaml --data data/pendulum/frames --out models/pendulum/frames
+    python -m stages.train_frames --params params.yaml --data data/pendulum/frames \\
+        --out models/pendulum/frames
 
-CPC (``textures.cpc``: Table A.2's conv encoder and GRU context) and :mod:`pcrl.autoencoder` (the
-same encoder, a decoder, pixel reconstruction) train on ``<data>/frames.parquet`` with the same
-budget, batches and seed. Writes ``<out>/cpc.pt``, ``<out>/autoencoder.pt`` and ``<out>/train.json``
-(CPC's InfoNCE and top-1 accuracy, the autoencoder's reconstruction error, steps). A CPC that does
-not reach ``textures.cpc.min_accuracy_ratio`` × chance fails the stage, nothing written.
+One CPC per entry of ``textures.negatives`` (``textures.cpc``: Table A.2's conv encoder and GRU
+context; negatives from the whole batch, or from the window's own walk) and :mod:`pcrl.autoencoder`
+(the same encoder, a decoder, pixel reconstruction) train on ``<data>/frames.parquet`` with the same
+budget and seed. Writes ``<out>/cpc_<negatives>.pt``, ``<out>/autoencoder.pt`` and
+``<out>/train.json`` (each CPC's InfoNCE and top-1 accuracy, the autoencoder's reconstruction error,
+steps; the wall times go to the log only, so equal inputs give equal bytes). A CPC that does not
+reach ``textures.cpc.min_accuracy_ratio`` × chance fails the stage, nothing written.
 
 For an env without a ``textures`` block it writes ``<out>/none.json`` only.
 """
@@ -37,31 +40,33 @@ def train(args: argparse.Namespace, params: Params) -> None:
         return
     torch.set_num_threads(1)  # bit-for-bit repeatable
     data = read_frames(Path(args.data))
-    start = time.perf_counter()
     progress = not args.no_progress
-    cpc = train_cpc(data.obs, data.episode, textures.cpc, cfg.seed, progress=progress)
-    accuracy, chance = sum(cpc.accuracy) / len(cpc.accuracy), 1 / textures.cpc.batch_size
-    if accuracy < textures.cpc.min_accuracy_ratio * chance:
-        raise TrainingError(
-            f"textures.cpc.min_accuracy_ratio: top-1 accuracy {accuracy:.3f} is {accuracy / chance:.1f}× chance,"
-            f" below {textures.cpc.min_accuracy_ratio:g}×: the encoder has not learned; try more textures.cpc.epochs"
-        )
-    cpc_minutes = (time.perf_counter() - start) / 60
+    models, report, minutes = {}, {"frames": len(data)}, {}
+    chance = 1 / textures.cpc.batch_size
+    for name, settings in textures.cpc_configs().items():
+        start = time.perf_counter()
+        cpc = train_cpc(data.obs, data.episode, settings, cfg.seed, progress=progress)
+        accuracy = sum(cpc.accuracy) / len(cpc.accuracy)
+        if accuracy < settings.min_accuracy_ratio * chance:
+            raise TrainingError(
+                f"textures.cpc.min_accuracy_ratio: {name}'s top-1 accuracy {accuracy:.3f} is"
+                f" {accuracy / chance:.1f}× chance, below {settings.min_accuracy_ratio:g}×: it has not learned;"
+                " try more textures.cpc.epochs"
+            )
+        models[name] = (cpc.model, settings)
+        report[name] = {"loss": cpc.loss, "accuracy_mean": accuracy, "chance_accuracy": chance}
+        report["steps"] = cpc.curve[-1]["step"]
+        minutes[name] = (time.perf_counter() - start) / 60
+    start = time.perf_counter()
     autoencoder = train_autoencoder(data.obs, data.episode, textures.cpc, cfg.seed, progress=progress)
+    report["autoencoder"] = {"loss": autoencoder.loss, "first_loss": autoencoder.curve[0]["loss"]}
+    minutes["autoencoder"] = (time.perf_counter() - start) / 60
     with atomic_dir(args.out) as out:
-        save_cpc(cpc.model, textures.cpc, str(out / "cpc.pt"), extra={"env": params.env, "seed": cfg.seed})
+        for name, (model, settings) in models.items():
+            save_cpc(model, settings, str(out / f"{name}.pt"), extra={"env": params.env, "seed": cfg.seed})
         save_autoencoder(autoencoder.model, textures.cpc, out / "autoencoder.pt")
-        write_json(
-            out / "train.json",
-            {
-                "frames": len(data),
-                "steps": cpc.curve[-1]["step"],
-                "cpc": {"loss": cpc.loss, "accuracy_mean": accuracy, "chance_accuracy": chance},
-                "autoencoder": {"loss": autoencoder.loss, "first_loss": autoencoder.curve[0]["loss"]},
-            },
-        )
-    total = (time.perf_counter() - start) / 60
-    print(f"train_frames: CPC {cpc_minutes:.1f} min, autoencoder {total - cpc_minutes:.1f} min")
+        write_json(out / "train.json", report)
+    print("train_frames: " + ", ".join(f"{name} {m:.1f} min" for name, m in minutes.items()))
 
 
 def read_frames(folder: Path):

@@ -44,10 +44,10 @@ def tiny_study(tmp_path_factory) -> tuple[Path, Path, Path, Path]:
 def test_the_texture_study_runs_end_to_end_and_repeats_to_the_byte(tiny_study, tmp_path):
     _, frames, models, out = tiny_study
     assert json.loads((frames / "collect.json").read_text())["frames"] == 180
-    assert {p.name for p in models.iterdir()} == {"cpc.pt", "autoencoder.pt", "train.json"}
+    assert {p.name for p in models.iterdir()} == {"cpc_batch.pt", "cpc_walk.pt", "autoencoder.pt", "train.json"}
     report = json.loads((out / "texture.json").read_text())
     assert report["held_out"] == "wood" and report["frames"] == 180
-    for encoder in ("cpc", "autoencoder"):
+    for encoder in ("cpc_batch", "cpc_walk", "autoencoder"):
         assert set(report[encoder]["probe_r2"]["wood"]) == {"cos_theta", "sin_theta", "omega"}
         assert set(report[encoder]["ari"]["per_family"]) == {"bricks", "sand", "cloth"}
     for figure in ("frames.png", "clusters.png"):
@@ -79,6 +79,8 @@ def test_an_env_without_textures_writes_only_markers(tmp_path):
         ({"envs__pendulum__textures__held_out": "marble"}, ("envs.pendulum.textures", "'marble' is not a texture")),
         ({"envs__pendulum__textures__train": ["sand", "wood"]}, ("envs.pendulum.textures", "also a training")),
         ({"envs__pendulum__textures__size": 4}, ("envs.pendulum.textures.size", "greater than or equal to 16")),
+        ({"envs__pendulum__textures__cpc__negatives": "walk"}, ("envs.pendulum.textures", "set textures.negatives")),
+        ({"envs__pendulum__textures__negatives": ["walk", "walk"]}, ("envs.pendulum.textures", "listed twice")),
     ],
 )
 def test_bad_texture_params_are_one_line_naming_the_key(tmp_path, changes, fragments):
