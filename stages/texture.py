@@ -4,11 +4,11 @@
 
 Renders ``textures.probe.states`` Pendulum states over every family (the held-out one included)
 and compares their embeddings by every CPC (``cpc_batch``, ``cpc_walk``) and by the autoencoder
-(:mod:`pcrl.texture_probe`): linear probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted Rand index of its k-means clusters
-against each training family's, and the cross-texture distance relative to the distance between
-states. Writes ``<out>/texture.json`` (both encoders' numbers and their training numbers),
-``<out>/frames.png`` (example frames of every family) and ``<out>/clusters.png`` (the paper's
-texture figure for every encoder).
+(:mod:`pcrl.texture_probe`): linear probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted
+Rand index of its k-means clusters against each training family's, and the cross-texture distance
+relative to the distance between states. Writes ``<out>/texture.json`` (every encoder's numbers and
+training numbers), ``<out>/frames.png`` (example frames of every family) and ``<out>/clusters.png``
+(the paper's texture figure for every encoder).
 
 For an env without a ``textures`` block it writes ``<out>/texture.json`` as ``{"textures": null}``.
 """
