@@ -5,7 +5,7 @@
 Speed, in one process, the same random actions for the same number of frames: (1) ``render`` alone,
 one frame per call over one background, as the env calls it; (2) the textured Pendulum's step loop
 (Pendulum-v1 dynamics + rendering), no writing; (3) the collect_frames stage's loop, every frame
-written to Parquet and to MCAP as a PNG. Memory: the collect_frames stage as a child process for
+written to Parquet and to MCAP (a ``foxglove.RawImage``). Memory: the collect_frames stage as a child process for
 each of ``--sizes`` trajectories, its peak RSS; the writer holds one row group (4,096 frames) at a
 time, so the peak should not grow with the data set.
 """
@@ -73,7 +73,7 @@ def main() -> None:
     print(f"{frames} frames of {size}x{size}x3, {args.trajectories} trajectories of {steps} steps\n")
     print("| loop | frames/s | / render alone |")
     print("|---|---|---|")
-    loops = {"render alone": render_rate, "env step + render": env_rate, "collect (Parquet + MCAP PNG)": collect_rate}
+    loops = {"render alone": render_rate, "env step + render": env_rate, "collect (Parquet + MCAP)": collect_rate}
     for name, rate in loops.items():
         print(f"| {name} | {rate:,.0f} | {rate / render_rate:.2f} |")
     print(f"\nbytes per frame: Parquet {sizes['f.parquet']:,.0f}, MCAP {sizes['f.mcap']:,.0f}\n")

@@ -14,8 +14,11 @@ Parquet (what the later stages read): one row per step with
 MCAP (for Foxglove and ``mcap`` tools): the same steps, one JSON-schema channel per stream
 (``/observation``, ``/action``, ``/reward``, ``/ground_truth``), zstd chunks, log time = step index
 at 10 ms per step (no wall clock, so equal inputs give equal bytes). A frame observation (uint8
-``(H, W, 3)``, e.g. the textured Pendulum's) goes to ``/observation`` as a ``foxglove.CompressedImage``
-(PNG, base64 in JSON as Foxglove reads it), which Foxglove's Image panel shows.
+``(H, W, 3)``, e.g. the textured Pendulum's) goes to ``/observation`` as a ``foxglove.RawImage``
+(``rgb8``, the pixels base64 in JSON as Foxglove reads it), which Foxglove's Image panel shows. Raw
+pixels, not PNG: a walk keeps its background, so the chunks' zstd finds each frame in the previous
+ones and a 64 × 64 frame takes ~0.6 KB, where a PNG of a noisy texture takes ~8.5 KB and ten times
+as long to encode (``bench/frames_collect.py``).
 
 Frames (uint8 ``(H, W, 3)`` observations, e.g. the textured Pendulum's) are stored in ``obs`` as
 ``fixed_size_binary[H·W·3]``, the pixels in row-major RGB order: one value per row, where a uint8
@@ -29,7 +32,6 @@ check it, the page/chunk checksums and the step sequence, so a truncated or corr
 from __future__ import annotations
 
 import base64
-import io
 import json
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -43,7 +45,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
-from PIL import Image
 
 from pcrl.atomic import atomic_paths
 from pcrl.errors import DataError, first_line
@@ -172,7 +173,7 @@ class TrajectoryWriter:
         log_time = self.n_rows * STEP_NS
         key = {"episode": row["episode"], "t": row["t"]}
         payloads = {
-            "/observation": {**key, **_compressed_image(obs, self.schema.obs_shape, log_time)}
+            "/observation": {**key, **_raw_image(obs, self.schema.obs_shape, log_time)}
             if self.schema.frames
             else {**key, "obs": obs},
             "/action": {**key, "action": row["action"]},
@@ -280,7 +281,7 @@ def read_mcap(path: str | Path) -> Trajectories:
     obs, act, rew, truth = (streams[c] for c in CHANNELS)
     truth_keys = [k for k in (truth[0] if truth else {}) if k not in ("episode", "t")]
     try:
-        states = [_decoded_image(m) if "format" in m else m["obs"] for m in obs]
+        states = [_decoded_image(m) if "encoding" in m else m["obs"] for m in obs]
     except Exception as err:
         raise DataError(f"{path}: corrupt MCAP file (an image does not decode: {first_line(err)})") from None
     columns = {
@@ -351,20 +352,25 @@ def _checked(path: Path, table: pa.Table, meta: dict[str, Any]) -> Trajectories:
     )
 
 
-def _compressed_image(obs: np.ndarray, shape: tuple[int, ...], log_time: int) -> dict[str, Any]:
-    """A frame as a ``foxglove.CompressedImage`` message (PNG: lossless, so it reads back exact)."""
-    png = io.BytesIO()
-    Image.fromarray(obs.reshape(shape)).save(png, format="PNG")
+def _raw_image(obs: np.ndarray, shape: tuple[int, ...], log_time: int) -> dict[str, Any]:
+    """A frame ``(H, W, 3)`` as a ``foxglove.RawImage`` message."""
+    height, width, _ = shape
     return {
         "timestamp": {"sec": log_time // 1_000_000_000, "nsec": log_time % 1_000_000_000},
         "frame_id": "camera",
-        "format": "png",
-        "data": base64.b64encode(png.getvalue()).decode(),
+        "width": width,
+        "height": height,
+        "encoding": "rgb8",
+        "step": 3 * width,
+        "data": base64.b64encode(obs.tobytes()).decode(),
     }
 
 
 def _decoded_image(message: dict[str, Any]) -> bytes:
-    return np.asarray(Image.open(io.BytesIO(base64.b64decode(message["data"])))).tobytes()
+    pixels = base64.b64decode(message["data"], validate=True)
+    if message["encoding"] != "rgb8" or len(pixels) != message["height"] * message["step"]:
+        raise ValueError(f"{message['encoding']} image of {len(pixels)} bytes: not {message['height']} rows of rgb8")
+    return pixels
 
 
 IMAGE_SCHEMA = {
@@ -373,10 +379,13 @@ IMAGE_SCHEMA = {
         "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
     },
     "frame_id": {"type": "string"},
-    "format": {"type": "string"},
+    "width": {"type": "integer"},
+    "height": {"type": "integer"},
+    "encoding": {"type": "string"},
+    "step": {"type": "integer"},
     "data": {"type": "string", "contentEncoding": "base64"},
 }
-"""Foxglove's ``foxglove.CompressedImage`` in JSON Schema (bytes as base64, as Foxglove's JSON does)."""
+"""Foxglove's ``foxglove.RawImage`` in JSON Schema (bytes as base64, as Foxglove's JSON does)."""
 
 
 def _json_schemas(schema: StepSchema) -> dict[str, tuple[str, bytes]]:
@@ -397,7 +406,7 @@ def _json_schemas(schema: StepSchema) -> dict[str, tuple[str, bytes]]:
     }
     names = {topic: topic.strip("/") for topic in props}
     if schema.frames:
-        names["/observation"] = "foxglove.CompressedImage"
+        names["/observation"] = "foxglove.RawImage"
     return {
         topic: (names[topic], json.dumps({"type": "object", "properties": p, "required": list(p)}).encode())
         for topic, p in props.items()

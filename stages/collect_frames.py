@@ -6,7 +6,7 @@ Random exploration of the Pendulum task (``textures.collect``), observed through
 :class:`pcrl.textures.TexturedPendulum`: each trajectory over a fresh instance of one
 of the ``textures.train`` families. Writes ``<out>/frames.parquet`` (``obs`` a fixed-size uint8 list
 of ``size × size × 3``; truth ``theta``, ``omega``, ``texture``) and ``<out>/frames.mcap`` (frames as
-``foxglove.CompressedImage``), streamed one row group at a time, and ``<out>/collect.json`` (counts).
+``foxglove.RawImage``), streamed one row group at a time, and ``<out>/collect.json`` (counts).
 
 Only an env with a ``textures`` block has frames. For every other env the stage writes
 ``<out>/none.json`` in well under a second, so that one pipeline serves every env.

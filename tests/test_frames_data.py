@@ -1,7 +1,6 @@
-"""Frame trajectories (the textured Pendulum's): Parquet fixed-size binary, MCAP compressed images."""
+"""Frame trajectories (the textured Pendulum's): Parquet fixed-size binary, MCAP raw images."""
 
 import base64
-import io
 import json
 
 import numpy as np
@@ -9,7 +8,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from mcap.reader import make_reader
-from PIL import Image
 
 from pcrl import data
 from pcrl.data import StepSchema, read_mcap, read_parquet, write_trajectories
@@ -47,7 +45,7 @@ def test_frames_read_back_exactly_from_parquet_and_mcap(tmp_path):
     parquet, mcap, frames = collect_frames(tmp_path)
     a, b = read_parquet(parquet), read_mcap(mcap)
     assert a.obs.dtype == np.uint8 and a.obs.shape == (36, SIZE, SIZE, 3)
-    assert np.array_equal(a.obs, frames) and np.array_equal(b.obs, frames)  # PNG is lossless
+    assert np.array_equal(a.obs, frames) and np.array_equal(b.obs, frames)
     for column in ("episode", "t", "action", "reward"):
         assert np.array_equal(getattr(a, column), getattr(b, column))
     assert set(a.truth) == set(TRUTH) and a.truth["texture"].dtype == np.int32
@@ -61,17 +59,19 @@ def test_parquet_stores_a_frame_as_one_fixed_size_binary_value(tmp_path):
     assert column[5].as_py() == frames[5].tobytes()  # row-major RGB
 
 
-def test_mcap_observations_are_foxglove_compressed_png_images(tmp_path):
+def test_mcap_observations_are_foxglove_raw_rgb8_images(tmp_path):
     _, mcap, frames = collect_frames(tmp_path)
     with open(mcap, "rb") as f:
         reader = make_reader(f)
         schemas = {c.topic: reader.get_summary().schemas[c.schema_id] for c in reader.get_summary().channels.values()}
         images = [json.loads(m.data) for _, c, m in reader.iter_messages(topics=["/observation"])]
-    assert schemas["/observation"].name == "foxglove.CompressedImage"
-    assert set(json.loads(schemas["/observation"].data)["properties"]) >= {"timestamp", "frame_id", "format", "data"}
+    assert schemas["/observation"].name == "foxglove.RawImage"
+    fields = {"timestamp", "frame_id", "width", "height", "encoding", "step", "data"}
+    assert set(json.loads(schemas["/observation"].data)["properties"]) >= fields
     assert schemas["/action"].name == "action"  # the other streams keep their plain schemas
-    assert images[7]["format"] == "png"
-    decoded = np.asarray(Image.open(io.BytesIO(base64.b64decode(images[7]["data"]))))
+    layout = tuple(images[7][k] for k in ("encoding", "width", "height", "step"))
+    assert layout == ("rgb8", SIZE, SIZE, 3 * SIZE)
+    decoded = np.frombuffer(base64.b64decode(images[7]["data"]), np.uint8).reshape(SIZE, SIZE, 3)
     assert np.array_equal(decoded, frames[7])
 
 
@@ -86,9 +86,9 @@ def test_state_trajectories_keep_their_float_layout_and_metadata(tmp_path):
 
 
 def test_an_image_that_does_not_decode_is_named(tmp_path, monkeypatch):
-    good = data._compressed_image
-    garbage = base64.b64encode(b"no png").decode()
-    monkeypatch.setattr(data, "_compressed_image", lambda *a: {**good(*a), "data": garbage})
+    good = data._raw_image
+    short = base64.b64encode(b"a frame too short").decode()
+    monkeypatch.setattr(data, "_raw_image", lambda *a: {**good(*a), "data": short})
     _, mcap, _ = collect_frames(tmp_path)
     with pytest.raises(DataError, match=f"{mcap}: corrupt MCAP file .an image does not decode"):
         read_mcap(mcap)
