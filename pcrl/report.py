@@ -37,8 +37,9 @@ PAPER_CLAIMS = {  # paper §5.2, Appendix A.5, A.6 (learning-curve figures; no n
     "halfcheetah": "embedding, raw and hand similar",
     "antmaze": "embedding on par with hand, similar variance",
 }
-CONTROL_SCHEMES = tuple(schemes_for("pendulum"))
-"""The control tables' columns: the schemes of a control env, from the registry."""
+CONTROL_SCHEMES = tuple(s for s in schemes_for("pendulum") if s != "features")
+"""The control tables' columns: the schemes of a control env, from the registry; not §6.1's
+``features``, which only ``reacher_features`` trains (its table is the README's §6.1)."""
 
 
 def _mean(scheme: dict, key: str = "success_rate") -> str:
