@@ -1,7 +1,8 @@
 """Why the CPC embedding helps as an *input* on Reacher: two controls for the ``features`` scheme.
 
     python studies/reacher_inputs.py --cpc models/reacher_features/cpc.pt --seeds 0 1 2 \\
-        --runs metrics/reacher_features/ppo --work /tmp/reacher_inputs --out metrics/reacher_features/inputs.json
+        --runs metrics/reacher_features/ppo --work metrics/reacher_features/inputs \\
+        --out metrics/reacher_features/inputs.json
 
 ``features`` (sparse reward, policy input ``[s, g_enc(s)]``) differs from ``sparse`` (input ``s``) in
 two ways: the encoder's input standardisation — ``(s − mean) · 1/std`` over the collected states,
@@ -16,7 +17,8 @@ trained encoder itself. Two controls, each the sparse reward under the env's PPO
 Their runs go to ``--work`` (``ppo/seed<N>/<scheme>.json`` and ``_curve.tsv``, as train_ppo writes
 them); ``--out`` gets the pipeline's summary statistics (``pcrl.summary.summarize``: final success,
 AUC, bootstrap intervals, probability of beating ``sparse``) over the controls and the pipeline's
-``--runs`` of the same seeds together.
+``--runs`` of the same seeds together. ``--summarize-only`` skips the training and summarises the
+runs already in ``--work``.
 """
 
 from __future__ import annotations
@@ -89,6 +91,7 @@ def main() -> None:
     p.add_argument("--work", required=True, help="folder for the controls' runs")
     p.add_argument("--out", required=True, help="output JSON")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--summarize-only", action="store_true", help="summarise the runs already in --work")
     args = p.parse_args()
     params = load_params(args.params)
     cfg = params.envs[args.env]
@@ -99,7 +102,7 @@ def main() -> None:
     ]
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(args.workers, mp_context=ctx) as pool:
-        for spec, result in pool.map(run, specs):
+        for spec, result in pool.map(run, [] if args.summarize_only else specs):
             folder = work / "ppo" / f"seed{spec.seed}"
             write_tsv(folder / f"{spec.scheme}_curve.tsv", result.curve)
             write_json(folder / f"{spec.scheme}.json", {"env": args.env, "scheme": spec.scheme, "seed": spec.seed,
