@@ -48,7 +48,7 @@ def texture(args: argparse.Namespace, params: Params) -> None:
         raise DataError(f"{models}: holds no encoders (train_frames ran for an env without textures)")
     encoders = {name: load_cpc(models / f"{name}.pt") for name in textures.cpc_configs()}
     encoders["autoencoder"] = load_autoencoder(models / "autoencoder.pt")
-    training = read_training(models / "train.json")
+    training = read_training(models / "train.json", [*encoders, "frames", "steps"])
     probe = textures.probe
     states = probe_states(probe.states, probe.seed)
     families = [*textures.train, textures.held_out]
@@ -62,12 +62,12 @@ def texture(args: argparse.Namespace, params: Params) -> None:
         )
         results[name]["training"] = training[name]
     held = textures.held_out
+    report = {"held_out": held, "train": textures.train, "probe_states": probe.states, "frames": training["frames"]}
     with atomic_dir(args.out) as out:
-        write_json(out / "texture.json", {"held_out": held, "train": textures.train, "probe_states": probe.states,
-                                          "frames": training["frames"], "steps": training["steps"], **results})
+        write_json(out / "texture.json", {**report, "steps": training["steps"], **results})
         order = np.argsort(states.theta[:EXAMPLES])
         plot_texture_examples({f: frames[f][order] for f in families}, held, out / "frames.png")
-        ari = {name: {**r["ari"]["per_family"]} for name, r in results.items()}
+        ari = {name: r["ari"]["per_family"] for name, r in results.items()}
         title = f"{params.env}: k-means (k={probe.k}) of each family's embeddings, at the rod tip (radius grows with ω)"
         plot_texture_clusters(states.theta, states.omega, labels, ari, probe.k, title, out / "clusters.png")
     summary = ", ".join(
@@ -78,13 +78,18 @@ def texture(args: argparse.Namespace, params: Params) -> None:
     print(f"texture ({held}): {summary}")
 
 
-def read_training(path: Path) -> dict:
+def read_training(path: Path, keys: list[str]) -> dict:
+    """train_frames' numbers, with ``keys`` (one per encoder the params name)."""
     try:
-        return json.loads(path.read_text())
+        training = json.loads(path.read_text())
     except FileNotFoundError:
         raise DataError(f"{path}: file not found (run the train_frames stage)") from None
     except ValueError as err:
         raise DataError(f"{path}: not JSON ({err})") from None
+    missing = [k for k in keys if k not in training]
+    if missing:
+        raise DataError(f"{path}: no {', '.join(missing)} (re-run train_frames)")
+    return training
 
 
 def main() -> None:

@@ -112,3 +112,18 @@ def test_texture_names_a_damaged_encoder_and_writes_nothing(tiny_study, tmp_path
     result = run("stages.texture", "--params", str(params), "--models", str(models), "--out", str(out), cwd=ROOT)
     assert_one_line_error(result, "texture: error:", str(models / "autoencoder.pt"))
     assert not out.exists()
+
+
+def test_texture_names_training_numbers_that_miss_an_encoder(tiny_study, tmp_path):
+    params, _, trained, _ = tiny_study
+    models = tmp_path / "models"
+    models.mkdir()
+    for f in trained.iterdir():
+        (models / f.name).write_bytes(f.read_bytes())
+    numbers = json.loads((models / "train.json").read_text())
+    del numbers["cpc_walk"]
+    (models / "train.json").write_text(json.dumps(numbers))
+    args = ["--params", str(params), "--models", str(models), "--out", str(tmp_path / "t")]
+    result = run("stages.texture", *args, cwd=ROOT)
+    assert_one_line_error(result, "texture: error:", str(models / "train.json"), "no cpc_walk")
+    assert not (tmp_path / "t").exists()
