@@ -389,7 +389,7 @@ metrics:
   - metrics/reacher_features/headline.json
   - metrics/halfcheetah/headline.json
   - metrics/antmaze/headline.json
-  - metrics/pendulum/texture/texture.json
+  - metrics/pendulum/texture/headline.json
 
 plots:
   - umaze success rate:

@@ -7,8 +7,9 @@ and compares their embeddings by every CPC (``cpc_batch``, ``cpc_walk``) and by 
 (:mod:`pcrl.texture_probe`): linear probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted
 Rand index of its k-means clusters against each training family's, and the cross-texture distance
 relative to the distance between states. Writes ``<out>/texture.json`` (every encoder's numbers and
-training numbers), ``<out>/frames.png`` (example frames of every family) and ``<out>/clusters.png``
-(the paper's texture figure for every encoder).
+training numbers), ``<out>/headline.json`` (the DVC metric: per encoder the three numbers on the
+held-out family, the probe's R² as the mean of cos θ's and sin θ's), ``<out>/frames.png`` (example
+frames of every family) and ``<out>/clusters.png`` (the paper's texture figure for every encoder).
 
 For an env without a ``textures`` block it writes ``<out>/texture.json`` as ``{"textures": null}``.
 """
@@ -65,6 +66,7 @@ def texture(args: argparse.Namespace, params: Params) -> None:
     report = {"held_out": held, "train": textures.train, "probe_states": probe.states, "frames": training["frames"]}
     with atomic_dir(args.out) as out:
         write_json(out / "texture.json", {**report, "steps": training["steps"], **results})
+        write_json(out / "headline.json", headline(results, held), sort_keys=False)
         order = np.argsort(states.theta[:EXAMPLES])
         plot_texture_examples({f: frames[f][order] for f in families}, held, out / "frames.png")
         ari = {name: r["ari"]["per_family"] for name, r in results.items()}
@@ -76,6 +78,16 @@ def texture(args: argparse.Namespace, params: Params) -> None:
         for name, r in results.items()
     )
     print(f"texture ({held}): {summary}")
+
+
+def headline(results: dict, held: str) -> dict[str, dict[str, float]]:
+    """The few numbers ``dvc metrics show`` lists: each encoder's on the held-out family."""
+    r2 = {name: (r["probe_r2"][held]["cos_theta"] + r["probe_r2"][held]["sin_theta"]) / 2
+          for name, r in results.items()}
+    ari = {name: r["ari"][held] for name, r in results.items()}
+    distance = {name: r["cross_texture_distance"][held] for name, r in results.items()}
+    numbers = {"probe_r2": r2, "ari": ari, "cross_texture_distance": distance}
+    return {key: {name: round(v, 4) for name, v in values.items()} for key, values in numbers.items()}
 
 
 def read_training(path: Path, keys: list[str]) -> dict:

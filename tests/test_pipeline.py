@@ -149,6 +149,9 @@ def test_repro_writes_every_output(repo):
 def test_the_texture_study_ran_for_pendulum_and_wrote_markers_for_umaze(repo):
     study = json.loads((repo / "metrics" / "pendulum" / "texture" / "texture.json").read_text())
     assert study["held_out"] == "wood" and set(study) >= {"cpc_batch", "cpc_walk", "autoencoder"}
+    headline = json.loads((repo / "metrics" / "pendulum" / "texture" / "headline.json").read_text())
+    assert list(headline) == ["probe_r2", "ari", "cross_texture_distance"]
+    assert headline["ari"]["cpc_walk"] == round(study["cpc_walk"]["ari"]["wood"], 4)
     encoders = {p.name for p in (repo / "models" / "pendulum" / "frames").iterdir()}
     assert encoders == {"cpc_batch.pt", "cpc_walk.pt", "autoencoder.pt", "train.json"}
     assert json.loads((repo / "metrics" / "umaze" / "texture" / "texture.json").read_text()) == {"textures": None}
