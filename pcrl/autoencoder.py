@@ -20,8 +20,8 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from pcrl.config import CpcConfig
-from pcrl.cpc import ConvEncoder, gather_windows, window_starts
-from pcrl.errors import DataError, TrainingError, first_line
+from pcrl.cpc import ConvEncoder, fit_input_statistics, gather_windows, load_checkpoint, save_cpc, window_starts
+from pcrl.errors import TrainingError
 
 
 class ConvDecoder(nn.Module):
@@ -92,12 +92,7 @@ def train_autoencoder(
     starts = window_starts(episode, cfg.context_length)
     length = cfg.context_length + cfg.predict_length
     data = torch.from_numpy(np.array(obs, dtype=np.float32))
-    model = Autoencoder(obs.shape[1:], cfg)
-    flat = data.reshape(len(data), -1)
-    model.obs_mean.copy_(flat.mean(dim=0))
-    if cfg.standardize:
-        std = flat.std(dim=0)
-        model.obs_scale.copy_(torch.where(std > 1e-6, 1 / std, torch.ones_like(std)))
+    model = fit_input_statistics(Autoencoder(obs.shape[1:], cfg), data, cfg.standardize)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
     batch = min(cfg.batch_size, len(starts))
     per_epoch = max(1, len(starts) // cfg.window_stride // batch)
@@ -133,7 +128,7 @@ def train_autoencoder(
 
 
 def save_autoencoder(model: Autoencoder, cfg: CpcConfig, path: str | Path) -> None:
-    torch.save({"state_dict": model.state_dict(), "obs_shape": model.obs_shape, "config": cfg.model_dump()}, path)
+    save_cpc(model, cfg, path)  # the same layout: weights, obs_shape and the config that built them
 
 
 def load_autoencoder(path: str | Path) -> Autoencoder:
@@ -142,13 +137,4 @@ def load_autoencoder(path: str | Path) -> Autoencoder:
     Raises:
         DataError: the file is missing, truncated or not such a checkpoint.
     """
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-        model = Autoencoder(tuple(blob["obs_shape"]), CpcConfig(**blob["config"]))
-        model.load_state_dict(blob["state_dict"])
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found (run the train_frames stage)") from None
-    except Exception as err:
-        raise DataError(f"{path}: unreadable autoencoder checkpoint ({first_line(err)})") from None
-    model.eval()
-    return model
+    return load_checkpoint(path, Autoencoder, "autoencoder", "train_frames")

@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -179,6 +180,17 @@ def gather_windows(
     return obs[torch.from_numpy(idx)], torch.from_numpy(inside[:, context_length:])
 
 
+def fit_input_statistics(model: nn.Module, data: torch.Tensor, standardize: bool) -> nn.Module:
+    """Sets ``model``'s ``obs_mean`` (and with ``standardize`` its ``obs_scale``, 1 / std, 1 where
+    an entry is constant) from the data set ``(N, *obs_shape)``; returns the model."""
+    flat = data.reshape(len(data), -1)
+    model.obs_mean.copy_(flat.mean(dim=0))
+    if standardize:
+        std = flat.std(dim=0)
+        model.obs_scale.copy_(torch.where(std > 1e-6, 1 / std, torch.ones_like(std)))
+    return model
+
+
 @dataclass
 class CpcResult:
     model: CPC
@@ -216,12 +228,7 @@ def train_cpc(
         )
     length = cfg.context_length + cfg.predict_length
     data = torch.from_numpy(np.array(obs, dtype=np.float32))
-    model = CPC(obs.shape[1:], cfg)
-    flat = data.reshape(len(data), -1)
-    model.obs_mean.copy_(flat.mean(dim=0))
-    if cfg.standardize:
-        std = flat.std(dim=0)
-        model.obs_scale.copy_(torch.where(std > 1e-6, 1 / std, torch.ones_like(std)))
+    model = fit_input_statistics(CPC(obs.shape[1:], cfg), data, cfg.standardize)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
     batch = min(cfg.batch_size, len(starts))
     per_epoch = max(1, len(starts) // cfg.window_stride // batch)
@@ -323,8 +330,9 @@ def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.n
     return z
 
 
-def save_cpc(model: CPC, cfg: CpcConfig, path: str, extra: dict | None = None) -> None:
-    """Saves weights with the config that built them (so ``load_cpc`` needs nothing else)."""
+def save_cpc(model: nn.Module, cfg: CpcConfig, path: str | Path, extra: dict | None = None) -> None:
+    """Saves weights with the config that built them (so ``load_cpc`` needs nothing else); any
+    model built from ``(obs_shape, CpcConfig)`` (the autoencoder too)."""
     torch.save(
         {
             "state_dict": model.state_dict(),
@@ -336,20 +344,34 @@ def save_cpc(model: CPC, cfg: CpcConfig, path: str, extra: dict | None = None) -
     )
 
 
+M = TypeVar("M", bound=nn.Module)
+
+
+def load_checkpoint(path: str | Path, build: Callable[[tuple[int, ...], CpcConfig], M], what: str, stage: str) -> M:
+    """The ``build(obs_shape, config)`` model of a file written by :func:`save_cpc`, in eval mode.
+
+    Raises:
+        DataError: the file is missing, truncated or not such a checkpoint (names ``what`` and the
+            ``stage`` that writes it).
+    """
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+        model = build(tuple(blob["obs_shape"]), CpcConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"])
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found (run the {stage} stage)") from None
+    except Exception as err:
+        raise DataError(f"{path}: unreadable {what} checkpoint ({first_line(err)})") from None
+    return model.eval()
+
+
 def load_cpc(path: str | Path) -> CPC:
     """Loads a model written by :func:`save_cpc`.
 
     Raises:
-        DataError: the file is missing, truncated or not such a checkpoint.
+        DataError: the file is missing, truncated or not such a checkpoint, or its weights are not finite.
     """
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-        model = CPC(tuple(blob["obs_shape"]), CpcConfig(**blob["config"]))
-        model.load_state_dict(blob["state_dict"])
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found (run the train_cpc stage)") from None
-    except Exception as err:
-        raise DataError(f"{path}: unreadable CPC checkpoint ({first_line(err)})") from None
+    model = load_checkpoint(path, CPC, "CPC", "train_cpc")
     if not all(torch.isfinite(t).all() for t in model.state_dict().values()):
         raise DataError(f"{path}: CPC weights are not finite (NaN or inf); retrain it (train_cpc)")
     model.eval()

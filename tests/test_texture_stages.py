@@ -2,6 +2,7 @@
 and one-line errors for bad params and damaged inputs."""
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -34,6 +35,12 @@ def texture_run(tmp_path: Path, **changes) -> tuple[Path, Path, Path, Path]:
         result = run(*args, "--params", str(params), "--no-progress", cwd=ROOT)
         assert result.returncode == 0, result.stderr
     return params, frames, models, out
+
+
+def copy_folder(source: Path, dest: Path) -> Path:
+    """A copy of the study's models to damage."""
+    shutil.copytree(source, dest)
+    return dest
 
 
 @pytest.fixture(scope="module")
@@ -103,10 +110,7 @@ def test_train_frames_names_a_folder_without_frames(tmp_path):
 
 def test_texture_names_a_damaged_encoder_and_writes_nothing(tiny_study, tmp_path):
     params, _, trained, _ = tiny_study
-    models = tmp_path / "models"
-    models.mkdir()
-    for f in trained.iterdir():
-        (models / f.name).write_bytes(f.read_bytes())
+    models = copy_folder(trained, tmp_path / "models")
     (models / "autoencoder.pt").write_bytes(b"damaged")
     out = tmp_path / "again"
     result = run("stages.texture", "--params", str(params), "--models", str(models), "--out", str(out), cwd=ROOT)
@@ -116,10 +120,7 @@ def test_texture_names_a_damaged_encoder_and_writes_nothing(tiny_study, tmp_path
 
 def test_texture_names_training_numbers_that_miss_an_encoder(tiny_study, tmp_path):
     params, _, trained, _ = tiny_study
-    models = tmp_path / "models"
-    models.mkdir()
-    for f in trained.iterdir():
-        (models / f.name).write_bytes(f.read_bytes())
+    models = copy_folder(trained, tmp_path / "models")
     numbers = json.loads((models / "train.json").read_text())
     del numbers["cpc_walk"]
     (models / "train.json").write_text(json.dumps(numbers))
