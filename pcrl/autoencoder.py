@@ -20,7 +20,15 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from pcrl.config import CpcConfig
-from pcrl.cpc import ConvEncoder, fit_input_statistics, gather_windows, load_checkpoint, save_cpc, window_starts
+from pcrl.cpc import (
+    ConvEncoder,
+    batches,
+    fit_input_statistics,
+    gather_windows,
+    load_checkpoint,
+    save_cpc,
+    window_starts,
+)
 from pcrl.errors import TrainingError
 
 
@@ -105,9 +113,8 @@ def train_autoencoder(
     step = 0
     with tqdm(total=cfg.epochs * per_epoch, desc="train_autoencoder", unit="batch", disable=not progress) as bar:
         for epoch in range(cfg.epochs):
-            order = rng.permutation(starts)
-            for i in range(per_epoch):
-                loss = model.loss(frames(order[i * batch : (i + 1) * batch]))
+            for rows in batches(starts, episode, batch, per_epoch, rng, "batch"):  # train_cpc's, for batch negatives
+                loss = model.loss(frames(rows))
                 if not torch.isfinite(loss):
                     raise TrainingError(
                         f"autoencoder loss became {loss.item()} at step {step}; lower textures.cpc.learning_rate"
