@@ -265,6 +265,7 @@ stages:
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/frozen.py
       - pcrl/evaluation.py
       - pcrl/geodesic.py
       - pcrl/maze.py
@@ -305,6 +306,7 @@ stages:
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/frozen.py
       - pcrl/evaluation.py
       - pcrl/geodesic.py
       - pcrl/maze.py
@@ -352,6 +354,7 @@ stages:
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/frozen.py
       - pcrl/evaluation.py
       - pcrl/geodesic.py
       - pcrl/maze.py

@@ -11,7 +11,9 @@ bit, and the wrapper's cost alone. The last column needs no second run: the shar
 scheme's own training time spent in the wrapper's step (reward included), timed inside the run; one
 minus it is the throughput ratio free of drift. The
 encoder is the trained ``models/<env>/cpc.pt`` when present, otherwise an untrained CPC of the env's
-config: the cost is the same. The ratio is what the ``embedding`` scheme costs (target >= 0.9).
+config: the cost is the same. The ratio is what the ``embedding`` scheme costs (target >= 0.95).
+The call-time column times one batched reward call the way it was computed before the numpy
+encoder (torch, every goal state on every call) and as it is now.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import torch
 from pcrl.config import load_params
 from pcrl.cpc import CPC, load_cpc
 from pcrl.envs import make_env
+from pcrl.frozen import torch_embedding
 from pcrl.ppo import build_ppo
 from pcrl.rewards.embedding import embedding_distance_reward
 from pcrl.rewards.shaped import ShapedReward
@@ -78,8 +81,8 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(1)
     params = load_params(ROOT / "params.yaml")
-    print("| env | encoder | timesteps | plain PPO fps | embedding scheme fps | embedding / plain "
-          "| wrapper cost only: fps | cost only / plain | reward call µs | 1 − in-run wrapper share |")  # fmt: skip
+    print("| env | encoder | timesteps | plain PPO fps | embedding scheme fps | embedding / plain | wrapper cost "
+          "only: fps | cost only / plain | reward call µs: torch / numpy | 1 − in-run wrapper share |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|")
     for env in args.envs:
         cfg = params.envs[env]
@@ -103,8 +106,24 @@ def main() -> None:
         print(
             f"| {env} | {encoder} | {args.timesteps} | {statistics.median(plain):,.0f} | "
             f"{statistics.median(shaped):,.0f} | {ratio:.3f} | {statistics.median(cost):,.0f} | {cost_ratio:.3f} | "
+            f"{reward_call_us(torch_reward(make(), cpc), make(), cfg.ppo.n_envs):.0f} / "
             f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | {1 - share:.3f} |"
         )
+
+
+def torch_reward(task, cpc: CPC):
+    """The embedding reward as it was computed before :mod:`pcrl.frozen`: states and every goal
+    state of the batch through the torch encoder on each call (for the call-time column)."""
+    embed = torch_embedding(cpc)
+
+    def reward(obs, action, next_obs):
+        goals = task.goal_states(next_obs)
+        n, g = goals.shape[:2]
+        z = embed(np.concatenate([next_obs, goals.reshape(n * g, -1)]))
+        z_goal = z[n:].reshape(n, g, -1)
+        return -np.square(z[:n, None] - z_goal).sum(axis=-1).min(axis=1) + task.action_penalty(action)
+
+    return reward
 
 
 def reward_call_us(reward, env, n_envs: int, calls: int = 2000) -> float:

@@ -20,11 +20,11 @@ from pathlib import Path
 
 from pcrl import cli, rewards
 from pcrl.atomic import atomic_dir, write_json, write_tsv
-from pcrl.config import Params
+from pcrl.config import EnvConfig, Params
 from pcrl.cpc import load_cpc
 from pcrl.envs import walker_for
 from pcrl.errors import ConfigError, DataError
-from pcrl.ppo import Clusters, RunSpec, train_runs
+from pcrl.ppo import Clusters, RunResult, RunSpec, train_runs
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -45,21 +45,24 @@ def train(args: argparse.Namespace, params: Params) -> None:
         ]
         results = train_runs(specs, cfg.ppo.workers)
         for r in results:
-            write_tsv(metrics / f"{r.scheme}_curve.tsv", r.curve)
-            write_tsv(metrics / f"{r.scheme}_diagnostics.tsv", r.diagnostics)
-            write_json(
-                metrics / f"{r.scheme}.json",
-                {
-                    "env": params.env,
-                    "scheme": r.scheme,
-                    "seed": r.seed,
-                    "final": r.final,
-                    "learner_steps": r.learner_steps,
-                    "config": {"task": cfg.task.model_dump(), "ppo": cfg.ppo.model_dump()},  # what it read
-                },
-            )
+            write_run(metrics, params.env, cfg, r)
     runs = ", ".join(f"{r.scheme} {r.seconds / 60:.1f}" for r in results)
     print(f"train_ppo seed {args.seed}: {(time.perf_counter() - start) / 60:.1f} min ({runs} min per run)")
+
+
+def write_run(metrics: Path, env: str, cfg: EnvConfig, r: RunResult) -> None:
+    """A run's curve, diagnostics and final record, into the seed's metrics folder."""
+    write_tsv(metrics / f"{r.scheme}_curve.tsv", r.curve)
+    write_tsv(metrics / f"{r.scheme}_diagnostics.tsv", r.diagnostics)
+    record = {
+        "env": env,
+        "scheme": r.scheme,
+        "seed": r.seed,
+        "final": r.final,
+        "learner_steps": r.learner_steps,
+        "config": {"task": cfg.task.model_dump(), "ppo": cfg.ppo.model_dump()},  # what it read
+    }
+    write_json(metrics / f"{r.scheme}.json", record)
 
 
 def read_clusters(path: str) -> Clusters:

@@ -39,9 +39,9 @@ from pcrl.atomic import write_json, write_tsv  # noqa: E402
 from pcrl.config import CpcConfig, load_params  # noqa: E402
 from pcrl.cpc import CPC, load_cpc  # noqa: E402
 from pcrl.envs import make_env  # noqa: E402
+from pcrl.frozen import frozen_embedding  # noqa: E402
 from pcrl.ppo import RunSpec, train_run  # noqa: E402
 from pcrl.rewards import CONTROL_KINDS, Learner, Scheme, SchemeRun, Trainer  # noqa: E402
-from pcrl.rewards.embedding import frozen_embedding  # noqa: E402
 from pcrl.rewards.features import Features, ObservationMap, with_embedding  # noqa: E402
 from pcrl.summary import collect_runs, summarize  # noqa: E402
 

@@ -5,7 +5,7 @@ import pytest
 import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from pcrl.config import CpcConfig, GeodesicConfig
+from pcrl.config import CpcConfig, GeodesicConfig, TemporalConfig
 from pcrl.cpc import CPC
 from pcrl.envs import HalfCheetah, Pendulum, Reacher
 from pcrl.rewards.embedding import embedding_distance_reward
@@ -172,7 +172,7 @@ def test_reacher_rewards_take_the_nearer_of_the_two_arm_poses():
 @pytest.mark.parametrize("normalize", [True, False])
 @pytest.mark.parametrize("encoder_kind", ["mlp", "conv"])
 def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind, geodesic):
-    from pcrl.rewards.embedding import frozen_embedding
+    from pcrl.frozen import frozen_embedding
 
     torch.manual_seed(3)
     cfg = CpcConfig(encoder=encoder_kind, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize,
@@ -185,3 +185,87 @@ def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind,
         expected = cpc.embed(states)
     with torch.inference_mode():
         assert torch.equal(frozen_embedding(cpc)(states), expected)
+
+
+HEADS = [None, GeodesicConfig(dimensions=3), TemporalConfig(method="temporal", dimensions=4)]
+
+
+@pytest.mark.parametrize("geodesic", HEADS, ids=["z", "graph", "temporal"])
+@pytest.mark.parametrize("normalize", [True, False])
+def test_numpy_embedding_matches_cpc_embed_to_float32_rounding(normalize, geodesic):
+    from pcrl.frozen import numpy_embedding
+
+    torch.manual_seed(4)
+    cfg = CpcConfig(hidden_dim=64, embedding_dim=64, normalize_embedding=normalize, context_dim=8,
+                    context_length=2, predict_length=2, geodesic=geodesic)  # fmt: skip
+    cpc = CPC((18,), cfg)
+    cpc.obs_mean.normal_()
+    cpc.obs_scale.uniform_(0.1, 3.0)
+    if cpc.geodesic is not None:  # a trained head's weights are not the init's: perturb every layer
+        for p in cpc.geodesic.parameters():
+            p.data.normal_(0.0, 0.3)
+        for buffer in cpc.geodesic.buffers():
+            buffer.uniform_(0.5, 1.5)
+    states = torch.randn(16, 18) * 4
+    with torch.no_grad():
+        expected = cpc.embed(states).numpy()
+    got = numpy_embedding(cpc)(states.numpy())
+    assert got.dtype == np.float32 and got.shape == expected.shape
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5 * np.abs(expected).max())
+
+
+def test_conv_encoders_keep_torch():
+    from pcrl.frozen import fastest_embedding, numpy_embedding
+
+    cfg = CpcConfig(encoder="conv", hidden_dim=8, embedding_dim=8, context_dim=8, context_length=2, predict_length=2)
+    cpc = CPC((18,), cfg)
+    assert numpy_embedding(cpc) is None
+    states = np.random.default_rng(0).normal(size=(4, 18)).astype(np.float32)
+    with torch.no_grad():
+        np.testing.assert_array_equal(fastest_embedding(cpc)(states), cpc.embed(torch.from_numpy(states)).numpy())
+
+
+def test_goal_states_are_embedded_once_per_episode_and_follow_a_new_target():
+    """Reacher's goal poses change with the target: the reward embeds them again only for the envs
+    whose target moved, and gets what embedding every goal afresh gets."""
+    from pcrl.frozen import numpy_embedding
+    from pcrl.rewards.embedding import GoalEmbeddings
+
+    cpc, task = encoder(10), Reacher()
+    calls = []
+    embed = numpy_embedding(cpc)
+    goals_of = GoalEmbeddings(task, lambda x: calls.append(len(x)) or embed(x))
+    obs = np.stack([task.reset(seed=i)[0] for i in range(3)])
+    for step in range(4):
+        obs[:, :4] += 0.1  # the arm moves: the goal stays
+        if step == 2:
+            obs[1, 4:6] = [0.05, -0.1]  # env 1 starts an episode with another target
+        np.testing.assert_array_equal(goals_of(obs), GoalEmbeddings(task, embed)(obs))
+    assert calls == [3 * 2, 1 * 2]  # every goal pose on the first step, env 1's two after its new target
+
+
+@pytest.mark.parametrize("kind", list(TASKS))
+def test_goal_states_depend_on_the_goal_key_only(kind):
+    """What :class:`GoalEmbeddings` relies on: observations with equal ``goal_key`` have equal goal
+    states, whatever their other entries."""
+    task = TASKS[kind]()
+    rng = np.random.default_rng(0)
+    obs = np.stack([task.reset(seed=i)[0] for i in range(4)])
+    other = (obs + rng.normal(0, 1, obs.shape)).astype(np.float32)
+    keys = task.goal_key(obs)
+    if keys.shape[1]:  # put the first observations' keys into the others
+        other[:, _key_columns(task, obs)] = obs[:, _key_columns(task, obs)]
+    np.testing.assert_array_equal(task.goal_key(other), keys)
+    np.testing.assert_array_equal(task.goal_states(other), task.goal_states(obs))
+
+
+def _key_columns(task, obs: np.ndarray) -> list[int]:
+    """The observation entries ``goal_key`` reads, found by moving one entry at a time."""
+    base = task.goal_key(obs)
+    columns = []
+    for j in range(obs.shape[1]):
+        moved = obs.copy()
+        moved[:, j] += 1.0
+        if not np.array_equal(task.goal_key(moved), base):
+            columns.append(j)
+    return columns

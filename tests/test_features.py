@@ -9,8 +9,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from pcrl.config import CpcConfig, PpoConfig, ReacherConfig, ReacherEnv
 from pcrl.cpc import CPC, embed, save_cpc
 from pcrl.envs import Reacher
+from pcrl.frozen import frozen_embedding
 from pcrl.ppo import RunSpec, train_run
-from pcrl.rewards.embedding import frozen_embedding
 from pcrl.rewards.features import ObservationMap, with_embedding
 
 CPC_CFG = CpcConfig(hidden_dim=16, embedding_dim=5, context_dim=8, context_length=2, predict_length=1)

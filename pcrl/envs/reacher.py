@@ -72,6 +72,9 @@ class Reacher(SparseGoalTask):
             poses.append(np.column_stack([np.cos(q1), np.cos(q2), np.sin(q1), np.sin(q2), target, zeros]))
         return np.stack(poses, axis=1).astype(np.float32)
 
+    def goal_key(self, obs: np.ndarray) -> np.ndarray:
+        return obs[:, 4:6]  # the target
+
     def hand_reward(self, obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         return reacher_hand_reward(next_obs[:, 8:10], action, self.hand_alpha)
 

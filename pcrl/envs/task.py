@@ -9,6 +9,8 @@ so that a vectorised wrapper can shape the rewards of all parallel envs at once:
 - :meth:`goal_states` — the goal states s_g each observation's episode aims at (one for Pendulum
   and HalfCheetah; Reacher's two arm poses that put the fingertip on the target); a distance to
   the goal is the distance to the nearest of them;
+- :meth:`goal_key` — the entries of an observation its goal states depend on (none where the goal
+  is fixed; Reacher's target), so that goal states can be computed once per episode;
 - :meth:`hand_reward` — the hand-shaped reward of Appendix A.3;
 - :meth:`goal_distance` — the task's true distance to the goal (what the distance check ranks by).
 - :attr:`tracked` — truth fields evaluation follows over training (HalfCheetah's ``x``).
@@ -56,6 +58,11 @@ class SparseGoalTask(gym.Wrapper):
     def goal_states(self, obs: np.ndarray) -> np.ndarray:
         """The goal states for a batch of observations ``(N, D)`` -> ``(N, G, D)``."""
         raise NotImplementedError
+
+    def goal_key(self, obs: np.ndarray) -> np.ndarray:
+        """``(N, K)``: the entries of each observation that :meth:`goal_states` depends on. Equal
+        keys give equal goal states. By default none (K = 0): the goal is the same for every state."""
+        return np.zeros((len(obs), 0), dtype=np.float32)
 
     def hand_reward(self, obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """Appendix A.3's reward for a batch of transitions ``s_t, a_t -> s_{t+1}`` -> ``(N,)``."""

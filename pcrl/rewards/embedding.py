@@ -1,58 +1,59 @@
 """``embedding``: ``-‖z_{t+1} - z_g‖²`` with ``z = g_enc(s)`` the frozen CPC encoder's output and
 ``z_g = g_enc(s_g)`` (§5.2), plus the task's control penalty (HalfCheetah's; 0 elsewhere); the
 nearest goal state counts where an env has several. States and goal states of the whole batch go
-through the encoder in one forward pass."""
+through the numpy encoder (:mod:`pcrl.frozen`); a goal state is embedded once per episode."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
-import torch
-import torch.nn.functional as F
 
-from pcrl.cpc import CPC, MlpEncoder, embed, load_cpc, usable_embeddings
+from pcrl.cpc import CPC, embed, load_cpc, usable_embeddings
 from pcrl.envs import make_env
 from pcrl.envs.task import SparseGoalTask
 from pcrl.errors import DataError
+from pcrl.frozen import Embed, fastest_embedding
 from pcrl.rewards import CONTROL_KINDS, Scheme, SchemeRun, Trainer
 from pcrl.rewards.shaped import TransitionReward, dense_run
 
 
-def frozen_embedding(cpc: CPC) -> Callable[[torch.Tensor], torch.Tensor]:
-    """``cpc.embed`` for inference, as plain tensor functions on the frozen weights.
+class GoalEmbeddings:
+    """The embeddings ``(N, G, E)`` of each env's goal states, computed again only for the envs
+    whose goal changed (:meth:`SparseGoalTask.goal_key`): Reacher's target changes when an episode
+    does, the other envs' goal never, so goal states are found and embedded once per episode."""
 
-    For a 16-row batch the arithmetic is cheap and ``nn.Module`` dispatch is half the time; this
-    does the same operations on the same tensors (bit-identical results, tested) without it. Other
-    encoders than the MLP, and models with geodesic coordinates, fall back to ``cpc.embed``.
-    """
-    cpc.eval()
-    if not isinstance(cpc.encoder, MlpEncoder) or cpc.geodesic is not None:
-        return cpc.embed
-    first, second = cpc.encoder.net[1], cpc.encoder.net[3]
-    mean, scale, normalize = cpc.obs_mean, cpc.obs_scale, cpc.normalize
+    def __init__(self, task: SparseGoalTask, embed: Embed) -> None:
+        self.task, self.embed = task, embed
+        self.keys: np.ndarray | None = None
+        self.z: np.ndarray | None = None
 
-    def embed(obs: torch.Tensor) -> torch.Tensor:
-        hidden = torch.relu(F.linear((obs.reshape(len(obs), -1) - mean) * scale, first.weight, first.bias))
-        z = F.linear(hidden, second.weight, second.bias)
-        return F.normalize(z, dim=-1) if normalize else z
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        keys = self.task.goal_key(obs)
+        if self.keys is None or self.keys.shape != keys.shape:
+            self.keys, self.z = keys.copy(), self.embed_goals(obs)
+        else:
+            changed = np.flatnonzero((self.keys != keys).any(axis=1))
+            if len(changed):
+                self.keys[changed] = keys[changed]
+                self.z[changed] = self.embed_goals(obs[changed])
+        return self.z
 
-    return embed
+    def embed_goals(self, obs: np.ndarray) -> np.ndarray:
+        goals = self.task.goal_states(obs)  # (N, G, D)
+        n, g = goals.shape[:2]
+        return self.embed(goals.reshape(n * g, *goals.shape[2:])).reshape(n, g, -1)
 
 
 def embedding_distance_reward(task: SparseGoalTask, cpc: CPC) -> TransitionReward:
-    """``-‖g_enc(s_{t+1}) - g_enc(s_g)‖²`` plus the task's control penalty: states and goals of
-    the whole batch go through the encoder in one forward pass."""
-    embed = frozen_embedding(cpc)
+    """``-‖g_enc(s_{t+1}) - g_enc(s_g)‖²`` plus the task's control penalty, for a batch: the
+    encoder in numpy (:func:`pcrl.frozen.fastest_embedding`), goal states embedded once per
+    episode (:class:`GoalEmbeddings`)."""
+    embed = fastest_embedding(cpc)
+    goal_embeddings = GoalEmbeddings(task, embed)
 
-    @torch.inference_mode()
     def reward(obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
-        goals = task.goal_states(next_obs)  # (N, G, D)
-        n, g = goals.shape[:2]
-        states = np.concatenate([next_obs, goals.reshape(n * g, -1)]).astype(np.float32)
-        z = embed(torch.from_numpy(states)).numpy()
-        z_goal = z[n:].reshape(n, g, -1)
-        return -np.square(z[:n, None] - z_goal).sum(axis=-1).min(axis=1) + task.action_penalty(action)
+        z_goal = goal_embeddings(next_obs)
+        z = embed(next_obs)
+        return -np.square(z[:, None] - z_goal).sum(axis=-1).min(axis=1) + task.action_penalty(action)
 
     return reward
 

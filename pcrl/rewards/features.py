@@ -23,8 +23,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from pcrl.cpc import load_cpc
 from pcrl.envs import make_env
 from pcrl.errors import DataError
+from pcrl.frozen import frozen_embedding
 from pcrl.rewards import CONTROL_KINDS, Learner, Scheme, SchemeRun, Trainer
-from pcrl.rewards.embedding import frozen_embedding
 
 Features = Callable[[np.ndarray], np.ndarray]
 """Maps a batch of raw states ``(N, D)`` to the policy's input ``(N, D + E)``."""

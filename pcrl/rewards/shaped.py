@@ -59,12 +59,14 @@ class ShapedReward(VecEnvWrapper):
 
     def shape(self, obs: np.ndarray, sparse: np.ndarray, dones: np.ndarray, infos: list[dict]) -> VecEnvStepReturn:
         """The wrapper's own work on one step of the wrapped envs: the shaped rewards of the batch."""
-        next_obs = np.array(obs)
-        for i in np.flatnonzero(dones):
-            next_obs[i] = infos[i]["terminal_observation"]
+        next_obs, ended = obs, np.flatnonzero(dones)
+        if len(ended):
+            next_obs = np.array(obs)
+            for i in ended:
+                next_obs[i] = infos[i]["terminal_observation"]
         rewards = np.asarray(self.reward_fn(self.last_obs, self.actions, next_obs), dtype=np.float32)
-        for info, r in zip(infos, sparse):
-            info["sparse_reward"] = float(r)
+        for info, r in zip(infos, sparse.tolist()):
+            info["sparse_reward"] = r
         self.last_obs = np.array(obs)
         return obs, rewards, dones, infos
 
