@@ -4,7 +4,7 @@
 PY := .venv/bin/python
 VENV_STAMP := .venv/.installed
 
-.PHONY: repro test report bench lint clean
+.PHONY: repro test report bench lint clean ray-extra paper
 
 $(VENV_STAMP): requirements.lock pyproject.toml
 	python3.11 -m venv .venv 2>/dev/null || python3 -m venv .venv
@@ -13,6 +13,14 @@ $(VENV_STAMP): requirements.lock pyproject.toml
 	$(PY) -m pip install --quiet torch==2.13.0
 	$(PY) -m pip install --quiet -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e .
+	touch $@
+
+RAY_STAMP := .venv/.ray-installed
+
+# The optional Ray backend (ppo.backend: ray): pip install '.[ray]', pinned.
+ray-extra: $(RAY_STAMP)
+$(RAY_STAMP): $(VENV_STAMP) requirements-ray.lock
+	$(PY) -m pip install --quiet -r requirements-ray.lock
 	touch $@
 
 repro: $(VENV_STAMP)
@@ -26,8 +34,8 @@ test: $(VENV_STAMP)
 report: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pcrl.metrics_diff --base main
 
-bench: $(VENV_STAMP)
-	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py && python bench/antmaze_speed.py
+bench: $(RAY_STAMP)
+	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py && python bench/antmaze_speed.py && python bench/ppo_backends.py
 
 lint: $(VENV_STAMP)
 	. .venv/bin/activate && ruff check pcrl stages tests bench

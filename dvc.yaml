@@ -246,18 +246,19 @@ stages:
       - metrics/${env}/texture:
           cache: false
 
+  # One stage for every (scheme, seed) run, so that ppo.backend=ray can keep all of them in flight.
+  # Both outputs persist: a run whose receipt (models/<env>/ppo/seed<N>/runs.json) still stands is
+  # kept, so `dvc exp run -S 'seeds=[0,1,2,3,4,5]'` trains only seed 5's runs (pcrl/receipts.py).
   train_ppo:
-    matrix:
-      seed: ${seeds}
     cmd: >-
-      python -m stages.train_ppo --seed ${item.seed} --clusters models/${env}/clusters.json
-      --cpc models/${env}/cpc.pt --walker models/${env}/walker --models models/${env}/ppo/seed${item.seed}
-      --metrics metrics/${env}/ppo/seed${item.seed}
+      python -m stages.train_ppo --clusters models/${env}/clusters.json --cpc models/${env}/cpc.pt
+      --walker models/${env}/walker --models models/${env}/ppo --metrics metrics/${env}/ppo
     deps:
       - stages/__init__.py
       - stages/train_ppo.py
       - pcrl/__init__.py
       - pcrl/atomic.py
+      - pcrl/backends.py
       - pcrl/cli.py
       - pcrl/config.py
       - pcrl/cpc.py
@@ -265,12 +266,13 @@ stages:
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/frozen.py
       - pcrl/evaluation.py
+      - pcrl/frozen.py
       - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
       - pcrl/ppo.py
+      - pcrl/receipts.py
       - pcrl/rewards
       - pcrl/walker.py
       - models/${env}/clusters.json
@@ -284,9 +286,11 @@ stages:
       - envs.${env}.ppo
       - ppo_presets
     outs:
-      - models/${env}/ppo/seed${item.seed}
-      - metrics/${env}/ppo/seed${item.seed}:
+      - models/${env}/ppo:
+          persist: true
+      - metrics/${env}/ppo:
           cache: false
+          persist: true
 
   aggregate:
     cmd: >-
@@ -306,8 +310,8 @@ stages:
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/frozen.py
       - pcrl/evaluation.py
+      - pcrl/frozen.py
       - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py
@@ -354,8 +358,8 @@ stages:
       - pcrl/diagnostics.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/frozen.py
       - pcrl/evaluation.py
+      - pcrl/frozen.py
       - pcrl/geodesic.py
       - pcrl/maze.py
       - pcrl/params_trace.py

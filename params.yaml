@@ -92,7 +92,9 @@ envs:
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
@@ -174,7 +176,9 @@ envs:
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
@@ -256,7 +260,9 @@ envs:
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
@@ -338,7 +344,9 @@ envs:
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
       cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
       gamma: 0.99
@@ -399,7 +407,9 @@ envs:
       eval_episodes: 50
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
@@ -491,7 +501,9 @@ envs:
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
@@ -552,7 +564,9 @@ envs:
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
@@ -613,7 +627,9 @@ envs:
       eval_episodes: 10
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
@@ -727,7 +743,9 @@ envs:
       eval_episodes: 10
       eval_deterministic: true
       n_envs: 8
-      workers: 2
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001

@@ -8,7 +8,7 @@ into one :class:`ConfigError` line naming the key, e.g.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
@@ -398,7 +398,24 @@ class PpoConfig(Block):
     """Evaluate the most likely action (SB3's convention) rather than a sampled one."""
     n_envs: PositiveInt = 8
     workers: PositiveInt = 2
-    """Runs trained at once in separate processes, one torch thread each."""
+    """Runs trained at once on this machine, one torch thread each: worker processes (``local``),
+    or the CPUs of the Ray the stage starts (``ray`` without ``RAY_ADDRESS``: ``workers ×
+    ray_cpus``)."""
+    backend: Literal["local", "ray"] = "local"
+    """Where the runs execute (``pcrl.backends``): ``local`` worker processes, or ``ray``: one Ray
+    task per (scheme, seed) on the cluster ``RAY_ADDRESS`` names, or on a Ray started here when it
+    is unset (``pip install '.[ray]'``). The outputs are the same bytes either way."""
+    ray_cpus: PositiveInt = 1
+    """CPUs each Ray task reserves (a run uses one torch thread; more leaves room per node)."""
+
+    EXECUTION: ClassVar[frozenset[str]] = frozenset({"workers", "backend", "ray_cpus"})
+    """Where and how many at once runs execute, not what they compute: left out of what a run
+    records (:meth:`recorded`), and so out of its bytes."""
+
+    def recorded(self) -> dict[str, Any]:
+        """The block as a run records it: every setting but :attr:`EXECUTION`, so the same run has
+        the same bytes on either backend."""
+        return self.model_dump(exclude=set(self.EXECUTION))
     cluster_first_fraction: Annotated[float, Field(gt=0, lt=1)] | None = 0.5
     """Share of ``timesteps`` the ``cluster`` scheme gives its first policy (to the goal's cluster).
     None: the share of spawn cells outside the goal's cluster (each policy gets steps in proportion

@@ -3,24 +3,19 @@
 A run's reward scheme (``pcrl.rewards``) decides its learners and the policy evaluated. A run
 trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in alternating
 chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy after each
-chunk: that is the learning curve. Runs are independent, so :func:`train_runs` spreads them over
-worker processes, one torch thread each.
+chunk: that is the learning curve. A run returns everything it made, the policies as bytes
+included, and writes nothing: where it ran (``pcrl.backends``: worker processes here, or Ray tasks
+on a cluster) cannot change what the stage writes.
 """
 
 from __future__ import annotations
 
-import ctypes
 import functools
 import io
-import multiprocessing
-import os
 import re
-import signal
-import sys
 import time
 import zipfile
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,13 +56,12 @@ class Clusters:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """Everything one PPO run needs; picklable, so a worker process can run it."""
+    """Everything one PPO run needs; picklable, so a worker process or a Ray task can run it."""
 
     env: EnvConfig
     ppo: PpoConfig
     scheme: str
     seed: int
-    model_dir: Path
     clusters: Clusters | None = None
     """The cluster table (the ``cluster`` scheme)."""
     cpc: Path | None = None
@@ -88,6 +82,8 @@ class RunResult:
     """Environment steps each learner trained for (the ``cluster`` scheme's split)."""
     diagnostics: list[dict[str, Any]] = field(default_factory=list)
     """One row per PPO update of any learner: SB3's training diagnostics (``pcrl.diagnostics``)."""
+    policies: dict[str, bytes] = field(default_factory=dict)
+    """Each learner's policy as a ``.zip`` archive (:func:`policy_bytes`), by learner name."""
     seconds: float = 0.0
     """Wall time of the run, training and evaluations (the one number that is not reproducible)."""
 
@@ -207,7 +203,7 @@ class RunTrainer:
 
 
 def train_run(spec: RunSpec) -> RunResult:
-    """Trains and evaluates one (scheme, seed) run; saves each learner to ``spec.model_dir``."""
+    """Trains and evaluates one (scheme, seed) run."""
     torch.set_num_threads(1)
     start = time.perf_counter()
     trainer = RunTrainer(spec)
@@ -261,9 +257,7 @@ def train_run(spec: RunSpec) -> RunResult:
         record()
     bar.close()
     result.learner_steps = {learner.name: int(learner.model.num_timesteps) for learner in learners}
-    spec.model_dir.mkdir(parents=True, exist_ok=True)
-    for learner in learners:
-        save_policy(learner.model, spec.model_dir / f"{learner.name}.zip")
+    result.policies = {learner.name: policy_bytes(learner.model) for learner in learners}
     result.seconds = time.perf_counter() - start
     return result
 
@@ -278,14 +272,14 @@ MACHINE_ENTRY = "system_info.txt"
 ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 
-def save_policy(model: PPO, path: Path) -> None:
-    """``model.save`` to ``path`` atomically, as bytes that depend on the weights and settings only:
-    without SB3's wall-clock fields, machine record and memory addresses, every entry dated ``ZIP_EPOCH``, so
-    the same run on any machine gives the same file (and ``dvc.lock`` the same hash).
-    ``PPO.load`` reads it as usual."""
-    saved = io.BytesIO()
+def policy_bytes(model: PPO) -> bytes:
+    """``model.save`` as bytes that depend on the weights and settings only: without SB3's
+    wall-clock fields, machine record and memory addresses, every entry dated ``ZIP_EPOCH``, so the
+    same run on any machine gives the same file (and ``dvc.lock`` the same hash). ``PPO.load``
+    reads it as usual."""
+    saved, archive = io.BytesIO(), io.BytesIO()
     model.save(saved, exclude=list(WALL_CLOCK_FIELDS))
-    with atomic_path(path) as tmp, zipfile.ZipFile(saved) as src, zipfile.ZipFile(tmp, "w") as dst:
+    with zipfile.ZipFile(saved) as src, zipfile.ZipFile(archive, "w") as dst:
         for entry in src.infolist():
             if entry.filename != MACHINE_ENTRY:
                 content = src.read(entry)
@@ -293,23 +287,10 @@ def save_policy(model: PPO, path: Path) -> None:
                     content = MEMORY_ADDRESS.sub(b">", content)
                 fixed = zipfile.ZipInfo(entry.filename, date_time=ZIP_EPOCH)
                 dst.writestr(fixed, content, compress_type=zipfile.ZIP_DEFLATED)
+    return archive.getvalue()
 
 
-def train_runs(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:
-    """Runs every spec, ``workers`` at a time in separate processes (in-process when 1)."""
-    if workers <= 1 or len(specs) <= 1:
-        return [train_run(s) for s in specs]
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(specs)), mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
-    )
-    with pool:
-        return list(pool.map(train_run, specs))
-
-
-def _die_with_parent(parent: int) -> None:
-    """Linux: a worker gets SIGKILL when the stage process dies (e.g. killed), instead of running on."""
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # the stage died while this worker was still starting
-        os._exit(1)
+def save_policy(model: PPO, path: Path) -> None:
+    """:func:`policy_bytes` written to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(policy_bytes(model))

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from pcrl import cli, rewards
 from pcrl.atomic import write_json, write_text, write_tsv
-from pcrl.config import Params
+from pcrl.config import Params, PpoConfig
 from pcrl.diagnostics import seed_means
 from pcrl.errors import DataError
 from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, summarize, tracked_columns
@@ -48,7 +48,7 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
         args.summary,
         {
             "env": params.env,
-            "params": params.active.model_dump(),
+            "params": params.active.model_dump(exclude={"ppo": set(PpoConfig.EXECUTION)}),
             "seeds": params.seeds,
             "schemes": summary,
         },

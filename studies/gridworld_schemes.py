@@ -56,12 +56,9 @@ def run_env(env: str, seeds: list[int], out: Path) -> None:
                   "--heatmap", str(shared / "latent_to_goal.png"))  # fmt: skip
             stage("cluster", params, "--data", str(data), "--cpc", str(cpc), "--clusters", str(clusters),
                   "--metrics", str(shared / "cluster.json"), "--figure", str(shared / "clusters.png"))  # fmt: skip
-        for seed in seeds:
-            runs = folder / "ppo" / f"seed{seed}"
-            if not runs.exists():
-                print(f"{env} {preset_name} seed {seed}", flush=True)
-                stage("train_ppo", params, "--seed", str(seed), "--clusters", str(clusters), "--cpc", str(cpc),
-                      "--models", str(folder / "models" / f"seed{seed}"), "--metrics", str(runs))  # fmt: skip
+        print(f"{env} {preset_name} seeds {seeds}", flush=True)  # runs done before are kept (their receipts)
+        stage("train_ppo", params, "--clusters", str(clusters), "--cpc", str(cpc), "--models", str(folder / "models"),
+              "--metrics", str(folder / "ppo"))  # fmt: skip
         (folder / "distance.json").write_bytes((shared / "distance.json").read_bytes())
         stage("aggregate", params, "--runs", str(folder / "ppo"), "--cpc-metrics", str(shared / "cpc.json"),
               "--distance-metrics", str(shared / "distance.json"), "--walker-metrics", str(walker_stub(out)),

@@ -97,7 +97,7 @@ def main() -> None:
     cfg = params.envs[args.env]
     work = Path(args.work)
     specs = [
-        RunSpec(cfg, cfg.ppo, scheme, seed, work / "models" / f"seed{seed}", cpc=Path(args.cpc), progress_position=i)
+        RunSpec(cfg, cfg.ppo, scheme, seed, cpc=Path(args.cpc), progress_position=i)
         for i, (seed, scheme) in enumerate((s, c) for s in args.seeds for c in CONTROLS)
     ]
     ctx = multiprocessing.get_context("spawn")

@@ -73,15 +73,16 @@ def run_stage(tmp_path: Path, name: str) -> Path:
         schemes=["sparse", "cluster"], timesteps=512, eval_every=256, eval_episodes=3, n_envs=2, n_steps=64,
         batch_size=64, n_epochs=2, workers=2, cluster_first_fraction=0.5,
     )  # fmt: skip
+    params["seeds"] = [0]
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     metrics = tmp_path / name / "metrics"
-    args = ["--params", str(tmp_path / "params.yaml"), "--seed", "0", "--clusters", str(clusters), "--cpc",
+    args = ["--params", str(tmp_path / "params.yaml"), "--clusters", str(clusters), "--cpc",
             str(tmp_path / "unused.pt"), "--models", str(tmp_path / name / "models"), "--metrics", str(metrics),
             "--no-progress"]  # fmt: skip
     result = subprocess.run([sys.executable, "-m", "stages.train_ppo", *args], cwd=ROOT, capture_output=True,
                             text=True, timeout=300)  # fmt: skip
     assert result.returncode == 0, result.stderr
-    return metrics
+    return metrics / "seed0"
 
 
 @pytest.fixture(scope="module")

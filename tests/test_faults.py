@@ -138,15 +138,13 @@ def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
         "envs__umaze__ppo__n_steps": 64,
     }
     params = params_with(
-        tmp_path, **base, envs__umaze__ppo__timesteps=400_000, envs__umaze__ppo__eval_every=200_000
+        tmp_path, **base, seeds=[0], envs__umaze__ppo__timesteps=400_000, envs__umaze__ppo__eval_every=200_000
     )
-    models, metrics = tmp_path / "models" / "seed0", tmp_path / "metrics" / "seed0"
+    models, metrics = tmp_path / "models", tmp_path / "metrics"
     args = [
         "stages.train_ppo",
         "--params",
         str(params),
-        "--seed",
-        "0",
         "--clusters",
         str(clusters),
         "--cpc",
@@ -160,19 +158,21 @@ def test_killed_train_ppo_leaves_no_run_folders_and_no_workers(tmp_path):
     proc = start(args)
     workers: list[int] = []
 
-    def training() -> bool:  # both worker processes are up (they start after the staging folders)
+    def training() -> bool:  # both worker processes are up
         workers[:] = [p for p in children(proc.pid) if "multiprocessing.spawn" in cmdline(p)]
         return len(workers) == 2
 
     kill_when(proc, training)
-    assert temporaries(tmp_path / "metrics") and not models.exists() and not metrics.exists()
+    assert not (models / "seed0").exists() and not (metrics / "seed0").exists()  # a seed appears once its runs are done
     deadline = time.monotonic() + 60  # a worker still importing torch on a loaded machine exits when it starts
     while any(alive(p) for p in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(alive(p) for p in workers), "workers outlived the killed stage"
-    small = params_with(tmp_path, **base, envs__umaze__ppo__timesteps=256, envs__umaze__ppo__eval_every=128)
+    small = params_with(
+        tmp_path, **base, seeds=[0], envs__umaze__ppo__timesteps=256, envs__umaze__ppo__eval_every=128
+    )
     run_to_end([args[0], "--params", str(small), *args[3:]])
-    names = {p.name for p in metrics.iterdir()}
+    names = {p.name for p in (metrics / "seed0").iterdir()}
     assert names == {"sparse.json", "sparse_curve.tsv", "sparse_diagnostics.tsv", "cluster.json", "cluster_curve.tsv",
                      "cluster_diagnostics.tsv"}  # fmt: skip
     assert temporaries(tmp_path / "metrics") == [] and temporaries(tmp_path / "models") == []

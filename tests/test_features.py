@@ -1,6 +1,5 @@
 """The ``features`` scheme (§6.1): the sparse task with the CPC embedding appended to the input."""
 
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -70,6 +69,6 @@ def test_a_features_run_trains_and_is_evaluated_on_the_sparse_task(tmp_path):
         ppo=PpoConfig(schemes=["features"], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2, n_steps=64,
                       batch_size=64, n_epochs=1, workers=1),  # fmt: skip
     )
-    result = train_run(RunSpec(cfg, cfg.ppo, "features", 0, tmp_path / "models", cpc=cpc, progress=False))
+    result = train_run(RunSpec(cfg, cfg.ppo, "features", 0, cpc=cpc, progress=False))
     assert [row["timesteps"] for row in result.curve] == [0, 128, 256]
-    assert Path(tmp_path / "models" / "features.zip").is_file()
+    assert list(result.policies) == ["features"] and result.policies["features"][:2] == b"PK"  # a zip archive

@@ -1,5 +1,6 @@
 """PPO runs: the learning-rate decay over chunked ``learn`` calls, and control schemes end to end."""
 
+import io
 import subprocess
 import sys
 
@@ -50,8 +51,8 @@ def test_linear_decay_follows_the_learners_steps_not_the_learn_call():
 @pytest.mark.parametrize("decay", [False, True])
 def test_run_trains_with_the_scheduled_learning_rate_and_saves(tiny_cfg, tmp_path, decay):
     ppo = tiny_cfg.ppo.model_copy(update={"learning_rate_decay": decay, "timesteps": 512, "eval_every": 128})
-    result = train_run(RunSpec(tiny_cfg, ppo, "sparse", 0, tmp_path, progress=False))
-    model = PPO.load(tmp_path / "sparse.zip", device="cpu")
+    result = train_run(RunSpec(tiny_cfg, ppo, "sparse", 0, progress=False))
+    model = PPO.load(io.BytesIO(result.policies["sparse"]), device="cpu")
     lr = model.policy.optimizer.param_groups[0]["lr"]
     # like SB3's own schedules, the last update (after the rollout that completes the budget) has reached 0
     assert lr == (0.0 if decay else pytest.approx(ppo.learning_rate))
@@ -68,10 +69,10 @@ def test_control_schemes_train_and_are_judged_on_the_sparse_task(tmp_path, schem
     ppo = PpoConfig(schemes=[scheme], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1, normalize_reward=True)  # fmt: skip
     cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
-    result = train_run(RunSpec(cfg, ppo, scheme, 0, tmp_path / "m", cpc=tmp_path / "cpc.pt", progress=False))
+    result = train_run(RunSpec(cfg, ppo, scheme, 0, cpc=tmp_path / "cpc.pt", progress=False))
     final = result.final
     assert 0 <= final["success_rate"] <= 1 and final["sparse_return"] == pytest.approx(final["success_rate"])
-    assert final["mean_steps"] <= 200 and (tmp_path / "m" / f"{scheme}.zip").exists()
+    assert final["mean_steps"] <= 200 and list(result.policies) == [scheme]
     assert np.isfinite([row["success_rate"] for row in result.curve]).all()
 
 
@@ -116,7 +117,7 @@ def test_dense_schemes_train_on_the_shaped_reward_not_the_sparse_one(tmp_path, s
     ppo = PpoConfig(schemes=[scheme], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1, normalize_reward=False)  # fmt: skip
     cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
-    model = scheme_run(RunSpec(cfg, ppo, scheme, 0, tmp_path / "m", cpc=tmp_path / "cpc.pt")).learners[0].model
+    model = scheme_run(RunSpec(cfg, ppo, scheme, 0, cpc=tmp_path / "cpc.pt")).learners[0].model
     model.learn(128)
     buffer = model.rollout_buffer  # the last rollout: (n_steps, n_envs)
     assert (buffer.rewards < 0).all()
@@ -164,7 +165,7 @@ def test_cluster_scheme_spawns_each_policy_in_its_part_and_splits_the_budget(tin
 
     ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": first_fraction, "timesteps": 1280,
                                           "eval_every": 1280})  # fmt: skip
-    spec = RunSpec(tiny_cfg, ppo, "cluster", 0, tmp_path, clusters=tiny_clusters(), progress=False)
+    spec = RunSpec(tiny_cfg, ppo, "cluster", 0, clusters=tiny_clusters(), progress=False)
     run = scheme_run(spec)
     (to_cluster, to_goal), make_eval_env = run.learners, run.make_eval_env
     assert (to_cluster.name, to_goal.name) == ("cluster_to_cluster", "cluster_to_goal")
@@ -183,7 +184,7 @@ def test_cluster_scheme_spawns_each_policy_in_its_part_and_splits_the_budget(tin
 
 def test_cluster_run_trains_each_policy_for_its_share(tiny_cfg, tmp_path):
     ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": None, "timesteps": 1280, "eval_every": 1280})
-    result = train_run(RunSpec(tiny_cfg, ppo, "cluster", 0, tmp_path, clusters=tiny_clusters(), progress=False))
+    result = train_run(RunSpec(tiny_cfg, ppo, "cluster", 0, clusters=tiny_clusters(), progress=False))
     rollout = ppo.n_steps * ppo.n_envs  # SB3 learns in whole rollouts
     steps = result.learner_steps
     assert set(steps) == {"cluster_to_cluster", "cluster_to_goal"}
@@ -194,7 +195,7 @@ def test_cluster_run_trains_each_policy_for_its_share(tiny_cfg, tmp_path):
 
 def test_cluster_bonus_scheme_is_one_policy_from_anywhere_paid_once_for_the_goals_cluster(tiny_cfg, tmp_path):
     ppo = tiny_cfg.ppo.model_copy(update={"timesteps": 1280, "eval_every": 1280, "cluster_bonus": 0.5})
-    run = scheme_run(RunSpec(tiny_cfg, ppo, "cluster_bonus", 0, tmp_path, clusters=tiny_clusters(), progress=False))
+    run = scheme_run(RunSpec(tiny_cfg, ppo, "cluster_bonus", 0, clusters=tiny_clusters(), progress=False))
     (learner,) = run.learners
     assert learner.name == "cluster_bonus" and learner.share == 1.0
     assert start_cells(learner.model) == OUTSIDE | INSIDE  # the whole task, like sparse
@@ -226,7 +227,7 @@ def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, d
     ppo = PpoConfig(schemes=["embedding"], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1)  # fmt: skip
     cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
-    spec = RunSpec(cfg, ppo, "embedding", 0, tmp_path / "m", cpc=tmp_path / "cpc.pt")
+    spec = RunSpec(cfg, ppo, "embedding", 0, cpc=tmp_path / "cpc.pt")
     with pytest.raises(DataError, match="same point" if damage == "constant" else "not finite"):
         scheme_run(spec)
 

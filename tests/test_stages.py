@@ -159,8 +159,8 @@ def test_embedding_scheme_without_an_encoder_fails_before_training(tmp_path):
     params = params_with(tmp_path, env="pendulum")
     models, metrics = tmp_path / "models", tmp_path / "metrics"
     missing = tmp_path / "nosuch" / "cpc.pt"
-    result = run("stages.train_ppo", "--params", str(params), "--seed", "0", "--clusters", str(tmp_path / "c.json"),
-                 "--cpc", str(missing), "--models", str(models), "--metrics", str(metrics), cwd=ROOT)  # fmt: skip
+    result = run("stages.train_ppo", "--params", str(params), "--clusters", str(tmp_path / "c.json"), "--cpc",
+                 str(missing), "--models", str(models), "--metrics", str(metrics), cwd=ROOT)  # fmt: skip
     assert_one_line_error(result, "train_ppo: error:", str(missing), "train_cpc")
     assert not models.exists() and not metrics.exists()
 

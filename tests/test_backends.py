@@ -1,0 +1,209 @@
+"""train_ppo's one stage for every seed: runs kept by their receipts, and the Ray backend giving the
+local backend's bytes (against a local Ray; skipped with the reason when Ray is not installed)."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+from test_stages import PARAMS, assert_one_line_error, params_with
+
+from pcrl.atomic import KILL_BEFORE_RENAME
+from pcrl.maze import Maze
+from pcrl.receipts import code_digest
+
+TOY = {  # U-Maze's sparse and cluster schemes at a budget of seconds
+    "envs__umaze__ppo__timesteps": 256,
+    "envs__umaze__ppo__eval_every": 128,
+    "envs__umaze__ppo__eval_episodes": 2,
+    "envs__umaze__ppo__n_envs": 2,
+    "envs__umaze__ppo__n_steps": 64,
+    "envs__umaze__ppo__batch_size": 64,
+    "envs__umaze__ppo__n_epochs": 2,
+    "envs__umaze__ppo__workers": 1,  # in the stage's process: the reference is quick to make
+}
+
+
+Completed = subprocess.CompletedProcess
+
+
+def quadrant_clusters(tmp_path: Path) -> Path:
+    """A cluster table for U-Maze: its four quadrants."""
+    maze = Maze.parse(PARAMS["envs"]["umaze"]["task"]["maze"])
+    cells = [[int(r), int(c), int(r > 8) * 2 + int(c > 8)] for r, c in maze.free_cells]
+    goal = next(k for r, c, k in cells if (r, c) == maze.goal)
+    path = tmp_path / "clusters.json"
+    path.write_text(json.dumps({"goal_cluster": goal, "cells": cells}))
+    return path
+
+
+def train_ppo(tmp_path: Path, out: str, seeds: list[int], env: dict | None = None, **changes) -> Completed:
+    """The train_ppo stage on U-Maze into ``tmp_path/out/{models,metrics}``; ``env``: environment
+    variables to set (None: to unset)."""
+    (tmp_path / out).mkdir(parents=True, exist_ok=True)
+    params = params_with(tmp_path / out, **{**TOY, "seeds": seeds, **changes})
+    clusters = tmp_path / "clusters.json"
+    if not clusters.exists():
+        quadrant_clusters(tmp_path)
+    args = ["--params", str(params), "--clusters", str(clusters), "--cpc", str(tmp_path / "unused.pt"), "--models",
+            str(tmp_path / out / "models"), "--metrics", str(tmp_path / out / "metrics"), "--no-progress"]  # fmt: skip
+    environ = {**os.environ, **{k: v for k, v in (env or {}).items() if v is not None}}
+    for name in [k for k, v in (env or {}).items() if v is None]:
+        environ.pop(name, None)
+    return subprocess.run([sys.executable, "-m", "stages.train_ppo", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600, env=environ)  # fmt: skip
+
+
+def ok(result: subprocess.CompletedProcess) -> str:
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def tree(folder: Path) -> dict[str, str]:
+    """Every file under ``folder`` and its digest."""
+    return {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(folder.rglob("*")) if f.is_file()}  # fmt: skip
+
+
+def outputs(tmp_path: Path, out: str) -> dict[str, str]:
+    return {f"{name}/{k}": v for name in ("models", "metrics") for k, v in tree(tmp_path / out / name).items()}
+
+
+def mtimes(out: Path) -> dict[Path, int]:
+    return {f: f.stat().st_mtime_ns for name in ("models", "metrics") for f in (out / name).rglob("*") if f.is_file()}
+
+
+def trained(stdout: str) -> int:
+    """The number of runs the stage said it trains."""
+    line = next(line for line in stdout.splitlines() if "runs to train" in line)
+    return int(line.split("train_ppo: ")[1].split()[0])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> tuple[Path, dict[str, str]]:
+    """The local backend, seeds 0 and 1 from scratch: the bytes every other way must give."""
+    tmp = tmp_path_factory.mktemp("reference")
+    assert trained(ok(train_ppo(tmp, "fresh", [0, 1]))) == 4
+    return tmp, outputs(tmp, "fresh")
+
+
+def test_every_seed_in_one_stage_with_a_receipt_per_seed(reference):
+    tmp, files = reference
+    for seed in (0, 1):
+        receipt = json.loads((tmp / "fresh" / "models" / f"seed{seed}" / "runs.json").read_text())
+        assert set(receipt) == {"sparse", "cluster"}
+        assert set(receipt["cluster"]["files"]) == {
+            "metrics/cluster.json", "metrics/cluster_curve.tsv", "metrics/cluster_diagnostics.tsv",
+            "models/cluster_to_cluster.zip", "models/cluster_to_goal.zip",
+        }  # fmt: skip
+        for name, expected in receipt["sparse"]["files"].items():
+            folder, _, file = name.partition("/")
+            assert files[f"{folder}/seed{seed}/{file}"] == expected
+    assert receipt["sparse"]["key"] != receipt["cluster"]["key"]
+
+
+def test_a_new_seed_trains_only_its_own_runs(reference, tmp_path):
+    _, files = reference
+    assert trained(ok(train_ppo(tmp_path, "grow", [0]))) == 2
+    assert trained(ok(train_ppo(tmp_path, "grow", [0, 1]))) == 2  # seed 1's two runs; seed 0's kept
+    assert outputs(tmp_path, "grow") == files  # as if both seeds were trained at once
+    times = mtimes(tmp_path / "grow")
+    assert trained(ok(train_ppo(tmp_path, "grow", [0, 1]))) == 0  # nothing to do: nothing rewritten
+    assert outputs(tmp_path, "grow") == files
+    assert times == mtimes(tmp_path / "grow")
+    ok(train_ppo(tmp_path, "grow", [1]))  # a seed dropped from `seeds` leaves the outputs
+    assert {p.name for p in (tmp_path / "grow" / "metrics").iterdir()} == {"seed1"}
+    assert {p.name for p in (tmp_path / "grow" / "models").iterdir()} == {"seed1"}
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["metrics/seed1/sparse_curve.tsv", "models/seed0/cluster_to_goal.zip", "models/seed1/runs.json", "extra"],
+)
+def test_a_damaged_missing_or_stray_file_is_trained_again_not_kept(reference, tmp_path, damage):
+    ref_tmp, files = reference
+    shutil.copytree(ref_tmp / "fresh", tmp_path / "copy")
+    shutil.copy(ref_tmp / "clusters.json", tmp_path / "clusters.json")
+    target = tmp_path / "copy" / damage
+    if damage == "extra":
+        (tmp_path / "copy" / "metrics" / "seed0" / "stray.tsv").write_text("x\n")
+    elif damage.endswith(".zip"):
+        target.unlink()
+    else:
+        target.write_bytes(target.read_bytes()[:-7] + b"garbage")
+    expected = {"metrics/seed1/sparse_curve.tsv": 1, "models/seed0/cluster_to_goal.zip": 1, "models/seed1/runs.json": 2}
+    assert trained(ok(train_ppo(tmp_path, "copy", [0, 1]))) == expected.get(damage, 0)
+    assert outputs(tmp_path, "copy") == files  # the stray file is gone, every other byte as trained
+
+
+def test_changed_params_or_code_train_again(reference, tmp_path):
+    ref_tmp, _ = reference
+    shutil.copytree(ref_tmp / "fresh", tmp_path / "copy")
+    shutil.copy(ref_tmp / "clusters.json", tmp_path / "clusters.json")
+    assert trained(ok(train_ppo(tmp_path, "copy", [0, 1], envs__umaze__ppo__ent_coef=0.02))) == 4
+    code = tmp_path / "code"
+    for package in ("pcrl", "stages"):
+        shutil.copytree(ROOT / package, code / package, ignore=shutil.ignore_patterns("__pycache__"))
+    before = code_digest(code)
+    with open(code / "pcrl" / "rewards" / "sparse.py", "a") as f:
+        f.write("# a comment changes the code's digest too: the key does not judge what matters\n")
+    assert code_digest(code) != before
+
+
+def test_where_runs_execute_is_not_in_their_bytes(reference, tmp_path):
+    """``workers``, ``backend`` and ``ray_cpus`` are left out of the records and the keys: a change
+    keeps every run, and two worker processes write what one process did."""
+    ref_tmp, files = reference
+    shutil.copytree(ref_tmp / "fresh", tmp_path / "copy")
+    shutil.copy(ref_tmp / "clusters.json", tmp_path / "clusters.json")
+    assert trained(ok(train_ppo(tmp_path, "copy", [0, 1], envs__umaze__ppo__ray_cpus=3))) == 0
+    assert outputs(tmp_path, "copy") == files
+    assert trained(ok(train_ppo(tmp_path, "two", [0, 1], envs__umaze__ppo__workers=2))) == 4
+    assert outputs(tmp_path, "two") == files
+
+
+needs_ray = pytest.mark.skipif(
+    importlib.util.find_spec("ray") is None, reason="Ray is not installed (pip install '.[ray]'; .ci/run installs it)"
+)
+NO_CLUSTER = {"RAY_ADDRESS": None}
+"""Unset: the stage starts a Ray of its own (``workers`` CPUs)."""
+
+
+@needs_ray
+def test_the_ray_backend_writes_the_local_backends_bytes(reference, tmp_path):
+    _, files = reference
+    result = train_ppo(tmp_path, "ray", [0, 1], env=NO_CLUSTER, envs__umaze__ppo__backend="ray",
+                       envs__umaze__ppo__workers=2)  # fmt: skip
+    assert trained(ok(result)) == 4
+    assert outputs(tmp_path, "ray") == files
+
+
+@needs_ray
+def test_a_ray_stage_killed_before_a_seed_lands_leaves_no_output_and_a_rerun_completes(reference, tmp_path):
+    """Killed (SIGKILL, at the moment seed 0's metrics folder is complete and not yet renamed)."""
+    _, files = reference
+    aim = tmp_path / "killed" / "metrics" / "seed0"
+    result = train_ppo(tmp_path, "killed", [0, 1], env={**NO_CLUSTER, KILL_BEFORE_RENAME: str(aim)},
+                       envs__umaze__ppo__backend="ray")  # fmt: skip
+    assert result.returncode == -signal.SIGKILL, result.stderr
+    assert not aim.exists() and not (tmp_path / "killed" / "models" / "seed0").exists()
+    result = train_ppo(tmp_path, "killed", [0, 1], env=NO_CLUSTER, envs__umaze__ppo__backend="ray")
+    assert trained(ok(result)) in (2, 4)  # seed 1 may have landed before the kill
+    assert outputs(tmp_path, "killed") == files
+
+
+@needs_ray
+def test_an_unreachable_ray_address_is_one_line_naming_it(tmp_path):
+    address = "127.0.0.1:9"  # the discard port: nothing listens
+    result = train_ppo(tmp_path, "nowhere", [0], env={"RAY_ADDRESS": address}, envs__umaze__ppo__backend="ray")
+    assert_one_line_error(result, "train_ppo: error:", f"RAY_ADDRESS={address}")
+    assert not (tmp_path / "nowhere" / "models").exists() and not (tmp_path / "nowhere" / "metrics").exists()
