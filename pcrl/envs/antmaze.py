@@ -495,6 +495,10 @@ class AntMaze(gym.Env):
         goal[:2] = 0.0
         return np.broadcast_to(goal, (len(obs), 1, len(goal))).copy()
 
+    def goal_key(self, obs: np.ndarray) -> np.ndarray:
+        """None of the observation: the goal state is the same for every state."""
+        return np.zeros((len(obs), 0), dtype=np.float32)
+
     def hand_reward(self, obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         return self.geometry.hand_reward(obs[:, :2], next_obs[:, :2])
 
