@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+from conftest import ROOT
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from pcrl.config import CpcConfig, GeodesicConfig, TemporalConfig
@@ -244,11 +245,17 @@ def test_goal_states_are_embedded_once_per_episode_and_follow_a_new_target():
     assert calls == [3 * 2, 1 * 2]  # every goal pose on the first step, env 1's two after its new target
 
 
-@pytest.mark.parametrize("kind", list(TASKS))
+@pytest.mark.parametrize("kind", [*TASKS, "antmaze"])
 def test_goal_states_depend_on_the_goal_key_only(kind):
     """What :class:`GoalEmbeddings` relies on: observations with equal ``goal_key`` have equal goal
     states, whatever their other entries."""
-    task = TASKS[kind]()
+    if kind == "antmaze":
+        from pcrl.config import load_params
+        from pcrl.envs import make_env
+
+        task = make_env(load_params(ROOT / "params.yaml").envs["antmaze"])
+    else:
+        task = TASKS[kind]()
     rng = np.random.default_rng(0)
     obs = np.stack([task.reset(seed=i)[0] for i in range(4)])
     other = (obs + rng.normal(0, 1, obs.shape)).astype(np.float32)
