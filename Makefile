@@ -29,6 +29,16 @@ repro: $(VENV_STAMP)
 test: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pytest -q
 
+# The whole paper: every env one after another in this workspace (each also an experiment in
+# `dvc exp show`), the default env last so that dvc.lock is its own; then the README's results
+# tables into metrics/report.md. BACKEND=ray sends every env's PPO runs to Ray (RAY_ADDRESS).
+PAPER_ENVS := four_rooms block_maze serpentine pendulum reacher reacher_features halfcheetah antmaze umaze
+BACKEND ?= local
+paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
+	. .venv/bin/activate && for env in $(PAPER_ENVS); do \
+	  dvc exp run -S env=$$env -S envs.$$env.ppo.backend=$(BACKEND) || exit 1; done
+	. .venv/bin/activate && python -m pcrl.report > metrics/report.md && cat metrics/report.md
+
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed
 # ones first, cut to fit a GitHub comment (pcrl/metrics_diff.py).
 report: $(VENV_STAMP)

@@ -1,7 +1,7 @@
 # Parameters of every stage. `env` picks the environment; `dvc exp run -S env=four_rooms` switches
 # the whole pipeline. Budgets live in each env block, e.g. `-S envs.umaze.ppo.timesteps=5000`.
 env: umaze
-seeds: [0, 1, 2, 3, 4]  # PPO seeds of every env: train_ppo is a DVC matrix over them
+seeds: [0, 1, 2, 3, 4]  # PPO seeds of every env: train_ppo trains the runs of new ones, keeps the others
 statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/statistics.py)
   resamples: 10000
   confidence: 0.95

@@ -1,9 +1,9 @@
 """The train_ppo stage on the local and the Ray backend, with 1 and 2 workers, side by side.
 
-    python bench/ppo_backends.py [--env umaze] [--seeds 0 1] [--timesteps N]
+    python bench/ppo_backends.py [--env umaze] [--seeds 0 1 2 3 4] [--timesteps N] [--cases ray:1 ray:2 local:2]
 
-Runs the real stage CLI four times into fresh temporary folders (nothing kept from a receipt):
-Ray with 1 worker, Ray with 2, local with 2, local with 1 (a Ray the stage starts itself: no
+Runs the real stage CLI once per case into fresh temporary folders (nothing kept from a receipt):
+by default Ray with 1 worker, Ray with 2 and local with 2 (a Ray the stage starts itself: no
 ``RAY_ADDRESS``). Prints the wall times, the speed-up of 2 Ray workers over 1, Ray's overhead
 against local at equal workers, and checks the sweep model of the README,
 
@@ -57,10 +57,13 @@ def stage(env: str, seeds: list[int], backend: str, workers: int, timesteps: int
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", default="umaze")
-    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     p.add_argument("--timesteps", type=int, default=None, help="per run (default: the env's)")
+    p.add_argument("--cases", nargs="+", default=["ray:1", "ray:2", "local:2"], help="backend:workers")
     args = p.parse_args()
-    cases = [("ray", 1), ("ray", 2), ("local", 2), ("local", 1)]
+    cases = [(c.split(":")[0], int(c.split(":")[1])) for c in args.cases]
+    if not {("ray", 1), ("ray", 2), ("local", 2)} <= set(cases):
+        raise SystemExit("--cases: needs ray:1, ray:2 and local:2 for the ratios")
     walls, runs = {}, {}
     for backend, workers in cases:
         walls[backend, workers], runs[backend, workers] = stage(args.env, args.seeds, backend, workers, args.timesteps)
@@ -75,8 +78,9 @@ def main() -> None:
     speedup = walls["ray", 1] / walls["ray", 2]
     print(f"\nRay, 2 workers over 1: {speedup:.2f}x")
     for workers in (1, 2):
-        overhead = walls["ray", workers] / walls["local", workers] - 1
-        print(f"Ray overhead against local at {workers} worker(s): {overhead:+.1%}")
+        if ("local", workers) in walls:
+            overhead = walls["ray", workers] / walls["local", workers] - 1
+            print(f"Ray overhead against local at {workers} worker(s): {overhead:+.1%}")
     per_run = sum(runs["ray", 1]) / n
     overhead = walls["ray", 1] - n * per_run
     predicted = n * per_run / 2 + overhead

@@ -9,8 +9,8 @@ not depend on where a run went.
 - ``ray``: one task per run, reserving ``ray_cpus`` CPUs, on the cluster ``RAY_ADDRESS`` names
   (``host:port``, ``ray://host:port`` or ``auto``), or on a Ray the stage starts on this machine
   with ``workers × ray_cpus`` CPUs when it is unset. A task gets the run's input files as bytes
-  (the CPC checkpoint, the walker) and this package's code (Ray's ``py_modules``), so a node needs
-  the dependencies, not the checkout. Ray runs a task again when its worker dies; a run is
+  (the CPC checkpoint, the walker) and, on a cluster, this package's code (Ray's ``py_modules``),
+  so a node needs the dependencies, not the checkout. Ray runs a task again when its worker dies; a run is
   deterministic, so the retry gives the same bytes.
 """
 
@@ -117,12 +117,11 @@ def connect(ray: Any, address: str | None, num_cpus: int) -> None:
     if address is not None and address != "auto":
         reachable(address)
     options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING, "log_to_driver": False}
-    package = str(Path(__file__).resolve().parent)
     try:
-        if address is None:
-            ray.init(num_cpus=num_cpus, runtime_env={"py_modules": [package]}, **options)
-        else:
-            ray.init(address=address, runtime_env={"py_modules": [package]}, **options)
+        if address is None:  # on this machine the workers import the stage's own files
+            ray.init(num_cpus=num_cpus, **options)
+        else:  # a cluster's nodes get this package's code from the stage
+            ray.init(address=address, runtime_env={"py_modules": [str(Path(__file__).resolve().parent)]}, **options)
     except (ConnectionError, TimeoutError, RuntimeError) as err:
         raise ConfigError(f"{RAY_ADDRESS}={address}: cannot join a Ray cluster there ({first_line(err)})") from None
 

@@ -532,7 +532,7 @@ class Params(Block):
     env: str
     """The environment the pipeline runs on: a key of ``envs``."""
     seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
-    """PPO seeds; ``train_ppo`` is a DVC matrix over them."""
+    """PPO seeds; ``train_ppo`` trains every (scheme, seed) run and keeps those whose receipts stand."""
     statistics: StatisticsConfig = StatisticsConfig()
     ppo_presets: dict[str, dict[str, Any]] = {}
     """Named sets of ``ppo`` settings an env block takes with ``ppo.preset``."""

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import functools
 import io
+import os
 import re
+import signal
 import time
 import zipfile
 from collections.abc import Callable
@@ -40,6 +42,10 @@ from pcrl.walker import Policy
 
 EVAL_SEED = 10_000
 """Evaluation episode i starts from ``reset(seed=EVAL_SEED + i)``: apart from training seeds."""
+KILL_RUN = "PCRL_TEST_KILL_RUN"
+"""Test hook: when this environment variable names a file that does not exist yet, the first run
+to finish its first evaluation creates it and SIGKILLs its own process (a worker dying mid-run,
+at a moment the code chooses). Never set it outside tests."""
 
 
 @dataclass(frozen=True)
@@ -244,6 +250,7 @@ def train_run(spec: RunSpec) -> RunResult:
             learner.model.lr_schedule = schedule
             callbacks[learner.name] = CallbackList([callbacks[learner.name], DecayCallback(schedule)])
     record()
+    _die_once_if_asked()
     for i in range(1, n_evals + 1):
         for learner in learners:
             target = round(learner.share * cfg.timesteps * i / n_evals)
@@ -260,6 +267,17 @@ def train_run(spec: RunSpec) -> RunResult:
     result.policies = {learner.name: policy_bytes(learner.model) for learner in learners}
     result.seconds = time.perf_counter() - start
     return result
+
+
+def _die_once_if_asked() -> None:
+    marker = os.environ.get(KILL_RUN)
+    if marker:
+        try:
+            with open(marker, "x"):
+                pass
+        except FileExistsError:
+            return
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 WALL_CLOCK_FIELDS = ("start_time", "ep_info_buffer", "ep_success_buffer")

@@ -19,6 +19,7 @@ from test_stages import PARAMS, assert_one_line_error, params_with
 
 from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.maze import Maze
+from pcrl.ppo import KILL_RUN
 from pcrl.receipts import code_digest
 
 TOY = {  # U-Maze's sparse and cluster schemes at a budget of seconds
@@ -199,6 +200,18 @@ def test_a_ray_stage_killed_before_a_seed_lands_leaves_no_output_and_a_rerun_com
     result = train_ppo(tmp_path, "killed", [0, 1], env=NO_CLUSTER, envs__umaze__ppo__backend="ray")
     assert trained(ok(result)) in (2, 4)  # seed 1 may have landed before the kill
     assert outputs(tmp_path, "killed") == files
+
+
+@needs_ray
+def test_a_ray_worker_killed_mid_run_is_retried_to_the_same_bytes(reference, tmp_path):
+    """The first run to finish its first evaluation SIGKILLs its worker (``pcrl.ppo.KILL_RUN``):
+    Ray runs the task again, and nothing of the killed attempt reaches the outputs."""
+    _, files = reference
+    marker = tmp_path / "killed-once"
+    result = train_ppo(tmp_path, "retried", [0, 1], env={**NO_CLUSTER, KILL_RUN: str(marker)},
+                       envs__umaze__ppo__backend="ray")  # fmt: skip
+    assert trained(ok(result)) == 4 and marker.exists()  # a worker did die, and the stage completed
+    assert outputs(tmp_path, "retried") == files
 
 
 @needs_ray

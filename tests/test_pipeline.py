@@ -130,6 +130,7 @@ def test_repro_writes_every_output(repo):
             "sparse.zip",
             "cluster_to_cluster.zip",
             "cluster_to_goal.zip",
+            "runs.json",
         }
     summary = json.loads((m / "summary.json").read_text())
     assert set(summary["schemes"]) == {"sparse", "cluster"}
@@ -185,6 +186,7 @@ def test_forced_rerun_is_byte_identical(repo):
         return {str(p.relative_to(repo)): p.read_bytes() for p in files if p.is_file()}
 
     before = digest()
+    shutil.rmtree(repo / "models" / "umaze" / "ppo")  # else train_ppo keeps its runs (their receipts stand)
     sh("dvc", "repro", "--force", cwd=repo)
     after = digest()
     assert before.keys() == after.keys()
@@ -193,11 +195,11 @@ def test_forced_rerun_is_byte_identical(repo):
 
 
 def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:
-    """Each stage's command line from ``dvc.yaml``, templated on ``env`` (seed 0 for the matrix)."""
+    """Each stage's command line from ``dvc.yaml``, templated on ``env``."""
     stages = yaml.safe_load((repo / "dvc.yaml").read_text())["stages"]
     commands = {}
     for name, stage in stages.items():
-        cmd = stage["cmd"].replace("${env}", env).replace("${item.seed}", "0").split()
+        cmd = stage["cmd"].replace("${env}", env).split()
         assert cmd[:2] == ["python", "-m"], cmd
         commands[name] = [sys.executable, *cmd[1:]]
     return commands
