@@ -46,36 +46,29 @@ def run_all(specs: Sequence[RunSpec], backend: str, workers: int, ray_cpus: int 
     return local_runs(specs, workers)
 
 
-def train_runs(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:
-    """Every spec's result, in the specs' order (``local`` backend)."""
-    results = dict(_local(specs, workers))
-    return [results[i] for i in range(len(specs))]
-
-
 # local ------------------------------------------------------------------------------------------
 def local_runs(specs: Sequence[RunSpec], workers: int) -> Iterator[RunResult]:
-    for _, result in _local(specs, workers):
-        yield result
-
-
-def _local(specs: Sequence[RunSpec], workers: int) -> Iterator[tuple[int, RunResult]]:
-    """``(index of the spec, result)`` as runs finish."""
     if workers <= 1 or len(specs) <= 1:
-        for i, spec in enumerate(specs):
-            yield i, train_run(spec)
+        for spec in specs:
+            yield train_run(spec)
         return
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(
         max_workers=min(workers, len(specs)), mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
     )
+    finished = False
     try:
-        pending = {pool.submit(train_run, spec): i for i, spec in enumerate(specs)}
+        pending = {pool.submit(train_run, spec) for spec in specs}
         while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
-                yield pending.pop(future), future.result()
-    finally:  # also when the stage stops early on an error: no waiting for the other runs
-        pool.shutdown(wait=False, cancel_futures=True)
+                yield future.result()
+        finished = True
+    finally:
+        if not finished:  # the stage stops early on an error: the other runs' results are not wanted
+            for process in list((pool._processes or {}).values()):
+                process.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _die_with_parent(parent: int) -> None:
