@@ -35,8 +35,9 @@ test: $(VENV_STAMP)
 PAPER_ENVS := four_rooms block_maze serpentine pendulum reacher reacher_features halfcheetah antmaze umaze
 BACKEND ?= local
 paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
-	. .venv/bin/activate && for env in $(PAPER_ENVS); do \
-	  dvc exp run -S env=$$env -S envs.$$env.ppo.backend=$(BACKEND) || exit 1; done
+	. .venv/bin/activate && for env in $(PAPER_ENVS); do start=$$(date +%s); \
+	  dvc exp run -S env=$$env -S envs.$$env.ppo.backend=$(BACKEND) || exit 1; \
+	  echo "make paper: $$env took $$(( $$(date +%s) - start )) s"; done
 	. .venv/bin/activate && python -m pcrl.report > metrics/report.md && cat metrics/report.md
 
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed

@@ -1,24 +1,30 @@
 """PPO throughput with the batched embedding reward against plain PPO on the same control env.
 
-    python bench/embedding_reward_speed.py [--envs pendulum reacher halfcheetah] [--timesteps 20480]
+    python bench/embedding_reward_speed.py [--envs pendulum reacher halfcheetah] [--timesteps 20480] [--rounds 4]
 
-Both variants use the env's PPO params, one torch thread, the same seed and budget, in one process,
-in ``--repeats`` pairs of alternating order (plain first, then embedding first, ...); the table shows
-the median fps of each and the median of the pairs' ratios (this VM's throughput drifts by ±20 %
-between runs). The embedding scheme also learns differently from plain PPO, so a third variant
-computes the embedding reward at every step but hands PPO the sparse one: the same learning, bit for
-bit, and the wrapper's cost alone. The last column needs no second run: the share of the embedding
-scheme's own training time spent in the wrapper's step (reward included), timed inside the run; one
-minus it is the throughput ratio free of drift. The
-encoder is the trained ``models/<env>/cpc.pt`` when present, otherwise an untrained CPC of the env's
-config: the cost is the same. The ratio is what the ``embedding`` scheme costs (target >= 0.95).
-The call-time column times one batched reward call the way it was computed before the numpy
-encoder (torch, every goal state on every call) and as it is now.
+Side by side means at the same time: each round trains plain PPO and a variant with the embedding
+reward together, one process pinned to each of the two cores, and swaps the cores the next round,
+so this VM's throughput drift (±10-20 % over minutes) and any difference between its cores fall on
+both alike. Both use the env's PPO params, one torch thread, the same seed and budget. The table
+shows median fps and the median [min, max] over rounds of the ratio. Two variants:
+
+- ``embedding``: the embedding scheme as it trains. It also learns differently from plain PPO, and
+  what a policy does changes what the simulator costs (contacts, where episodes go);
+- ``cost only``: the embedding reward computed at every step, PPO handed the sparse one: plain
+  PPO's learning bit for bit, plus the wrapper's cost alone. This is what the scheme costs.
+
+The last column needs no second run: one minus the share of the embedding scheme's own training
+time spent in the wrapper's step (reward included), timed inside a run. The call-time column times
+one batched reward call the way it was computed before the numpy encoder (torch, every goal state
+on every call) and as it is now. The encoder is the trained ``models/<env>/cpc.pt`` when present,
+otherwise an untrained CPC of the env's config: the cost is the same. Target: >= 0.95.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import statistics
 import time
 from pathlib import Path
@@ -57,57 +63,101 @@ class CostOnly(ShapedReward):
         return obs, np.array([info["sparse_reward"] for info in infos], dtype=np.float32), dones, infos
 
 
-def fps(make, cfg, timesteps: int, wrap=None) -> float:
-    model = build_ppo(make, cfg, seed=0, wrap=wrap)
+def env_parts(env: str):
+    """The env's config, its factory, the encoder (trained when committed) and its embedding reward."""
+    cfg = load_params(ROOT / "params.yaml").envs[env]
+    make = lambda: make_env(cfg)  # noqa: E731
+    checkpoint = ROOT / "models" / env / "cpc.pt"
+    cpc = load_cpc(checkpoint) if checkpoint.exists() else CPC(make().observation_space.shape, cfg.cpc)
+    return cfg, make, cpc, embedding_distance_reward(make(), cpc)
+
+
+def variant_model(env: str, variant: str, wrapper=None):
+    """A PPO model of ``env`` ready to learn with the variant's wrapper (or ``wrapper``)."""
+    cfg, make, _, reward = env_parts(env)
+    wrapper = wrapper or {"plain": None, "embedding": ShapedReward, "cost only": CostOnly}[variant]
+    return build_ppo(make, cfg.ppo, seed=0, wrap=wrapper and (lambda v: wrapper(v, reward)))
+
+
+def fps_job(env: str, variant: str, timesteps: int, core: int, start, results) -> None:
+    """In its own process on ``core``: builds the model, waits for the other job, then learns."""
+    os.sched_setaffinity(0, {core})
+    torch.set_num_threads(1)
+    model = variant_model(env, variant)
+    start.wait()
     t0 = time.perf_counter()
     model.learn(timesteps)
-    return model.num_timesteps / (time.perf_counter() - t0)
+    results.put((core, model.num_timesteps / (time.perf_counter() - t0)))
 
 
-def wrapper_share(make, cfg, timesteps: int, reward) -> float:
+def side_by_side(env: str, variants: tuple[str, str], timesteps: int) -> tuple[float, float]:
+    """fps of the two variants trained at the same time, ``variants[i]`` pinned to core ``i``."""
+    ctx = multiprocessing.get_context("spawn")
+    start, results = ctx.Barrier(2), ctx.Queue()
+    jobs = [
+        ctx.Process(target=fps_job, args=(env, variant, timesteps, core, start, results))
+        for core, variant in enumerate(variants)
+    ]
+    for job in jobs:
+        job.start()
+    fps = dict(results.get() for _ in jobs)
+    for job in jobs:
+        job.join()
+    return fps[0], fps[1]
+
+
+def rounds_against_plain(env: str, variant: str, timesteps: int, rounds: int) -> tuple[list[float], list[float]]:
+    """Plain PPO's and the variant's fps over ``rounds`` side-by-side rounds, the cores swapped each round."""
+    plain, other = [], []
+    for r in range(rounds):
+        if r % 2 == 0:
+            p, o = side_by_side(env, ("plain", variant), timesteps)
+        else:
+            o, p = side_by_side(env, (variant, "plain"), timesteps)
+        plain.append(p)
+        other.append(o)
+    return plain, other
+
+
+def wrapper_share(env: str, timesteps: int) -> float:
     """Share of an embedding-scheme training run spent in the wrapper's own step."""
     TimedShapedReward.seconds = 0.0
-    model = build_ppo(make, cfg, seed=0, wrap=lambda v: TimedShapedReward(v, reward))
+    model = variant_model(env, "embedding", wrapper=TimedShapedReward)
     t0 = time.perf_counter()
     model.learn(timesteps)
     return TimedShapedReward.seconds / (time.perf_counter() - t0)
+
+
+def spread(ratios: list[float]) -> str:
+    return f"{statistics.median(ratios):.3f} [{min(ratios):.3f}, {max(ratios):.3f}]"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", nargs="+", default=["pendulum", "reacher", "halfcheetah"])
     p.add_argument("--timesteps", type=int, default=20_480)
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--rounds", type=int, default=4, help="side-by-side rounds per variant, cores swapped each")
     args = p.parse_args()
+    if len(os.sched_getaffinity(0)) < 2:
+        raise SystemExit("embedding_reward_speed: needs 2 cores to run two variants side by side")
     torch.set_num_threads(1)
-    params = load_params(ROOT / "params.yaml")
-    print("| env | encoder | timesteps | plain PPO fps | embedding scheme fps | embedding / plain | wrapper cost "
-          "only: fps | cost only / plain | reward call µs: torch / numpy | 1 − in-run wrapper share |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(f"{args.rounds} side-by-side rounds per variant, {args.timesteps} steps per run\n")
+    print("| env | encoder | plain PPO fps | embedding scheme fps | embedding / plain | cost only fps | "
+          "cost only / plain | reward call µs: torch / numpy | 1 − in-run wrapper share |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for env in args.envs:
-        cfg = params.envs[env]
-        make = lambda cfg=cfg: make_env(cfg)  # noqa: E731
-        checkpoint = ROOT / "models" / env / "cpc.pt"
-        cpc = load_cpc(checkpoint) if checkpoint.exists() else CPC(make().observation_space.shape, cfg.cpc)
-        reward = embedding_distance_reward(make(), cpc)
-        plain, shaped, cost = [], [], []
-        for i in range(args.repeats):
-            runs = [
-                (plain, None),
-                (shaped, lambda v, r=reward: ShapedReward(v, r)),
-                (cost, lambda v, r=reward: CostOnly(v, r)),
-            ]
-            for out, wrap in runs if i % 2 == 0 else runs[::-1]:
-                out.append(fps(make, cfg.ppo, args.timesteps, wrap=wrap))
-        ratio = statistics.median(s / p for p, s in zip(plain, shaped))
-        cost_ratio = statistics.median(c / p for p, c in zip(plain, cost))
-        share = wrapper_share(make, cfg.ppo, args.timesteps, reward)
-        encoder = "trained" if checkpoint.exists() else "untrained"
+        plain_e, shaped = rounds_against_plain(env, "embedding", args.timesteps, args.rounds)
+        plain_c, cost = rounds_against_plain(env, "cost only", args.timesteps, args.rounds)
+        share = wrapper_share(env, args.timesteps)
+        cfg, make, cpc, reward = env_parts(env)
+        encoder = "trained" if (ROOT / "models" / env / "cpc.pt").exists() else "untrained"
         print(
-            f"| {env} | {encoder} | {args.timesteps} | {statistics.median(plain):,.0f} | "
-            f"{statistics.median(shaped):,.0f} | {ratio:.3f} | {statistics.median(cost):,.0f} | {cost_ratio:.3f} | "
+            f"| {env} | {encoder} | {statistics.median(plain_e + plain_c):,.0f} | {statistics.median(shaped):,.0f} | "
+            f"{spread([s / q for q, s in zip(plain_e, shaped)])} | {statistics.median(cost):,.0f} | "
+            f"{spread([c / q for q, c in zip(plain_c, cost)])} | "
             f"{reward_call_us(torch_reward(make(), cpc), make(), cfg.ppo.n_envs):.0f} / "
-            f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | {1 - share:.3f} |"
+            f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | {1 - share:.3f} |",
+            flush=True,
         )
 
 
