@@ -228,7 +228,8 @@ def test_conv_encoders_keep_torch():
 
 def test_goal_states_are_embedded_once_per_episode_and_follow_a_new_target():
     """Reacher's goal poses change with the target: the reward embeds them again only for the envs
-    whose target moved, and gets what embedding every goal afresh gets."""
+    whose target moved, and gets what embedding every goal afresh gets, to float32 rounding (BLAS
+    may round a 2-row batch differently from a 6-row one: seen on an AVX2-only AMD EPYC)."""
     from pcrl.frozen import numpy_embedding
     from pcrl.rewards.embedding import GoalEmbeddings
 
@@ -241,7 +242,7 @@ def test_goal_states_are_embedded_once_per_episode_and_follow_a_new_target():
         obs[:, :4] += 0.1  # the arm moves: the goal stays
         if step == 2:
             obs[1, 4:6] = [0.05, -0.1]  # env 1 starts an episode with another target
-        np.testing.assert_array_equal(goals_of(obs), GoalEmbeddings(task, embed)(obs))
+        np.testing.assert_allclose(goals_of(obs), GoalEmbeddings(task, embed)(obs), rtol=1e-5, atol=1e-6)
     assert calls == [3 * 2, 1 * 2]  # every goal pose on the first step, env 1's two after its new target
 
 
