@@ -56,11 +56,13 @@ def test_the_textured_pendulum_draws_its_own_angle_over_one_background_per_episo
     obs, info = env.reset(seed=3)
     background, family = env.unwrapped_background(), info["texture"]
     assert family in (0, 2)
+    env.action_space.seed(0)
     for _ in range(5):
         obs, _, _, _, info = env.step(env.action_space.sample())
         state = env.unwrapped.state
         theta = angle_of(np.cos(state[0]), np.sin(state[0]))
-        assert np.array_equal(obs, render(np.array([theta]), background[None])[0])
+        # the angle through cos/sin/atan2 may differ in its last bit: at most an edge pixel or two
+        assert (obs != render(np.array([theta]), background[None])[0]).any(axis=-1).sum() <= 2
         assert info["texture"] == family and set(info) >= {"theta", "omega", "is_success"}
     backgrounds = {env.reset()[1]["texture"] for _ in range(20)}
     assert backgrounds == {0, 2}
