@@ -4,9 +4,10 @@
 
 Side by side means at the same time: each round trains plain PPO and a variant with the embedding
 reward together, one process pinned to each of the two cores, and swaps the cores the next round,
-so this VM's throughput drift (±10-20 % over minutes) and any difference between its cores fall on
-both alike. Both use the env's PPO params, one torch thread, the same seed and budget. The table
-shows median fps and the median [min, max] over rounds of the ratio. Two variants:
+so that this VM's drift over minutes (±10-20 %) and any difference between its cores fall on both
+(the cores also drift apart, so single rounds still scatter: see bench/README.md). Both use the
+env's PPO params, one torch thread, the same seed and budget. The table shows median fps and the
+median [min, max] over rounds of the ratio. Two variants:
 
 - ``embedding``: the embedding scheme as it trains. It also learns differently from plain PPO, and
   what a policy does changes what the simulator costs (contacts, where episodes go);
@@ -72,10 +73,13 @@ def env_parts(env: str):
     return cfg, make, cpc, embedding_distance_reward(make(), cpc)
 
 
-def variant_model(env: str, variant: str, wrapper=None):
-    """A PPO model of ``env`` ready to learn with the variant's wrapper (or ``wrapper``)."""
+WRAPPERS = {"plain": None, "embedding": ShapedReward, "cost only": CostOnly}
+"""Each variant's wrapper of the env's VecEnv, given its embedding reward."""
+
+
+def variant_model(env: str, wrapper: type[ShapedReward] | None):
+    """A PPO model of ``env`` ready to learn, its VecEnv wrapped in ``wrapper`` with the embedding reward."""
     cfg, make, _, reward = env_parts(env)
-    wrapper = wrapper or {"plain": None, "embedding": ShapedReward, "cost only": CostOnly}[variant]
     return build_ppo(make, cfg.ppo, seed=0, wrap=wrapper and (lambda v: wrapper(v, reward)))
 
 
@@ -83,7 +87,7 @@ def fps_job(env: str, variant: str, timesteps: int, core: int, start, results) -
     """In its own process on ``core``: builds the model, waits for the other job, then learns."""
     os.sched_setaffinity(0, {core})
     torch.set_num_threads(1)
-    model = variant_model(env, variant)
+    model = variant_model(env, WRAPPERS[variant])
     start.wait()
     t0 = time.perf_counter()
     model.learn(timesteps)
@@ -122,7 +126,7 @@ def rounds_against_plain(env: str, variant: str, timesteps: int, rounds: int) ->
 def wrapper_share(env: str, timesteps: int) -> float:
     """Share of an embedding-scheme training run spent in the wrapper's own step."""
     TimedShapedReward.seconds = 0.0
-    model = variant_model(env, "embedding", wrapper=TimedShapedReward)
+    model = variant_model(env, TimedShapedReward)
     t0 = time.perf_counter()
     model.learn(timesteps)
     return TimedShapedReward.seconds / (time.perf_counter() - t0)
