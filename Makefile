@@ -26,8 +26,9 @@ $(RAY_STAMP): $(VENV_STAMP) requirements-ray.lock
 repro: $(VENV_STAMP)
 	. .venv/bin/activate && dvc repro
 
+# two workers, one per core; each file with a module fixture on one worker (tests/conftest.py)
 test: $(VENV_STAMP)
-	. .venv/bin/activate && python -m pytest -q
+	. .venv/bin/activate && python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder
 
 # The whole paper: every env one after another in this workspace (each also an experiment in
 # `dvc exp show`), the default env last so that dvc.lock is its own; then the README's results

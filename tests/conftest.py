@@ -50,3 +50,10 @@ def collect_to(cfg: EnvConfig, folder: Path) -> tuple[Path, Path]:
 @pytest.fixture
 def tiny_data(tiny_cfg: EnvConfig, tmp_path: Path) -> tuple[Path, Path]:
     return collect_to(tiny_cfg, tmp_path)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The end-to-end pipeline first. ``make test`` runs the suite on two pytest-xdist workers, the
+    file of each module fixture on one worker (its ``xdist_group``); the pipeline's is the longest
+    (half the suite), so it starts at once on one worker while the other takes all the rest."""
+    items.sort(key=lambda item: item.path.name != "test_pipeline.py")

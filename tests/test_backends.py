@@ -22,6 +22,8 @@ from pcrl.maze import Maze
 from pcrl.ppo import KILL_RUN
 from pcrl.receipts import code_digest
 
+pytestmark = pytest.mark.xdist_group("backends")  # a module fixture: one worker runs the file
+
 TOY = {  # U-Maze's sparse and cluster schemes at a budget of seconds
     "envs__umaze__ppo__timesteps": 256,
     "envs__umaze__ppo__eval_every": 128,

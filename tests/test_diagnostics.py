@@ -28,6 +28,8 @@ from pcrl.diagnostics import (
 )
 from pcrl.maze import Maze
 
+pytestmark = pytest.mark.xdist_group("diagnostics")  # a module fixture: one worker runs the file
+
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 

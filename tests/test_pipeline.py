@@ -15,6 +15,8 @@ from test_dvc_deps import declared_params, uncovered_reads, unused_params
 from pcrl.maze import Maze
 from pcrl.params_trace import TRACE_ENV, read_trace
 
+pytestmark = pytest.mark.xdist_group("pipeline")  # a module fixture: one worker runs the file
+
 TINY = {
     "collect": {"trajectories": 16, "steps": 30},
     "cpc": {"epochs": 1, "batch_size": 16, "min_accuracy_ratio": 1.5},  # the gate at toy budgets: above chance

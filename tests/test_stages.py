@@ -235,12 +235,12 @@ def test_train_cpc_fits_a_temporal_head_that_embed_then_applies(tmp_path):
     assert np.isclose(np.linalg.norm(z[:, None] - z[None], axis=-1).max(), 2.0, rtol=1e-4)
 
 
-@pytest.mark.parametrize("damage", ["constant", "nan"])
-@pytest.mark.parametrize("stage", ["cluster", "distance"])
-def test_analysis_stages_refuse_a_degenerate_encoder(tmp_path, stage, damage):
-    import torch
-
-    params, data = small_data(tmp_path)
+@pytest.fixture(scope="module")
+def loose_encoder(tmp_path_factory) -> tuple[Path, Path, Path]:
+    """A CPC of one epoch on 6 short walks, its quality gate loosened: the params, the data and the
+    checkpoint, trained once for the tests that damage a copy of it."""
+    tmp_path = tmp_path_factory.mktemp("loose")
+    _, data = small_data(tmp_path)
     loose = params_with(
         tmp_path,
         envs__umaze__collect__trajectories=6,
@@ -250,8 +250,17 @@ def test_analysis_stages_refuse_a_degenerate_encoder(tmp_path, stage, damage):
     )
     loose.write_text(loose.read_text().replace("min_accuracy_ratio: 3.0", "min_accuracy_ratio: 0.001"))
     assert run(*train_cpc_args(loose, data, tmp_path), cwd=ROOT).returncode == 0
-    model = tmp_path / "models" / "cpc.pt"
-    blob = torch.load(model, weights_only=True)
+    return loose, data, tmp_path / "models" / "cpc.pt"
+
+
+@pytest.mark.parametrize("damage", ["constant", "nan"])
+@pytest.mark.parametrize("stage", ["cluster", "distance"])
+def test_analysis_stages_refuse_a_degenerate_encoder(loose_encoder, tmp_path, stage, damage):
+    import torch
+
+    params, data, trained = loose_encoder
+    model = tmp_path / "cpc.pt"
+    blob = torch.load(trained, weights_only=True)
     last = [k for k in blob["state_dict"] if k.startswith("encoder.") and k.endswith("weight")][-1]
     blob["state_dict"][last] = blob["state_dict"][last] * (0.0 if damage == "constant" else float("nan"))
     torch.save(blob, model)

@@ -11,6 +11,8 @@ from pcrl.texture_probe import (
 )
 from pcrl.textures import ROD_COLOUR
 
+pytestmark = pytest.mark.xdist_group("texture_probe")  # a module fixture: one worker runs the file
+
 FAMILIES = ["bricks", "sand", "cloth", "wood"]
 SIZE = 24
 

@@ -9,6 +9,8 @@ import pytest
 from conftest import ROOT
 from test_stages import assert_one_line_error, params_with, run
 
+pytestmark = pytest.mark.xdist_group("texture_stages")  # a module fixture: one worker runs the file
+
 TINY = {
     "env": "pendulum",
     "envs__pendulum__textures__size": 16,

@@ -22,6 +22,8 @@ from pcrl.walker import (
     walker_quality,
 )
 
+pytestmark = pytest.mark.xdist_group("walker")  # a module fixture: one worker runs the file
+
 
 def rotate_yaw(state: np.ndarray, angle: float) -> np.ndarray:
     """The same ant turned by ``angle`` about the world z axis (position, orientation, velocity)."""
