@@ -1,37 +1,45 @@
 """PPO throughput with the batched embedding reward against plain PPO on the same control env.
 
-    python bench/embedding_reward_speed.py [--envs pendulum reacher halfcheetah] [--timesteps 20480] [--rounds 4]
+    python bench/embedding_reward_speed.py [--envs pendulum reacher halfcheetah] [--timesteps 40960] [--rounds 2]
 
-Side by side means at the same time: each round trains plain PPO and a variant with the embedding
-reward together, one process pinned to each of the two cores, and swaps the cores the next round,
-so that this VM's drift over minutes (±10-20 %) and any difference between its cores fall on both
-(the cores also drift apart, so single rounds still scatter: see bench/README.md). Both use the
-env's PPO params, one torch thread, the same seed and budget. The table shows median fps and the
-median [min, max] over rounds of the ratio. Two variants:
+Side by side means interleaved on one core while the other core works too. Each of the two cores
+runs one process holding two PPO models of the env, plain PPO and a variant with the embedding
+reward, and trains them in turns, one rollout and update (``n_envs × n_steps`` steps) at a time,
+the order flipped each turn. Each pair of neighbouring turns gives one ratio, so this VM's drift
+over minutes (±10-20 %, the cores drifting apart too) falls on both models of a pair: a previous
+design, the two models in two processes at once, one per core, scattered from 0.75 to 1.10 on the
+same code. Core 0 runs plain against ``embedding`` and core 1 plain against ``cost only``, both
+at once (both cores busy, the way ``train_ppo`` runs with 2 workers); the next round swaps the
+cores. Each model keeps its own global RNG states (torch, numpy, random) across turns, so a model
+learns as it would alone. Same PPO params (one torch thread), seed and budget. Two variants:
 
 - ``embedding``: the embedding scheme as it trains. It also learns differently from plain PPO, and
   what a policy does changes what the simulator costs (contacts, where episodes go);
 - ``cost only``: the embedding reward computed at every step, PPO handed the sparse one: plain
-  PPO's learning bit for bit, plus the wrapper's cost alone. This is what the scheme costs.
+  PPO's learning bit for bit (the bench checks that the two end with equal weights), plus the
+  wrapper's cost alone. This is what the scheme costs.
 
-The last column needs no second run: one minus the share of the embedding scheme's own training
-time spent in the wrapper's step (reward included), timed inside a run. The call-time column times
-one batched reward call the way it was computed before the numpy encoder (torch, every goal state
-on every call) and as it is now. The encoder is the trained ``models/<env>/cpc.pt`` when present,
+The table shows each variant's fps over plain's (all turns but the first), with a 95 % bootstrap
+interval over the turn pairs, and one minus the share of the embedding model's training time spent
+in the wrapper's step (reward included), timed inside those turns. The call-time column times one
+batched reward call the way it was computed before the numpy encoder (torch, every goal state on
+every call) and as it is now. The encoder is the trained ``models/<env>/cpc.pt`` when present,
 otherwise an untrained CPC of the env's config: the cost is the same. Target: >= 0.95.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import multiprocessing
 import os
-import statistics
+import random
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.stats import bootstrap
 
 from pcrl.config import load_params
 from pcrl.cpc import CPC, load_cpc
@@ -73,7 +81,7 @@ def env_parts(env: str):
     return cfg, make, cpc, embedding_distance_reward(make(), cpc)
 
 
-WRAPPERS = {"plain": None, "embedding": ShapedReward, "cost only": CostOnly}
+WRAPPERS = {"plain": None, "embedding": TimedShapedReward, "cost only": CostOnly}
 """Each variant's wrapper of the env's VecEnv, given its embedding reward."""
 
 
@@ -83,84 +91,113 @@ def variant_model(env: str, wrapper: type[ShapedReward] | None):
     return build_ppo(make, cfg.ppo, seed=0, wrap=wrapper and (lambda v: wrapper(v, reward)))
 
 
-def fps_job(env: str, variant: str, timesteps: int, core: int, start, results) -> None:
-    """In its own process on ``core``: builds the model, waits for the other job, then learns."""
+class OwnRng:
+    """The global RNG states (torch, numpy, random) of one model, swapped in for its turns."""
+
+    def __init__(self) -> None:
+        self.states = torch.get_rng_state(), np.random.get_state(), random.getstate()
+
+    def __enter__(self) -> None:
+        torch.set_rng_state(self.states[0]), np.random.set_state(self.states[1]), random.setstate(self.states[2])
+
+    def __exit__(self, *exc) -> None:
+        self.states = torch.get_rng_state(), np.random.get_state(), random.getstate()
+
+
+def weights_digest(model) -> str:
+    return hashlib.sha256(b"".join(t.numpy().tobytes() for t in model.policy.state_dict().values())).hexdigest()
+
+
+def turns_job(env: str, variant: str, timesteps: int, core: int, start, results) -> None:
+    """In its own process on ``core``: builds plain PPO and ``variant``, waits for the other core's
+    job, then trains the two in turns of one rollout, the order flipped each turn. Puts the seconds
+    of every turn of each model, the wrapper's seconds per turn, and the weights' digests."""
     os.sched_setaffinity(0, {core})
     torch.set_num_threads(1)
-    model = variant_model(env, WRAPPERS[variant])
+    models, rngs = {}, {}
+    for name in ("plain", variant):  # each model built from the same seeded global state, as alone
+        models[name] = variant_model(env, WRAPPERS[name])
+        rngs[name] = OwnRng()
+    chunk = models["plain"].n_steps * models["plain"].n_envs
+    seconds = {name: [] for name in models}
+    wrapper_seconds = []
     start.wait()
-    t0 = time.perf_counter()
-    model.learn(timesteps)
-    results.put((core, model.num_timesteps / (time.perf_counter() - t0)))
+    for turn in range(timesteps // chunk):
+        for name in list(models)[:: 1 if turn % 2 == 0 else -1]:
+            TimedShapedReward.seconds = 0.0
+            with rngs[name]:
+                t0 = time.perf_counter()
+                models[name].learn(chunk, reset_num_timesteps=False)
+                seconds[name].append(time.perf_counter() - t0)
+            if name == "embedding":
+                wrapper_seconds.append(TimedShapedReward.seconds)
+    digests = {name: weights_digest(model) for name, model in models.items()}
+    results.put((variant, seconds, wrapper_seconds, digests))
 
 
-def side_by_side(env: str, variants: tuple[str, str], timesteps: int) -> tuple[float, float]:
-    """fps of the two variants trained at the same time, ``variants[i]`` pinned to core ``i``."""
+def round_at_once(env: str, variants: tuple[str, str], timesteps: int) -> dict:
+    """Both cores' jobs at the same time, ``variants[i]`` (against plain) on core ``i``."""
     ctx = multiprocessing.get_context("spawn")
     start, results = ctx.Barrier(2), ctx.Queue()
     jobs = [
-        ctx.Process(target=fps_job, args=(env, variant, timesteps, core, start, results))
+        ctx.Process(target=turns_job, args=(env, variant, timesteps, core, start, results))
         for core, variant in enumerate(variants)
     ]
     for job in jobs:
         job.start()
-    fps = dict(results.get() for _ in jobs)
+    out = {variant: rest for variant, *rest in (results.get() for _ in jobs)}
     for job in jobs:
         job.join()
-    return fps[0], fps[1]
+        if job.exitcode != 0:
+            raise SystemExit(f"embedding_reward_speed: a {env} job failed (exit {job.exitcode})")
+    return out
 
 
-def rounds_against_plain(env: str, variant: str, timesteps: int, rounds: int) -> tuple[list[float], list[float]]:
-    """Plain PPO's and the variant's fps over ``rounds`` side-by-side rounds, the cores swapped each round."""
-    plain, other = [], []
-    for r in range(rounds):
-        if r % 2 == 0:
-            p, o = side_by_side(env, ("plain", variant), timesteps)
-        else:
-            o, p = side_by_side(env, (variant, "plain"), timesteps)
-        plain.append(p)
-        other.append(o)
-    return plain, other
-
-
-def wrapper_share(env: str, timesteps: int) -> float:
-    """Share of an embedding-scheme training run spent in the wrapper's own step."""
-    TimedShapedReward.seconds = 0.0
-    model = variant_model(env, TimedShapedReward)
-    t0 = time.perf_counter()
-    model.learn(timesteps)
-    return TimedShapedReward.seconds / (time.perf_counter() - t0)
-
-
-def spread(ratios: list[float]) -> str:
-    return f"{statistics.median(ratios):.3f} [{min(ratios):.3f}, {max(ratios):.3f}]"
+def ratio_interval(plain: list[float], other: list[float]) -> str:
+    """fps of ``other`` over ``plain`` (total seconds), and a 95 % bootstrap interval over turn pairs."""
+    ratio = lambda p, o, axis=-1: np.sum(p, axis=axis) / np.sum(o, axis=axis)  # noqa: E731
+    ci = bootstrap((np.array(plain), np.array(other)), ratio, paired=True, vectorized=True,
+                   n_resamples=9999, random_state=0).confidence_interval  # fmt: skip
+    return f"{ratio(plain, other):.3f} [{ci.low:.3f}, {ci.high:.3f}]"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", nargs="+", default=["pendulum", "reacher", "halfcheetah"])
-    p.add_argument("--timesteps", type=int, default=20_480)
-    p.add_argument("--rounds", type=int, default=4, help="side-by-side rounds per variant, cores swapped each")
+    p.add_argument("--timesteps", type=int, default=40_960, help="per model and round")
+    p.add_argument("--rounds", type=int, default=2, help="rounds per env, the cores swapped each")
     args = p.parse_args()
     if len(os.sched_getaffinity(0)) < 2:
-        raise SystemExit("embedding_reward_speed: needs 2 cores to run two variants side by side")
+        raise SystemExit("embedding_reward_speed: needs 2 cores to keep both busy")
     torch.set_num_threads(1)
-    print(f"{args.rounds} side-by-side rounds per variant, {args.timesteps} steps per run\n")
-    print("| env | encoder | plain PPO fps | embedding scheme fps | embedding / plain | cost only fps | "
-          "cost only / plain | reward call µs: torch / numpy | 1 − in-run wrapper share |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"{args.rounds} rounds per env, {args.timesteps} steps per model and round, in turns of one rollout\n")
+    print("| env | encoder | plain PPO fps | embedding / plain | cost only / plain | cost only learned as plain | "
+          "reward call µs: torch / numpy | 1 − in-run wrapper share |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
     for env in args.envs:
-        plain_e, shaped = rounds_against_plain(env, "embedding", args.timesteps, args.rounds)
-        plain_c, cost = rounds_against_plain(env, "cost only", args.timesteps, args.rounds)
-        share = wrapper_share(env, args.timesteps)
+        seconds = {"plain": [], "embedding": [], "cost only": [], "paired": {"embedding": [], "cost only": []}}
+        wrapper, same = [], True
+        for r in range(args.rounds):
+            variants = ("embedding", "cost only") if r % 2 == 0 else ("cost only", "embedding")
+            for variant, (turns, wrapper_turns, digests) in round_at_once(env, variants, args.timesteps).items():
+                seconds["paired"][variant] += list(zip(turns["plain"][1:], turns[variant][1:]))
+                seconds["plain"] += turns["plain"][1:]
+                wrapper += wrapper_turns[1:]
+                if variant == "embedding":
+                    seconds["embedding"] += turns["embedding"][1:]
+                else:
+                    same &= digests["plain"] == digests["cost only"]
         cfg, make, cpc, reward = env_parts(env)
+        chunk = cfg.ppo.n_steps * cfg.ppo.n_envs
         encoder = "trained" if (ROOT / "models" / env / "cpc.pt").exists() else "untrained"
+        paired = {v: tuple(map(list, zip(*pairs))) for v, pairs in seconds["paired"].items()}
         print(
-            f"| {env} | {encoder} | {statistics.median(plain_e + plain_c):,.0f} | {statistics.median(shaped):,.0f} | "
-            f"{spread([s / q for q, s in zip(plain_e, shaped)])} | {statistics.median(cost):,.0f} | "
-            f"{spread([c / q for q, c in zip(plain_c, cost)])} | "
+            f"| {env} | {encoder} | {chunk * len(seconds['plain']) / sum(seconds['plain']):,.0f} | "
+            f"{ratio_interval(*paired['embedding'])} | {ratio_interval(*paired['cost only'])} | "
+            f"{'yes' if same else 'NO'} | "
             f"{reward_call_us(torch_reward(make(), cpc), make(), cfg.ppo.n_envs):.0f} / "
-            f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | {1 - share:.3f} |",
+            f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | "
+            f"{1 - sum(wrapper) / sum(seconds['embedding']):.3f} |",
             flush=True,
         )
 
