@@ -16,8 +16,8 @@ follows it), the overhead of each round and their median, and checks the sweep m
 taking the per-run time (the stage's log, mean over runs) and the overhead from the 1-worker Ray
 stage and predicting the 2-worker one. ``--side-by-side`` instead runs Ray and local with 1 worker
 each at the same time, each stage pinned with all its processes to one core, the cores swapped
-each round: Ray's fixed cost with the drift on both. Needs the env's clusters (``dvc repro cluster``), the Ray
-extra (``make ray-extra``), and a quiet machine.
+each round: Ray's overhead at equal workers, the drift on both. Needs the env's clusters
+(``dvc repro cluster``), the Ray extra (``make ray-extra``), and a quiet machine.
 """
 
 from __future__ import annotations
