@@ -175,29 +175,26 @@ def main() -> None:
           "reward call µs: torch / numpy | 1 − in-run wrapper share |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|")
     for env in args.envs:
-        seconds = {"plain": [], "embedding": [], "cost only": [], "paired": {"embedding": [], "cost only": []}}
+        plain, other = {"embedding": [], "cost only": []}, {"embedding": [], "cost only": []}  # paired by turn
         wrapper, same = [], True
         for r in range(args.rounds):
             variants = ("embedding", "cost only") if r % 2 == 0 else ("cost only", "embedding")
             for variant, (turns, wrapper_turns, digests) in round_at_once(env, variants, args.timesteps).items():
-                seconds["paired"][variant] += list(zip(turns["plain"][1:], turns[variant][1:]))
-                seconds["plain"] += turns["plain"][1:]
+                plain[variant] += turns["plain"][1:]
+                other[variant] += turns[variant][1:]
                 wrapper += wrapper_turns[1:]
-                if variant == "embedding":
-                    seconds["embedding"] += turns["embedding"][1:]
-                else:
-                    same &= digests["plain"] == digests["cost only"]
+                same &= variant != "cost only" or digests["plain"] == digests["cost only"]
         cfg, make, cpc, reward = env_parts(env)
         chunk = cfg.ppo.n_steps * cfg.ppo.n_envs
         encoder = "trained" if (ROOT / "models" / env / "cpc.pt").exists() else "untrained"
-        paired = {v: tuple(map(list, zip(*pairs))) for v, pairs in seconds["paired"].items()}
+        all_plain = plain["embedding"] + plain["cost only"]
         print(
-            f"| {env} | {encoder} | {chunk * len(seconds['plain']) / sum(seconds['plain']):,.0f} | "
-            f"{ratio_interval(*paired['embedding'])} | {ratio_interval(*paired['cost only'])} | "
-            f"{'yes' if same else 'NO'} | "
+            f"| {env} | {encoder} | {chunk * len(all_plain) / sum(all_plain):,.0f} | "
+            f"{ratio_interval(plain['embedding'], other['embedding'])} | "
+            f"{ratio_interval(plain['cost only'], other['cost only'])} | {'yes' if same else 'NO'} | "
             f"{reward_call_us(torch_reward(make(), cpc), make(), cfg.ppo.n_envs):.0f} / "
             f"{reward_call_us(reward, make(), cfg.ppo.n_envs):.0f} | "
-            f"{1 - sum(wrapper) / sum(seconds['embedding']):.3f} |",
+            f"{1 - sum(wrapper) / sum(other['embedding']):.3f} |",
             flush=True,
         )
 
