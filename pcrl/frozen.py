@@ -39,12 +39,14 @@ def numpy_embedding(cpc: CPC) -> Embed | None:
     if encoder is None or (cpc.geodesic is not None and head is None):
         return None
     mean, scale = _array(cpc.obs_mean).ravel(), _array(cpc.obs_scale).ravel()
+    scaled = bool((scale != 1).any())  # without ``standardize`` the scale is ones, and x * 1 is x
     normalize = cpc.normalize
 
     def embed(obs: np.ndarray) -> np.ndarray:
-        z = encoder((np.asarray(obs, dtype=np.float32).reshape(len(obs), -1) - mean) * scale)
-        if normalize:
-            z = z / np.maximum(np.linalg.norm(z, axis=-1, keepdims=True), NORMALIZE_EPS)
+        x = np.asarray(obs, dtype=np.float32).reshape(len(obs), -1) - mean
+        z = encoder(x * scale if scaled else x)
+        if normalize:  # np.linalg.norm's own arithmetic, without its checks
+            z = z / np.maximum(np.sqrt(np.add.reduce(z * z, axis=-1, keepdims=True)), NORMALIZE_EPS)
         return head(z) if head is not None else z
 
     return embed

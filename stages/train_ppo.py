@@ -10,8 +10,9 @@ processes here, or Ray tasks on a cluster). Per seed it writes ``<models>/seed<N
 ``<scheme>.json`` (final evaluation on the sparse task and the effective config),
 ``<scheme>_curve.tsv`` (the learning curve) and ``<scheme>_diagnostics.tsv`` (SB3's training
 diagnostics, one row per PPO update of each learner; columns in ``pcrl.diagnostics``). The bytes
-are the same for the same params on any machine and either backend. A seed's two folders appear
-whole once its runs are done; folders of seeds no longer in ``seeds`` go.
+are the same for the same params on either backend, on any machine with the same kind of CPU
+(torch and BLAS pick their kernels by instruction set: the README's "Determinism"). A seed's two
+folders appear whole once its runs are done; folders of seeds no longer in ``seeds`` go.
 
 One stage serves every seed, and a new seed costs only its own runs: the two folders are
 persistent DVC outputs, and a run whose receipt still stands (the same code, libraries, config

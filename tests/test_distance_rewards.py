@@ -226,6 +226,49 @@ def test_conv_encoders_keep_torch():
         np.testing.assert_array_equal(fastest_embedding(cpc)(states), cpc.embed(torch.from_numpy(states)).numpy())
 
 
+def reference_embedding_reward(task, cpc: CPC):
+    """The embedding reward as the committed results computed it, written out plainly: the numpy
+    encoder layer by layer with ``np.linalg.norm``, the scale applied even when it is ones, the
+    reward ``-min_g ‖z - z_g‖² + penalty``. Goal states are embedded when an env's goal key changes
+    (how many rows go through BLAS at once can move the last bits, so that stays as it was)."""
+    from pcrl.rewards.embedding import GoalEmbeddings
+
+    layers = cpc.encoder.net[1], cpc.encoder.net[3]
+    weights = [(np.ascontiguousarray(layer.weight.detach().numpy().T), layer.bias.detach().numpy()) for layer in layers]
+    mean, scale = cpc.obs_mean.numpy().copy(), cpc.obs_scale.numpy().copy()
+
+    def embed(x: np.ndarray) -> np.ndarray:
+        h = np.maximum(((x.reshape(len(x), -1) - mean) * scale) @ weights[0][0] + weights[0][1], np.float32(0.0))
+        z = h @ weights[1][0] + weights[1][1]
+        return z / np.maximum(np.linalg.norm(z, axis=-1, keepdims=True), 1e-12) if cpc.normalize else z
+
+    goals = GoalEmbeddings(task, embed)
+    return lambda s, a, s2: -np.square(embed(s2)[:, None] - goals(s2)).sum(axis=-1).min(axis=1) + task.action_penalty(a)
+
+
+@pytest.mark.parametrize("standardize", [False, True])
+@pytest.mark.parametrize("normalize", [True, False])
+@pytest.mark.parametrize("kind", list(TASKS))
+def test_embedding_reward_keeps_the_bits_of_the_plain_formula(kind, normalize, standardize):
+    """The reward's shortcuts (no scale of ones, the norm's arithmetic without np.linalg.norm, a
+    fixed goal never looked at again) change no bit of any reward, so the committed runs stand."""
+    task = TASKS[kind]
+    make = lambda: task(max_steps=5)  # noqa: E731
+    torch.manual_seed(5)
+    cfg = CpcConfig(hidden_dim=64, embedding_dim=64, normalize_embedding=normalize, context_dim=8,
+                    context_length=2, predict_length=2)  # fmt: skip
+    cpc = CPC(task().observation_space.shape, cfg)
+    cpc.obs_mean.normal_()
+    if standardize:
+        cpc.obs_scale.uniform_(0.1, 3.0)
+    n, steps = 4, 30
+    actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, task().action_space.shape[0])).astype(np.float32)
+    got, dones = roll(ShapedReward(DummyVecEnv([make] * n), embedding_distance_reward(task(), cpc)), actions)
+    want, _ = roll(ShapedReward(DummyVecEnv([make] * n), reference_embedding_reward(task(), cpc)), actions)
+    assert dones.sum() >= 2 * n  # goals re-read at new episodes (Reacher's target moves)
+    assert got.tobytes() == want.tobytes()
+
+
 def test_goal_states_are_embedded_once_per_episode_and_follow_a_new_target():
     """Reacher's goal poses change with the target: the reward embeds them again only for the envs
     whose target moved, and gets what embedding every goal afresh gets, to float32 rounding (BLAS

@@ -30,7 +30,7 @@ class GoalEmbeddings:
         keys = self.task.goal_key(obs)
         if self.keys is None or self.keys.shape != keys.shape:
             self.keys, self.z = keys.copy(), self.embed_goals(obs)
-        else:
+        elif keys.shape[1]:  # a goal that can move: embed again where it did
             changed = np.flatnonzero((self.keys != keys).any(axis=1))
             if len(changed):
                 self.keys[changed] = keys[changed]
@@ -53,7 +53,7 @@ def embedding_distance_reward(task: SparseGoalTask, cpc: CPC) -> TransitionRewar
     def reward(obs: np.ndarray, action: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         z_goal = goal_embeddings(next_obs)
         z = embed(next_obs)
-        return -np.square(z[:, None] - z_goal).sum(axis=-1).min(axis=1) + task.action_penalty(action)
+        return task.action_penalty(action) - np.square(z[:, None] - z_goal).sum(axis=-1).min(axis=1)
 
     return reward
 
