@@ -71,16 +71,18 @@ def stage(
 def side_by_side(env: str, seeds: list[int], timesteps: int | None, rounds: int) -> None:
     """Ray and local with 1 worker each, at the same time, each pinned to one of the two cores (Ray's
     own processes on the Ray stage's core), the cores swapped each round: the drift falls on both."""
-    print("| round | Ray core | Ray wall s | local wall s | Ray / local |\n|---|---|---|---|---|")
+    print("| round | Ray core | Ray wall s | local wall s | Ray / local | inside the runs s: Ray / local |\n"
+          "|---|---|---|---|---|---|")  # fmt: skip
     ratios = []
     for r in range(rounds):
         ray_core = r % 2
         with ThreadPoolExecutor(2) as pool:
             ray = pool.submit(stage, env, seeds, "ray", 1, timesteps, ray_core)
             local = pool.submit(stage, env, seeds, "local", 1, timesteps, 1 - ray_core)
-            (ray_wall, _), (local_wall, _) = ray.result(), local.result()
+            (ray_wall, ray_runs), (local_wall, local_runs) = ray.result(), local.result()
         ratios.append(ray_wall / local_wall)
-        print(f"| {r + 1} | {ray_core} | {ray_wall:.1f} | {local_wall:.1f} | {ratios[-1]:.3f} |", flush=True)
+        print(f"| {r + 1} | {ray_core} | {ray_wall:.1f} | {local_wall:.1f} | {ratios[-1]:.3f} | "
+              f"{sum(ray_runs):.1f} / {sum(local_runs):.1f} |", flush=True)  # fmt: skip
     mean = statistics.geometric_mean(ratios)
     print(f"\nRay overhead against local at 1 worker each, side by side (geometric mean of {rounds} rounds): "
           f"{mean - 1:+.1%}")  # fmt: skip
