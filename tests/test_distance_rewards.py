@@ -250,8 +250,10 @@ def reference_embedding_reward(task, cpc: CPC):
 @pytest.mark.parametrize("normalize", [True, False])
 @pytest.mark.parametrize("kind", list(TASKS))
 def test_embedding_reward_keeps_the_bits_of_the_plain_formula(kind, normalize, standardize):
-    """The reward's shortcuts (no scale of ones, the norm's arithmetic without np.linalg.norm, a
-    fixed goal never looked at again) change no bit of any reward, so the committed runs stand."""
+    """The reward's shortcuts (no scale of ones, the norm's arithmetic without np.linalg.norm,
+    ``penalty - d``) change no bit of any reward, so the committed runs stand. The reference shares
+    :class:`GoalEmbeddings`: its caching is guarded by the wrapper-formula test and the
+    once-per-episode test (a fixed-goal shortcut applied to Reacher's moving target fails both)."""
     task = TASKS[kind]
     make = lambda: task(max_steps=5)  # noqa: E731
     torch.manual_seed(5)
