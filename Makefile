@@ -4,7 +4,7 @@
 PY := .venv/bin/python
 VENV_STAMP := .venv/.installed
 
-.PHONY: repro test report bench lint clean ray-extra paper
+.PHONY: repro test report bench lint clean ray-extra paper provenance
 
 $(VENV_STAMP): requirements.lock pyproject.toml
 	python3.11 -m venv .venv 2>/dev/null || python3 -m venv .venv
@@ -24,7 +24,7 @@ $(RAY_STAMP): $(VENV_STAMP) requirements-ray.lock
 	touch $@
 
 repro: $(VENV_STAMP)
-	. .venv/bin/activate && dvc repro
+	. .venv/bin/activate && dvc repro && python -m pcrl.reporting.provenance --record
 
 # two workers, one per core; each file with a module fixture on one worker (tests/conftest.py)
 test: $(VENV_STAMP)
@@ -38,13 +38,19 @@ BACKEND ?= local
 paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
 	. .venv/bin/activate && for env in $(PAPER_ENVS); do start=$$(date +%s); \
 	  dvc exp run -S env=$$env -S envs.$$env.ppo.backend=$(BACKEND) || exit 1; \
+	  python -m pcrl.reporting.provenance --record $$env || exit 1; \
 	  echo "make paper: $$env took $$(( $$(date +%s) - start )) s"; done
-	. .venv/bin/activate && python -m pcrl.report > metrics/report.md && cat metrics/report.md
+	. .venv/bin/activate && python -m pcrl.reporting.report > metrics/report.md && cat metrics/report.md
 
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed
-# ones first, cut to fit a GitHub comment (pcrl/metrics_diff.py).
+# ones first, cut to fit a GitHub comment (pcrl/reporting/metrics_diff.py).
 report: $(VENV_STAMP)
-	. .venv/bin/activate && python -m pcrl.metrics_diff --base main
+	. .venv/bin/activate && python -m pcrl.reporting.metrics_diff --base main
+
+# Per env, stage and PPO run: where HEAD's code or params differ from what produced the committed
+# results (pcrl/reporting/provenance.py).
+provenance: $(VENV_STAMP)
+	. .venv/bin/activate && python -m pcrl.reporting.provenance
 
 bench: $(RAY_STAMP)
 	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py && python bench/antmaze_speed.py && python bench/ppo_backends.py

@@ -7,18 +7,18 @@ stages:
     cmd: >-
       python -m stages.train_walker --out models/${env}/walker --metrics metrics/${env}/walker.json
     deps:
-      - stages/__init__.py
-      - stages/train_walker.py
       - pcrl/__init__.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/walker.py
+      - stages/__init__.py
+      - stages/train_walker.py
     params:
       - envs.${env}.kind
       - envs.${env}.walker
@@ -31,19 +31,19 @@ stages:
     cmd: >-
       python -m stages.collect --walker models/${env}/walker --out data/${env} --metrics metrics/${env}/collect.json
     deps:
-      - stages/__init__.py
-      - stages/collect.py
       - pcrl/__init__.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/exploration.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/exploration.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/walker.py
+      - stages/__init__.py
+      - stages/collect.py
       - models/${env}/walker
     params:
       - env
@@ -62,20 +62,21 @@ stages:
       python -m stages.train_cpc --data data/${env}/trajectories.parquet --model models/${env}/cpc.pt
       --metrics metrics/${env}/cpc.json --curve metrics/${env}/cpc_curve.tsv
     deps:
-      - stages/__init__.py
-      - stages/train_cpc.py
       - pcrl/__init__.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/walker.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/geodesic.py
+      - stages/__init__.py
+      - stages/train_cpc.py
       - data/${env}/trajectories.parquet
     params:
       - env
@@ -94,22 +95,25 @@ stages:
       --clusters models/${env}/clusters.json --metrics metrics/${env}/cluster.json
       --figure metrics/${env}/figures/clusters.png
     deps:
-      - stages/__init__.py
-      - stages/cluster.py
       - pcrl/__init__.py
-      - pcrl/analysis.py
+      - pcrl/analysis/__init__.py
+      - pcrl/analysis/geometry.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/plotting.py
-      - pcrl/walker.py
+      - pcrl/reporting/__init__.py
+      - pcrl/reporting/plotting.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/geodesic.py
+      - stages/__init__.py
+      - stages/cluster.py
       - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
@@ -130,22 +134,25 @@ stages:
       python -m stages.distance --data data/${env}/trajectories.parquet --cpc models/${env}/cpc.pt --metrics metrics/${env}/distance.json
       --figure metrics/${env}/figures/distance.png --heatmap metrics/${env}/figures/latent_to_goal.png
     deps:
-      - stages/__init__.py
-      - stages/distance.py
       - pcrl/__init__.py
-      - pcrl/analysis.py
+      - pcrl/analysis/__init__.py
+      - pcrl/analysis/geometry.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/plotting.py
-      - pcrl/walker.py
+      - pcrl/reporting/__init__.py
+      - pcrl/reporting/plotting.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/geodesic.py
+      - stages/__init__.py
+      - stages/distance.py
       - data/${env}/trajectories.parquet
       - models/${env}/cpc.pt
     params:
@@ -167,20 +174,19 @@ stages:
   collect_frames:
     cmd: python -m stages.collect_frames --out data/${env}/frames
     deps:
-      - stages/__init__.py
-      - stages/collect_frames.py
       - pcrl/__init__.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/exploration.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/exploration.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/textures.py
-      - pcrl/walker.py
+      - stages/__init__.py
+      - stages/collect_frames.py
     params:
       - env
       - envs.${env}.kind
@@ -193,21 +199,22 @@ stages:
   train_frames:
     cmd: python -m stages.train_frames --data data/${env}/frames --out models/${env}/frames
     deps:
-      - stages/__init__.py
-      - stages/train_frames.py
       - pcrl/__init__.py
       - pcrl/atomic.py
-      - pcrl/autoencoder.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/walker.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/autoencoder.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/geodesic.py
+      - stages/__init__.py
+      - stages/train_frames.py
       - data/${env}/frames
     params:
       - env
@@ -219,25 +226,27 @@ stages:
   texture:
     cmd: python -m stages.texture --models models/${env}/frames --out metrics/${env}/texture
     deps:
-      - stages/__init__.py
-      - stages/texture.py
       - pcrl/__init__.py
-      - pcrl/analysis.py
+      - pcrl/analysis/__init__.py
+      - pcrl/analysis/geometry.py
+      - pcrl/analysis/texture_probe.py
       - pcrl/atomic.py
-      - pcrl/autoencoder.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/plotting.py
-      - pcrl/texture_probe.py
-      - pcrl/textures.py
-      - pcrl/walker.py
+      - pcrl/reporting/__init__.py
+      - pcrl/reporting/plotting.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/autoencoder.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/geodesic.py
+      - stages/__init__.py
+      - stages/texture.py
       - models/${env}/frames
     params:
       - env
@@ -248,33 +257,30 @@ stages:
 
   # One stage for every (scheme, seed) run, so that ppo.backend=ray can keep all of them in flight.
   # Both outputs persist: a run whose receipt (models/<env>/ppo/seed<N>/runs.json) still stands is
-  # kept, so `dvc exp run -S 'seeds=[0,1,2,3,4,5]'` trains only seed 5's runs (pcrl/receipts.py).
+  # kept, so `dvc exp run -S 'seeds=[0,1,2,3,4,5]'` trains only seed 5's runs (pcrl/rl/receipts.py).
   train_ppo:
     cmd: >-
       python -m stages.train_ppo --clusters models/${env}/clusters.json --cpc models/${env}/cpc.pt
       --walker models/${env}/walker --models models/${env}/ppo --metrics metrics/${env}/ppo
     deps:
-      - stages/__init__.py
-      - stages/train_ppo.py
       - pcrl/__init__.py
       - pcrl/atomic.py
-      - pcrl/backends.py
       - pcrl/cli.py
+      - pcrl/codebase.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
-      - pcrl/diagnostics.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/evaluation.py
-      - pcrl/frozen.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/ppo.py
-      - pcrl/receipts.py
-      - pcrl/rewards
-      - pcrl/walker.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/frozen.py
+      - pcrl/representation/geodesic.py
+      - pcrl/rl
+      - stages/__init__.py
+      - stages/train_ppo.py
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
       - models/${env}/walker
@@ -299,26 +305,29 @@ stages:
       --summary metrics/${env}/summary.json --table metrics/${env}/summary.md --curves metrics/${env}/curves
       --diagnostics metrics/${env}/diagnostics
     deps:
-      - stages/__init__.py
-      - stages/aggregate.py
       - pcrl/__init__.py
+      - pcrl/analysis/__init__.py
+      - pcrl/analysis/statistics.py
+      - pcrl/analysis/summary.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
-      - pcrl/diagnostics.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/evaluation.py
-      - pcrl/frozen.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/rewards
-      - pcrl/statistics.py
-      - pcrl/summary.py
-      - pcrl/walker.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/frozen.py
+      - pcrl/representation/geodesic.py
+      - pcrl/rl/__init__.py
+      - pcrl/rl/diagnostics.py
+      - pcrl/rl/evaluation.py
+      - pcrl/rl/rewards
+      - stages/__init__.py
+      - stages/aggregate.py
       - metrics/${env}/ppo
       - metrics/${env}/cpc.json
       - metrics/${env}/distance.json
@@ -346,28 +355,32 @@ stages:
       python -m stages.plot --curves metrics/${env}/curves --figure metrics/${env}/figures/learning_curves.png
       --diagnostics metrics/${env}/diagnostics --diagnostics-figure metrics/${env}/figures/ppo_diagnostics.png
     deps:
-      - stages/__init__.py
-      - stages/plot.py
       - pcrl/__init__.py
-      - pcrl/analysis.py
+      - pcrl/analysis/__init__.py
+      - pcrl/analysis/geometry.py
+      - pcrl/analysis/statistics.py
+      - pcrl/analysis/summary.py
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/cpc.py
-      - pcrl/data.py
-      - pcrl/diagnostics.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
-      - pcrl/evaluation.py
-      - pcrl/frozen.py
-      - pcrl/geodesic.py
-      - pcrl/maze.py
+      - pcrl/params.py
       - pcrl/params_trace.py
-      - pcrl/plotting.py
-      - pcrl/rewards
-      - pcrl/statistics.py
-      - pcrl/summary.py
-      - pcrl/walker.py
+      - pcrl/reporting/__init__.py
+      - pcrl/reporting/plotting.py
+      - pcrl/representation/__init__.py
+      - pcrl/representation/cpc.py
+      - pcrl/representation/frozen.py
+      - pcrl/representation/geodesic.py
+      - pcrl/rl/__init__.py
+      - pcrl/rl/diagnostics.py
+      - pcrl/rl/evaluation.py
+      - pcrl/rl/rewards
+      - stages/__init__.py
+      - stages/plot.py
       - metrics/${env}/curves
       - metrics/${env}/diagnostics
     params:

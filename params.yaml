@@ -2,7 +2,7 @@
 # the whole pipeline. Budgets live in each env block, e.g. `-S envs.umaze.ppo.timesteps=5000`.
 env: umaze
 seeds: [0, 1, 2, 3, 4]  # PPO seeds of every env: train_ppo trains the runs of new ones, keeps the others
-statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/statistics.py)
+statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/analysis/statistics.py)
   resamples: 10000
   confidence: 0.95
   seed: 0

@@ -24,13 +24,16 @@ import mujoco
 import numpy as np
 import torch
 
-from pcrl.config import WalkerSettings, load_params
+from pcrl.config import WalkerSettings
+from pcrl.envs import make_env
 from pcrl.envs.antmaze import AntMaze, step_batch
-from pcrl.walker import FRAME_SKIP, FrozenWalker, save_walker, train_walker
+from pcrl.envs.walker import FRAME_SKIP, FrozenWalker, save_walker, train_walker
+from pcrl.params import load_params
 
 
-def untrained_walker() -> FrozenWalker:
-    model, vecnorm = train_walker(WalkerSettings(timesteps=1, n_envs=1, n_steps=64, batch_size=64, n_epochs=1))
+def untrained_walker(settings: WalkerSettings) -> FrozenWalker:
+    quick = {"timesteps": 1, "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
+    model, vecnorm = train_walker(WalkerSettings.model_validate({**settings.model_dump(), **quick}))
     path = Path(tempfile.mkdtemp(prefix="pcrl-bench-")) / "walker.pt"
     save_walker(path, model, vecnorm)
     return FrozenWalker(path)
@@ -99,10 +102,11 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=200, help="high-level steps per env per measurement")
     args = p.parse_args()
     torch.set_num_threads(1)
-    walker = FrozenWalker(args.walker) if args.walker else untrained_walker()
-    geometry = load_params(args.params).envs[args.env].task.geometry()  # the maze the pipeline runs
-    envs = [AntMaze(walker, geometry, low_level_steps=args.k) for _ in range(args.envs)]
-    bare = bare_rate(geometry.mjcf(), args.steps * args.k * args.envs, seed=0)
+    cfg = load_params(args.params).envs[args.env]  # the maze the pipeline runs
+    walker = FrozenWalker(args.walker) if args.walker else untrained_walker(cfg.walker)
+    envs = [make_env(cfg, walker, low_level_steps=args.k) for _ in range(args.envs)]
+    geometry = cfg.task.geometry()
+    bare = bare_rate(geometry.mjcf(cfg.task.wall_height), args.steps * args.k * args.envs, seed=0)
     single, _, _ = env_rate(envs, walker, args.steps, seed=0, batched=False)
     batched, starts, controls = env_rate(envs, walker, args.steps, seed=0, batched=True)
     replay = replay_rate(envs[0].sim.model, starts, controls)

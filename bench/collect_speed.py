@@ -13,10 +13,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from pcrl.config import load_params
-from pcrl.data import write_trajectories
+from pcrl.data.exploration import random_exploration
+from pcrl.data.trajectories import write_trajectories
 from pcrl.envs import ground_truth, make_env, step_schema
-from pcrl.exploration import random_exploration
+from pcrl.params import load_params
 
 
 def bare_loop(env, trajectories: int, steps: int, seed: int) -> int:

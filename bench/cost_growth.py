@@ -15,20 +15,17 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import torch
+from _run import ROOT, measure, params_file
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _run import ROOT, measure, params_file  # noqa: E402
-
-from pcrl.config import load_params  # noqa: E402
-from pcrl.cpc import train_cpc  # noqa: E402
-from pcrl.data import read_parquet  # noqa: E402
-from pcrl.envs import make_env  # noqa: E402
+from pcrl.data.trajectories import read_parquet
+from pcrl.envs import make_env
+from pcrl.params import load_params
+from pcrl.representation.cpc import train_cpc
 
 
 def collect_growth(env: str, base: int) -> list[tuple[int, Path]]:
@@ -65,7 +62,7 @@ def ppo_growth(env: str, timesteps: int) -> None:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from pcrl.ppo import build_ppo
+    from pcrl.rl.ppo import build_ppo
 
     torch.set_num_threads(1)
     env_cfg = load_params().envs[env]

@@ -41,13 +41,13 @@ import numpy as np
 import torch
 from scipy.stats import bootstrap
 
-from pcrl.config import load_params
-from pcrl.cpc import CPC, load_cpc
 from pcrl.envs import make_env
-from pcrl.frozen import torch_embedding
-from pcrl.ppo import build_ppo
-from pcrl.rewards.embedding import embedding_distance_reward
-from pcrl.rewards.shaped import ShapedReward
+from pcrl.params import load_params
+from pcrl.representation.cpc import CPC, load_cpc
+from pcrl.representation.frozen import torch_embedding
+from pcrl.rl.ppo import build_ppo
+from pcrl.rl.rewards.embedding import embedding_distance_reward
+from pcrl.rl.rewards.shaped import ShapedReward
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -200,7 +200,7 @@ def main() -> None:
 
 
 def torch_reward(task, cpc: CPC):
-    """The embedding reward as it was computed before :mod:`pcrl.frozen`: states and every goal
+    """The embedding reward as it was computed before :mod:`pcrl.representation.frozen`: states and every goal
     state of the batch through the torch encoder on each call (for the call-time column)."""
     embed = torch_embedding(cpc)
 

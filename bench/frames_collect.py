@@ -13,21 +13,18 @@ time, so the peak should not grow with the data set.
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _run import measure, params_file
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _run import measure, params_file  # noqa: E402
-
-from pcrl.config import load_params  # noqa: E402
-from pcrl.data import StepSchema, write_trajectories  # noqa: E402
-from pcrl.envs import make_env  # noqa: E402
-from pcrl.exploration import random_exploration  # noqa: E402
-from pcrl.textures import TRUTH, TexturedPendulum, make_texture, render  # noqa: E402
+from pcrl.data.exploration import random_exploration
+from pcrl.data.trajectories import StepSchema, write_trajectories
+from pcrl.envs import make_env
+from pcrl.envs.textures import TRUTH, TexturedPendulum, make_texture, render
+from pcrl.params import load_params
 
 
 def main() -> None:

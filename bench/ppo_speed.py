@@ -13,10 +13,10 @@ import time
 
 import torch
 
-from pcrl.config import load_params
-from pcrl.envs import make_env, maze_of
-from pcrl.ppo import build_ppo
-from pcrl.rewards.cluster import GoalClusterReward
+from pcrl.envs import kind_of, make_env
+from pcrl.params import load_params
+from pcrl.rl.ppo import build_ppo
+from pcrl.rl.rewards.cluster import GoalClusterReward
 
 
 def fps(make, cfg, timesteps: int) -> float:
@@ -33,7 +33,7 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(1)
     env_cfg = load_params().envs[args.env]
-    maze = maze_of(env_cfg)
+    maze = kind_of(env_cfg).cells(env_cfg)
     # a fixed split into quadrants stands in for the learned clusters: the cost is the same
     cells = {
         (int(r), int(c)): int(r > maze.shape[0] // 2) * 2 + int(c > maze.shape[1] // 2)

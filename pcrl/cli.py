@@ -7,8 +7,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from pcrl.config import Params, load_params
 from pcrl.errors import PipelineError
+from pcrl.params import Params, load_params
 from pcrl.params_trace import traced
 
 

@@ -16,7 +16,7 @@ the probability of improvement over ``sparse`` with its interval — plus the en
 ``curves/<scheme>.tsv``: the mean success curve with its std and its bootstrap interval (the DVC plot),
 and for an env with tracked fields (HalfCheetah's x) their mean at episode end with its interval.
 ``diagnostics/<learner>.tsv``: SB3's training diagnostics per PPO update, mean over seeds at each
-step (``pcrl.diagnostics``); the learner is the scheme, except the ``cluster`` scheme's two
+step (``pcrl.rl.diagnostics``); the learner is the scheme, except the ``cluster`` scheme's two
 (``cluster_to_cluster.tsv``, ``cluster_to_goal.tsv``), whose updates are of two different policies.
 """
 
@@ -25,12 +25,22 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pcrl import cli, rewards
+from pcrl import cli
+from pcrl.analysis.summary import (
+    collect_runs,
+    headline,
+    markdown_table,
+    mean_curve,
+    read_json,
+    summarize,
+    tracked_columns,
+)
 from pcrl.atomic import write_json, write_text, write_tsv
-from pcrl.config import Params, PpoConfig
-from pcrl.diagnostics import seed_means
+from pcrl.config import PpoConfig
 from pcrl.errors import DataError
-from pcrl.summary import collect_runs, headline, markdown_table, mean_curve, read_json, summarize, tracked_columns
+from pcrl.params import Params
+from pcrl.rl import rewards
+from pcrl.rl.diagnostics import seed_means
 
 
 def aggregate(args: argparse.Namespace, params: Params) -> None:

@@ -24,14 +24,14 @@ from typing import Any
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import fit_clusters, tsne
+from pcrl.analysis.geometry import fit_clusters, tsne
 from pcrl.atomic import write_json
-from pcrl.config import Params
-from pcrl.cpc import embed, load_cpc, usable_embeddings
-from pcrl.data import read_parquet, sample_rows
-from pcrl.envs import geometry_of, make_env, maze_of, maze_view
+from pcrl.data.trajectories import read_parquet, sample_rows
+from pcrl.envs import kind_of, make_env
 from pcrl.envs.gridworld import observation_table
-from pcrl.plotting import plot_clusters, plot_state_clusters
+from pcrl.params import Params
+from pcrl.reporting.plotting import plot_clusters, plot_state_clusters
+from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
 
 NO_CELL_TABLE = {"cells": None}
 """``clusters.json`` of an env without the ``cluster`` scheme: the same bytes whatever the clusters
@@ -47,8 +47,9 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         return usable_embeddings(embed(model, states), args.cpc)
 
     title = f"{params.env}: k-means (k={cfg.cluster.k}) of the embeddings"
-    if cfg.kind == "gridworld":
-        maze = maze_of(cfg)
+    kind = kind_of(cfg)
+    maze = kind.cells(cfg)
+    if maze is not None:  # every free cell
         z = encode(observation_table(maze))
         kmeans = fit_clusters(z, cfg.cluster.k, cfg.seed)
         labels = kmeans.labels_.astype(int)
@@ -73,12 +74,12 @@ def cluster(args: argparse.Namespace, params: Params) -> None:
         counts = np.bincount(goal_labels, minlength=cfg.cluster.k)
         goal_cluster = int(counts.argmax())
         truth = {name: data.truth[name][rows] for name in task.truth_fields}
-        table, regions = NO_CELL_TABLE, None
-        if cfg.kind == "antmaze":
-            regions = geometry_of(cfg).regions(np.stack([truth["x"], truth["y"]], axis=1), labels, cfg.cluster.k)
+        table = NO_CELL_TABLE
+        xy = np.stack([truth[name] for name in list(truth)[:2]], axis=1)
+        regions = kind.regions(cfg, xy, labels, cfg.cluster.k)
         one_goal = bool((goals == goals[0]).all())  # Pendulum, HalfCheetah; Reacher's moves with the target
         goal_xy = tuple(task.truth(goals[0]).values())[:2] if one_goal else None
-        walls, limits = maze_view(cfg) if cfg.kind == "antmaze" else ((), None)
+        walls, limits = kind.view(cfg)
         draw = lambda xy: plot_state_clusters(  # noqa: E731
             truth, labels, xy, cfg.cluster.k, title, args.figure, goal=goal_xy, walls=walls, limits=limits
         )

@@ -14,16 +14,16 @@ from pathlib import Path
 
 from pcrl import cli
 from pcrl.atomic import write_json
-from pcrl.config import Params
-from pcrl.data import write_trajectories
-from pcrl.envs import ground_truth, make_env, step_schema, walker_for
-from pcrl.exploration import random_exploration
+from pcrl.data.exploration import random_exploration
+from pcrl.data.trajectories import write_trajectories
+from pcrl.envs import ground_truth, kind_of, make_env, step_schema, walker_for
+from pcrl.params import Params
 
 
 def collect(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     out = Path(args.out)
-    explore = {"start_anywhere": True} if cfg.kind == "antmaze" else {}  # walks from every free cell
+    explore = kind_of(cfg).explore_overrides(cfg)
     env = make_env(cfg, walker_for(cfg, args.walker), max_steps=cfg.collect.steps, goal_terminates=False, **explore)
     meta = {"env": params.env, "seed": cfg.seed, "collect": cfg.collect.model_dump()}
     with write_trajectories(out / "trajectories.parquet", out / "trajectories.mcap", step_schema(cfg), meta) as writer:

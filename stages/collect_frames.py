@@ -3,7 +3,7 @@
     python -m stages.collect_frames --params params.yaml --out data/pendulum/frames
 
 Random exploration of the Pendulum task (``textures.collect``), observed through
-:class:`pcrl.textures.TexturedPendulum`: each trajectory over a fresh instance of one
+:class:`pcrl.envs.textures.TexturedPendulum`: each trajectory over a fresh instance of one
 of the ``textures.train`` families. Writes ``<out>/frames.parquet`` (``obs`` a fixed-size uint8 list
 of ``size × size × 3``; truth ``theta``, ``omega``, ``texture``) and ``<out>/frames.mcap`` (frames as
 ``foxglove.RawImage``), streamed one row group at a time, and ``<out>/collect.json`` (counts).
@@ -18,11 +18,11 @@ import argparse
 
 from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json
-from pcrl.config import Params
-from pcrl.data import StepSchema, write_trajectories
+from pcrl.data.exploration import random_exploration
+from pcrl.data.trajectories import StepSchema, write_trajectories
 from pcrl.envs import make_env
-from pcrl.exploration import random_exploration
-from pcrl.textures import TRUTH, TexturedPendulum
+from pcrl.envs.textures import TRUTH, TexturedPendulum
+from pcrl.params import Params
 
 
 def collect(args: argparse.Namespace, params: Params) -> None:

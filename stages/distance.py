@@ -28,7 +28,7 @@ from dataclasses import asdict
 import numpy as np
 
 from pcrl import cli
-from pcrl.analysis import (
+from pcrl.analysis.geometry import (
     Fit,
     band_fits,
     distance_pairs,
@@ -38,20 +38,13 @@ from pcrl.analysis import (
     state_pairs,
 )
 from pcrl.atomic import write_json
-from pcrl.config import Params
-from pcrl.cpc import embed, load_cpc, usable_embeddings
-from pcrl.data import read_parquet, sample_rows
-from pcrl.envs import geometry_of, make_env, maze_of, maze_view
-from pcrl.envs.antmaze import AntMaze
+from pcrl.data.trajectories import read_parquet, sample_rows
+from pcrl.envs import kind_of, make_env
 from pcrl.envs.gridworld import observation_table
 from pcrl.envs.task import SparseGoalTask
-from pcrl.plotting import plot_distances, plot_maze_to_goal, plot_states_to_goal
-
-GOAL_DISTANCE = {
-    "pendulum": "true distance to the goal (|θ|, radians)",
-    "reacher": "true distance to the goal (fingertip to target)",
-    "halfcheetah": "true distance to the goal (goal_x - x)",
-}
+from pcrl.params import Params
+from pcrl.reporting.plotting import plot_distances, plot_maze_to_goal, plot_states_to_goal
+from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
 
 
 def distance(args: argparse.Namespace, params: Params) -> None:
@@ -63,26 +56,25 @@ def distance(args: argparse.Namespace, params: Params) -> None:
 
     goal, extra = None, {}
     heatmap_title = f"{params.env}: latent distance to the goal"
-    if cfg.kind == "gridworld":
-        maze = maze_of(cfg)
+    kind = kind_of(cfg)
+    maze, path_distance = kind.cells(cfg), kind.path_distance(cfg)
+    xlabel = kind.distance_label
+    if maze is not None:  # every free cell against every other
         z = usable_embeddings(embed(model, observation_table(maze)), args.cpc)
         pairs = distance_pairs(maze, z, cfg.distance.pairs, cfg.seed)
-        xlabel = "true distance (shortest path, moves)"
         to_goal = np.linalg.norm(z - z[maze.index[maze.goal]], axis=1)
         draw_heatmap = lambda: plot_maze_to_goal(maze, to_goal, heatmap_title, args.heatmap)  # noqa: E731
-    elif cfg.kind == "antmaze":
+    elif path_distance is not None:  # a continuous maze: pairs of states, and states against the goal
         data = read_parquet(args.data)
         rows = sample_rows(len(data), 2 * cfg.distance.pairs, cfg.seed)
         xy = np.stack([data.truth["x"][rows], data.truth["y"][rows]], axis=1).astype(np.float64)
-        geometry = geometry_of(cfg)
         usable_embeddings(embed(model, data.obs[rows]), args.cpc)  # distinct states, not one point
-        pairs = state_pairs(data.obs[rows], xy, geometry.path_distance, encode, cfg.distance.pairs, cfg.seed)
-        xlabel = "true distance (shortest path through the maze, m)"
+        pairs = state_pairs(data.obs[rows], xy, path_distance, encode, cfg.distance.pairs, cfg.seed)
         task = make_env(cfg)
         to_goal = goal_distance_pairs(task, data.obs[rows], encode)
         profile = goal_profile(to_goal.path, to_goal.latent, cfg.distance.bands)
         goal = (to_goal, profile)
-        walls, limits = maze_view(cfg)
+        walls, limits = kind.view(cfg)
         draw_heatmap = lambda: plot_states_to_goal(  # noqa: E731
             {"x": xy[:, 0], "y": xy[:, 1]}, to_goal.latent, heatmap_title, args.heatmap, goal_point(task), walls, limits
         )
@@ -94,17 +86,17 @@ def distance(args: argparse.Namespace, params: Params) -> None:
                 "profile": profile,
             }
         }
-    else:
+    else:  # states against their goal state
         data = read_parquet(args.data)
         rows = sample_rows(len(data), cfg.distance.pairs, cfg.seed)
         obs = data.obs[rows]
         usable_embeddings(embed(model, obs), args.cpc)  # distinct states, not one point
         task = make_env(cfg)
         pairs = goal_distance_pairs(task, obs, encode)
-        xlabel = GOAL_DISTANCE[cfg.kind]
         truth = {name: data.truth[name][rows] for name in task.truth_fields}
+        walls, limits = kind.view(cfg)
         draw_heatmap = lambda: plot_states_to_goal(  # noqa: E731
-            truth, pairs.latent, heatmap_title, args.heatmap, goal_point(task)
+            truth, pairs.latent, heatmap_title, args.heatmap, goal_point(task), walls, limits
         )
     latent, euclidean = Fit.of(pairs.path, pairs.latent), Fit.of(pairs.path, pairs.euclidean)
     compared = (("latent", pairs.latent), ("euclidean", pairs.euclidean))
@@ -125,7 +117,7 @@ def distance(args: argparse.Namespace, params: Params) -> None:
     draw_heatmap()
 
 
-def goal_point(task: SparseGoalTask | AntMaze) -> tuple[float, float] | None:
+def goal_point(task: SparseGoalTask) -> tuple[float, float] | None:
     """Where the goal state sits in the first two ground-truth coordinates, if it is one state."""
     goals = task.goal_states(np.zeros((1, *task.observation_space.shape), np.float32))[0]
     return tuple(task.truth(goals[0]).values())[:2] if len(goals) == 1 else None

@@ -15,13 +15,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pcrl import cli, rewards
-from pcrl.config import Params
-from pcrl.diagnostics import PANELS, as_columns, learner_files, read_diagnostics
+from pcrl import cli
+from pcrl.analysis.summary import read_curve
 from pcrl.envs import tracked_fields
 from pcrl.errors import DataError
-from pcrl.plotting import plot_diagnostics, plot_learning_curves
-from pcrl.summary import read_curve
+from pcrl.params import Params
+from pcrl.reporting.plotting import plot_diagnostics, plot_learning_curves
+from pcrl.rl import rewards
+from pcrl.rl.diagnostics import PANELS, as_columns, learner_files, read_diagnostics
 
 
 def plot(args: argparse.Namespace, params: Params) -> None:

@@ -4,7 +4,7 @@
 
 Renders ``textures.probe.states`` Pendulum states over every family (the held-out one included)
 and compares their embeddings by every CPC (``cpc_batch``, ``cpc_walk``) and by the autoencoder
-(:mod:`pcrl.texture_probe`): linear probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted
+(:mod:`pcrl.analysis.texture_probe`): linear probe R² of (cos θ, sin θ, ω) on the held-out family, adjusted
 Rand index of its k-means clusters against each training family's, and the cross-texture distance
 relative to the distance between states. Writes ``<out>/texture.json`` (every encoder's numbers and
 training numbers), ``<out>/headline.json`` (the DVC metric: per encoder the three numbers on the
@@ -24,13 +24,13 @@ import numpy as np
 import torch
 
 from pcrl import cli
+from pcrl.analysis.texture_probe import compare, frames_on, probe_states
 from pcrl.atomic import atomic_dir, write_json
-from pcrl.autoencoder import load_autoencoder
-from pcrl.config import Params
-from pcrl.cpc import embed, load_cpc, usable_embeddings
 from pcrl.errors import DataError
-from pcrl.plotting import plot_texture_clusters, plot_texture_examples
-from pcrl.texture_probe import compare, frames_on, probe_states
+from pcrl.params import Params
+from pcrl.reporting.plotting import plot_texture_clusters, plot_texture_examples
+from pcrl.representation.autoencoder import load_autoencoder
+from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
 
 EXAMPLES = 5
 """Example frames per family in ``frames.png``."""

@@ -17,11 +17,11 @@ import torch
 
 from pcrl import cli
 from pcrl.atomic import atomic_path, write_json, write_tsv
-from pcrl.config import Params
-from pcrl.cpc import embed, save_cpc, train_cpc
-from pcrl.data import read_parquet
+from pcrl.data.trajectories import read_parquet
 from pcrl.errors import TrainingError
-from pcrl.geodesic import fit_geodesic, fit_temporal, state_graph, subsample
+from pcrl.params import Params
+from pcrl.representation.cpc import embed, save_cpc, train_cpc
+from pcrl.representation.geodesic import fit_geodesic, fit_temporal, state_graph, subsample
 
 
 def train(args: argparse.Namespace, params: Params) -> None:

@@ -4,7 +4,7 @@
         --out models/pendulum/frames
 
 One CPC per entry of ``textures.negatives`` (``textures.cpc``: Table A.2's conv encoder and GRU
-context; negatives from the whole batch, or from the window's own walk) and :mod:`pcrl.autoencoder`
+context; negatives from the whole batch, or from the window's own walk) and :mod:`pcrl.representation.autoencoder`
 (the same encoder, a decoder, pixel reconstruction) train on ``<data>/frames.parquet`` with the same
 budget and seed. Writes ``<out>/cpc_<negatives>.pt``, ``<out>/autoencoder.pt`` and
 ``<out>/train.json`` (each CPC's InfoNCE and top-1 accuracy, the autoencoder's reconstruction error,
@@ -24,11 +24,11 @@ import torch
 
 from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json
-from pcrl.autoencoder import save_autoencoder, train_autoencoder
-from pcrl.config import Params
-from pcrl.cpc import save_cpc, train_cpc
-from pcrl.data import read_parquet
+from pcrl.data.trajectories import read_parquet
 from pcrl.errors import DataError, TrainingError
+from pcrl.params import Params
+from pcrl.representation.autoencoder import save_autoencoder, train_autoencoder
+from pcrl.representation.cpc import save_cpc, train_cpc
 
 
 def train(args: argparse.Namespace, params: Params) -> None:

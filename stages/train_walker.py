@@ -3,7 +3,7 @@
     python -m stages.train_walker --params params.yaml --out models/antmaze/walker \\
         --metrics metrics/antmaze/walker.json
 
-PPO on an open floor (``envs.<env>.walker``; :mod:`pcrl.walker`), then the frozen policy walks 8
+PPO on an open floor (``envs.<env>.walker``; :mod:`pcrl.envs.walker`), then the frozen policy walks 8
 fixed directions for ``quality_steps`` steps each: ``walker.json`` holds its speed along the
 command, heading error and falls per 1,000 steps (means and per direction); the training time
 goes to the log and into the walker file's metadata (it is the one number that is not reproducible).
@@ -22,8 +22,8 @@ from pathlib import Path
 
 from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json
-from pcrl.config import Params
 from pcrl.envs import WALKER_FILE
+from pcrl.params import Params
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -35,7 +35,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
         return
     import torch
 
-    from pcrl.walker import FrozenWalker, save_walker, train_walker, walker_quality
+    from pcrl.envs.walker import FrozenWalker, save_walker, train_walker, walker_quality
 
     torch.set_num_threads(1)
     settings = cfg.walker

@@ -17,20 +17,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
+from stable_baselines3 import PPO
+
+from pcrl.atomic import write_json
+from pcrl.envs import make_env
+from pcrl.params import load_params
+from pcrl.rl.ppo import EVAL_SEED
+from pcrl.rl.rewards.cluster import GoalClusterReached
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-from stable_baselines3 import PPO  # noqa: E402
-
-from pcrl.atomic import write_json  # noqa: E402
-from pcrl.config import load_params  # noqa: E402
-from pcrl.envs import make_env  # noqa: E402
-from pcrl.ppo import EVAL_SEED  # noqa: E402
-from pcrl.rewards.cluster import GoalClusterReached  # noqa: E402
 
 LEARNERS = {"cluster": ("cluster_to_cluster", "cluster_to_goal"), "cluster_bonus": ("cluster_bonus", "cluster_bonus")}
 """Scheme -> (the policy acting before the goal's cluster is entered, the one acting after)."""

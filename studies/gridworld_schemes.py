@@ -19,9 +19,9 @@ from pathlib import Path
 
 import yaml
 
+from pcrl.reporting.report import matched_budget_table, results_table
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-from pcrl.report import matched_budget_table, results_table  # noqa: E402
 
 SCHEMES = ["sparse", "cluster", "cluster_bonus"]
 PRESETS = {"sb3": None, "ppo2": "ppo2"}

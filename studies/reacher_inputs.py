@@ -15,7 +15,7 @@ trained encoder itself. Two controls, each the sparse reward under the env's PPO
   the same standardisation (torch seeded with the run's seed).
 
 Their runs go to ``--work`` (``ppo/seed<N>/<scheme>.json`` and ``_curve.tsv``, as train_ppo writes
-them); ``--out`` gets the pipeline's summary statistics (``pcrl.summary.summarize``: final success,
+them); ``--out`` gets the pipeline's summary statistics (``pcrl.analysis.summary.summarize``: final success,
 AUC, bootstrap intervals, probability of beating ``sparse``) over the controls and the pipeline's
 ``--runs`` of the same seeds together. ``--summarize-only`` skips the training and summarises the
 runs already in ``--work``.
@@ -25,25 +25,25 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from pcrl.analysis.summary import collect_runs, summarize
+from pcrl.atomic import write_json, write_tsv
+from pcrl.config import CpcConfig
+from pcrl.envs import make_env
+from pcrl.params import load_params
+from pcrl.representation.cpc import CPC, load_cpc
+from pcrl.representation.frozen import frozen_embedding
+from pcrl.rl import rewards
+from pcrl.rl.ppo import RunSpec, train_run
+from pcrl.rl.rewards import CONTROL, Learner, Scheme, SchemeRun, Trainer
+from pcrl.rl.rewards.features import Features, ObservationMap, with_embedding
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-from pcrl import rewards  # noqa: E402
-from pcrl.atomic import write_json, write_tsv  # noqa: E402
-from pcrl.config import CpcConfig, load_params  # noqa: E402
-from pcrl.cpc import CPC, load_cpc  # noqa: E402
-from pcrl.envs import make_env  # noqa: E402
-from pcrl.frozen import frozen_embedding  # noqa: E402
-from pcrl.ppo import RunSpec, train_run  # noqa: E402
-from pcrl.rewards import CONTROL_KINDS, Learner, Scheme, SchemeRun, Trainer  # noqa: E402
-from pcrl.rewards.features import Features, ObservationMap, with_embedding  # noqa: E402
-from pcrl.summary import collect_runs, summarize  # noqa: E402
 
 
 def input_run(trainer: Trainer, name: str, features: Features) -> SchemeRun:
@@ -73,7 +73,7 @@ def random_features(trainer: Trainer) -> SchemeRun:
 
 CONTROLS = {"standardized": standardized, "random_features": random_features}
 for _name, _build in CONTROLS.items():  # registered in every process that imports this module
-    rewards.SCHEMES[_name] = Scheme(_name, kinds=CONTROL_KINDS, colour="#bcbd22", build=_build)
+    rewards.SCHEMES[_name] = Scheme(_name, families=CONTROL, colour="#bcbd22", build=_build)
 
 
 def run(spec: RunSpec) -> tuple[RunSpec, object]:

@@ -2,16 +2,62 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
+from typing import Any, TypeVar
 
 import pytest
+from pydantic import BaseModel
 
-from pcrl.config import CollectConfig, CpcConfig, EnvConfig, GridWorldConfig, GridWorldEnv, PpoConfig
-from pcrl.data import write_trajectories
-from pcrl.envs import ground_truth, make_env, step_schema
-from pcrl.exploration import random_exploration
+from pcrl.config import (
+    CollectConfig,
+    CpcConfig,
+    GeodesicConfig,
+    PpoConfig,
+    StatisticsConfig,
+    TemporalConfig,
+    WalkerSettings,
+)
+from pcrl.data.exploration import random_exploration
+from pcrl.data.trajectories import write_trajectories
+from pcrl.envs import EnvConfig, ground_truth, make_env, step_schema
+from pcrl.envs.gridworld import GridWorldEnv, GridWorldTask
+from pcrl.envs.pendulum import PendulumEnv
+from pcrl.envs.reacher import ReacherEnv, ReacherTask
+from pcrl.params import load_params
 
 ROOT = Path(__file__).resolve().parents[1]
+
+Model = TypeVar("Model", bound=BaseModel)
+
+
+@functools.cache
+def _shipped() -> dict[type, BaseModel]:
+    params = load_params(ROOT / "params.yaml")
+    umaze, pendulum = params.envs["umaze"], params.envs["pendulum"]
+    temporal = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_size": 512, "learning_rate": 3e-4,
+                "discount": 0.99, "expectile": 0.9, "future_goals": 0.625, "target_rate": 0.005}  # fmt: skip
+    return {
+        CpcConfig: umaze.cpc.model_copy(update={"geodesic": None}),  # the paper's CPC
+        CollectConfig: umaze.collect,
+        PpoConfig: umaze.ppo,
+        StatisticsConfig: params.statistics,
+        GeodesicConfig: umaze.cpc.geodesic,
+        TemporalConfig: TemporalConfig.model_validate(temporal),  # no shipped env uses it
+        WalkerSettings: params.envs["antmaze"].walker,
+        ReacherTask: params.envs["reacher"].task,
+        ReacherEnv: params.envs["reacher"],
+        PendulumEnv: pendulum,
+        GridWorldEnv: umaze,
+    }
+
+
+def shipped(model: type[Model], **changes: Any) -> Model:
+    """A ``model`` block as ``params.yaml`` ships it (the schema has no defaults), ``changes`` over it."""
+    data = _shipped()[model].model_dump()
+    data.update({k: v.model_dump() if isinstance(v, BaseModel) else v for k, v in changes.items()})
+    return model.model_validate(data)
+
 
 TINY_MAZE = """
 #######
@@ -24,14 +70,14 @@ TINY_MAZE = """
 
 @pytest.fixture
 def tiny_cfg() -> EnvConfig:
-    return GridWorldEnv(
+    return shipped(GridWorldEnv, 
         kind="gridworld",
         seed=3,
-        task=GridWorldConfig(maze=TINY_MAZE, max_steps=20),
-        collect=CollectConfig(trajectories=12, steps=25),
-        cpc=CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
+        task=GridWorldTask(maze=TINY_MAZE, max_steps=20),
+        collect=shipped(CollectConfig, trajectories=12, steps=25),
+        cpc=shipped(CpcConfig, hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
                       epochs=1, batch_size=8),  # fmt: skip
-        ppo=PpoConfig(schemes=["sparse", "cluster"], timesteps=512, eval_every=256, eval_episodes=5, n_envs=2,
+        ppo=shipped(PpoConfig, schemes=["sparse", "cluster"], timesteps=512, eval_every=256, eval_episodes=5, n_envs=2,
                       n_steps=64, batch_size=64, n_epochs=2, workers=1),  # fmt: skip
     )
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pcrl.cpc import usable_embeddings
 from pcrl.errors import DataError
+from pcrl.representation.cpc import usable_embeddings
 
 
 def test_usable_embeddings_refuse_nan_and_a_single_point_of_distinct_states():
@@ -19,7 +19,7 @@ def test_usable_embeddings_refuse_nan_and_a_single_point_of_distinct_states():
 
 
 def test_band_fits_report_each_third_of_the_range_and_see_a_flat_far_band():
-    from pcrl.analysis import band_fits
+    from pcrl.analysis.geometry import band_fits
 
     path = np.arange(1.0, 31.0)  # 1..30: thirds [0, 10), [10, 20), [20, 30]
     latent = np.minimum(path, 12.0)  # tracks the true distance, then saturates
@@ -31,7 +31,7 @@ def test_band_fits_report_each_third_of_the_range_and_see_a_flat_far_band():
 
 
 def test_order_accuracy_counts_only_clearly_different_pairs():
-    from pcrl.analysis import order_accuracy
+    from pcrl.analysis.geometry import order_accuracy
 
     path = np.array([0.0, 1.0, 10.0, 11.0])
     right = order_accuracy(path, path * 2, seed=0, samples=2000)

@@ -9,6 +9,30 @@ import pytest
 from pcrl.envs.antmaze import OBS_DIM, AntMaze, MazeGeometry, batched_vec_env, step_batch
 from pcrl.errors import MazeError
 
+SMALL_U = {
+    "layout": "#####\n#S..#\n#G..#\n#####",
+    "cell_size": 4.0,
+    "thin_walls": (((-2.0, 2.0), (6.0, 2.0)),),
+    "thin_wall_thickness": 0.2,
+    "goal_size": 2.0,
+    "ant_radius": 0.5,
+    "resolution": 0.25,
+    "keep_clear": 1.5,
+    "clear_cost": 4.0,
+}
+"""A small U of 4 m cells: two corridors joined at the right, the thin wall between them from the
+left border to the right column (start centre (0, 4), 4 m from the goal as the crow flies)."""
+ENV = {"low_level_steps": 10, "max_steps": 600, "start_noise": 0.75, "contact_forces": True, "wall_height": 1.5,
+       "recover_fallen": True}
+
+
+def geometry(**overrides) -> MazeGeometry:
+    return MazeGeometry(**{**SMALL_U, **overrides})
+
+
+def ant(policy, geo: MazeGeometry | None = None, **overrides) -> AntMaze:
+    return AntMaze(policy, geo if geo is not None else geometry(), **{**ENV, **overrides})
+
 
 def still(state: np.ndarray, command: np.ndarray) -> np.ndarray:
     return np.zeros((len(state), 8))
@@ -33,8 +57,8 @@ def push(env: AntMaze, force: np.ndarray, steps: int) -> np.ndarray:
 
 @pytest.mark.parametrize("thin", [True, False])
 def test_the_thin_wall_is_solid(thin):
-    geometry = MazeGeometry() if thin else MazeGeometry(thin_walls=())
-    env = AntMaze(still, geometry)
+    geo = geometry() if thin else geometry(thin_walls=())
+    env = ant(still, geo)
     env.reset(seed=0, options={"xy": (0.0, 3.5)})
     path = push(env, np.array([0.0, -15.0, 0.0]), 300)  # 15 N (1.7 g) towards the wall for 15 s
     if thin:
@@ -44,7 +68,7 @@ def test_the_thin_wall_is_solid(thin):
 
 
 def test_the_direction_field_leads_every_free_point_to_the_goal():
-    g = MazeGeometry()
+    g = geometry()
     angle, free, h, w = g.direction_field, g.free, *g.free.shape
     goal = g.free & g.in_goal(g.grid_xy.reshape(-1, 2)).reshape(h, w)
     assert np.isfinite(g.goal_field[free]).all() and not np.isnan(angle[free]).any()
@@ -59,12 +83,12 @@ def test_the_direction_field_leads_every_free_point_to_the_goal():
 
 
 def test_path_distance_goes_round_the_thin_wall():
-    g = MazeGeometry()
+    g = geometry()
     start, goal = np.array([[0.0, 3.5]]), np.array([[0.0, 0.0]])
     assert g.path_distance(start, goal)[0] > 3 * np.hypot(*(start - goal)[0])
     to_square = g.goal_distance(start)[0]  # to the goal square's edge, the centre is ≤ √2 further
     assert to_square < g.path_distance(start, goal)[0] <= to_square + math.sqrt(2) + g.resolution
-    assert MazeGeometry(thin_walls=()).path_distance(start, goal)[0] == pytest.approx(3.5, abs=0.2)
+    assert geometry(thin_walls=()).path_distance(start, goal)[0] == pytest.approx(3.5, abs=0.2)
     assert g.hand_reward(np.array([[8.0, 4.0]]), np.array([[8.0, 3.0]]))[0] > 0  # down, through the gap
 
 
@@ -80,11 +104,11 @@ def test_path_distance_goes_round_the_thin_wall():
 )
 def test_bad_maps_say_what_is_wrong(kwargs, message):
     with pytest.raises(MazeError, match=message):
-        MazeGeometry(**kwargs)
+        geometry(**kwargs)
 
 
 def test_the_goal_square_is_at_the_origin_and_pays_once_reached():
-    env = AntMaze(still, low_level_steps=2, max_steps=3)
+    env = ant(still, low_level_steps=2, max_steps=3)
     obs, info = env.reset(seed=0)
     assert obs.shape == (OBS_DIM,) == env.observation_space.shape == (107,)
     assert not info["is_success"] and 3.0 < info["y"] < 5.0  # the start cell above the thin wall
@@ -92,14 +116,14 @@ def test_the_goal_square_is_at_the_origin_and_pays_once_reached():
     obs, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0]))
     assert (reward, terminated, truncated, info["is_success"]) == (1.0, True, False, True)
     assert np.any(obs[29:] != 0)  # the feet's contact forces are fresh, not mj_step's stale zeros
-    explore = AntMaze(still, low_level_steps=2, max_steps=3, goal_terminates=False)
+    explore = ant(still, low_level_steps=2, max_steps=3, goal_terminates=False)
     explore.reset(seed=0, options={"xy": (0.5, -0.5)})
     results = [explore.step(np.array([0.0, 1.0]))[1:4] for _ in range(3)]
     assert results == [(1.0, False, False), (1.0, False, False), (1.0, False, True)]
 
 
 def test_reset_is_deterministic_for_a_seed():
-    a, b = AntMaze(scripted), AntMaze(scripted)
+    a, b = ant(scripted), ant(scripted)
     assert np.array_equal(a.reset(seed=5)[0], b.reset(seed=5)[0])
     assert not np.array_equal(a.reset(seed=5)[0], a.reset(seed=6)[0])
     a.reset(seed=5)
@@ -109,8 +133,8 @@ def test_reset_is_deterministic_for_a_seed():
 
 
 def test_batched_steps_equal_single_steps():
-    single = [AntMaze(scripted, low_level_steps=3) for _ in range(3)]
-    batch = [AntMaze(scripted, low_level_steps=3) for _ in range(3)]
+    single = [ant(scripted, low_level_steps=3) for _ in range(3)]
+    batch = [ant(scripted, low_level_steps=3) for _ in range(3)]
     for i, (s, b) in enumerate(zip(single, batch)):
         s.reset(seed=i)
         b.reset(seed=i)
@@ -123,7 +147,7 @@ def test_batched_steps_equal_single_steps():
 
 
 def test_batched_vec_env_autoresets():
-    venv = batched_vec_env([AntMaze(still, low_level_steps=1, max_steps=2) for _ in range(2)], still)
+    venv = batched_vec_env([ant(still, low_level_steps=1, max_steps=2) for _ in range(2)], still)
     venv.seed(0)
     obs = venv.reset()
     assert obs.shape == (2, OBS_DIM)
@@ -134,7 +158,7 @@ def test_batched_vec_env_autoresets():
 
 @pytest.mark.parametrize("recover", [True, False])
 def test_a_flipped_ant_is_reported_and_righted_if_asked(recover):
-    env = AntMaze(still, low_level_steps=2, recover_fallen=recover)
+    env = ant(still, low_level_steps=2, recover_fallen=recover)
     env.reset(seed=0, options={"xy": (4.0, 4.0)})
     d = env.sim.data[0]
     d.qpos[2:7] = [0.3, 0.0, 1.0, 0.0, 0.0]  # on its back, 0.3 m up: Ant-v5's z test calls this healthy
@@ -149,7 +173,7 @@ def test_a_flipped_ant_is_reported_and_righted_if_asked(recover):
 
 @pytest.mark.parametrize("thin", [True, False])
 def test_regions_count_the_pieces_of_free_space_each_label_covers(thin):
-    g = MazeGeometry() if thin else MazeGeometry(thin_walls=())
+    g = geometry() if thin else geometry(thin_walls=())
     rng = np.random.default_rng(0)
     free = g.grid_xy[g.free]
     xy = free[rng.integers(len(free), size=1500)] + rng.uniform(-0.1, 0.1, size=(1500, 2))

@@ -5,12 +5,12 @@ import pytest
 from conftest import ROOT
 from test_stages import PARAMS, assert_one_line_error, params_with, run
 
-from pcrl.analysis import goal_profile, state_pairs
-from pcrl.config import load_params
+from pcrl.analysis.geometry import goal_profile, state_pairs
+from pcrl.data.exploration import random_exploration
 from pcrl.envs import make_env, walker_for
 from pcrl.errors import ConfigError, DataError
-from pcrl.exploration import random_exploration
-from pcrl.rewards.raw import raw_distance_reward
+from pcrl.params import load_params
+from pcrl.rl.rewards.raw import raw_distance_reward
 
 ANTMAZE = load_params(ROOT / "params.yaml").envs["antmaze"]
 
@@ -22,7 +22,8 @@ ANTMAZE = load_params(ROOT / "params.yaml").envs["antmaze"]
         ({"envs__antmaze__task__maze": "#####\n#...#\n#G..#\n#####\n"}, ("envs.antmaze.task", "start cell")),
         ({"envs__antmaze__task__thin_walls": [[[0.0, 1.0]]]}, ("envs.antmaze.task.thin_walls",)),
         ({"envs__antmaze__walker__timesteps": -5}, ("envs.antmaze.walker.timesteps", "greater than 0")),
-        ({"envs__umaze__walker": {"timesteps": 10}}, ("envs.umaze", "walker: only antmaze")),
+        ({"envs__umaze__walker": {"timesteps": 10}},
+         ("envs.umaze", "walker: kind 'gridworld' has no walker; set it to null")),  # fmt: skip
     ],
 )
 def test_bad_antmaze_params_are_one_line_naming_the_key(tmp_path, changes, fragments):

@@ -1,16 +1,17 @@
-"""The reconstruction baseline of the texture study (pcrl.autoencoder)."""
+"""The reconstruction baseline of the texture study (pcrl.representation.autoencoder)."""
 
 import numpy as np
 import pytest
 import torch
+from conftest import shipped
 
-from pcrl.autoencoder import Autoencoder, load_autoencoder, save_autoencoder, train_autoencoder
 from pcrl.config import CpcConfig
-from pcrl.cpc import CPC, ConvEncoder
+from pcrl.envs.textures import make_texture, render
 from pcrl.errors import DataError
-from pcrl.textures import make_texture, render
+from pcrl.representation.autoencoder import Autoencoder, load_autoencoder, save_autoencoder, train_autoencoder
+from pcrl.representation.cpc import CPC, ConvEncoder
 
-CFG = CpcConfig(encoder="conv", hidden_dim=8, embedding_dim=6, context_length=3, predict_length=2, epochs=6,
+CFG = shipped(CpcConfig, encoder="conv", hidden_dim=8, embedding_dim=6, context_length=3, predict_length=2, epochs=6,
                 batch_size=8, learning_rate=3e-3, standardize=True)  # fmt: skip
 
 

@@ -14,13 +14,13 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import ROOT
 from test_stages import PARAMS, assert_one_line_error, params_with
 
 from pcrl.atomic import KILL_BEFORE_RENAME
-from pcrl.maze import Maze
-from pcrl.ppo import KILL_RUN
-from pcrl.receipts import code_digest
+from pcrl.envs.maze import Maze
+from pcrl.rl.ppo import KILL_RUN
 
 pytestmark = pytest.mark.xdist_group("backends")  # a module fixture: one worker runs the file
 
@@ -49,8 +49,8 @@ def quadrant_clusters(tmp_path: Path) -> Path:
     return path
 
 
-def train_ppo(tmp_path: Path, out: str, seeds: list[int], env: dict | None = None, **changes) -> Completed:
-    """The train_ppo stage on U-Maze into ``tmp_path/out/{models,metrics}``; ``env``: environment
+def train_ppo(tmp_path: Path, out: str, seeds: list[int], environ: dict | None = None, **changes) -> Completed:
+    """The train_ppo stage on U-Maze into ``tmp_path/out/{models,metrics}``; ``environ``: environment
     variables to set (None: to unset)."""
     (tmp_path / out).mkdir(parents=True, exist_ok=True)
     params = params_with(tmp_path / out, **{**TOY, "seeds": seeds, **changes})
@@ -59,11 +59,11 @@ def train_ppo(tmp_path: Path, out: str, seeds: list[int], env: dict | None = Non
         quadrant_clusters(tmp_path)
     args = ["--params", str(params), "--clusters", str(clusters), "--cpc", str(tmp_path / "unused.pt"), "--models",
             str(tmp_path / out / "models"), "--metrics", str(tmp_path / out / "metrics"), "--no-progress"]  # fmt: skip
-    environ = {**os.environ, **{k: v for k, v in (env or {}).items() if v is not None}}
-    for name in [k for k, v in (env or {}).items() if v is None]:
-        environ.pop(name, None)
+    variables = {**os.environ, **{k: v for k, v in (environ or {}).items() if v is not None}}
+    for name in [k for k, v in (environ or {}).items() if v is None]:
+        variables.pop(name, None)
     return subprocess.run([sys.executable, "-m", "stages.train_ppo", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=600, env=environ)  # fmt: skip
+                          text=True, timeout=600, env=variables)  # fmt: skip
 
 
 def ok(result: subprocess.CompletedProcess) -> str:
@@ -153,13 +153,6 @@ def test_changed_params_or_code_train_again(reference, tmp_path):
     shutil.copytree(ref_tmp / "fresh", tmp_path / "copy")
     shutil.copy(ref_tmp / "clusters.json", tmp_path / "clusters.json")
     assert trained(ok(train_ppo(tmp_path, "copy", [0, 1], envs__umaze__ppo__ent_coef=0.02))) == 4
-    code = tmp_path / "code"
-    for package in ("pcrl", "stages"):
-        shutil.copytree(ROOT / package, code / package, ignore=shutil.ignore_patterns("__pycache__"))
-    before = code_digest(code)
-    with open(code / "pcrl" / "rewards" / "sparse.py", "a") as f:
-        f.write("# a comment changes the code's digest too: the key does not judge what matters\n")
-    assert code_digest(code) != before
 
 
 def test_where_runs_execute_is_not_in_their_bytes(reference, tmp_path):
@@ -170,8 +163,9 @@ def test_where_runs_execute_is_not_in_their_bytes(reference, tmp_path):
     shutil.copy(ref_tmp / "clusters.json", tmp_path / "clusters.json")
     assert trained(ok(train_ppo(tmp_path, "copy", [0, 1], envs__umaze__ppo__ray_cpus=3))) == 0
     assert outputs(tmp_path, "copy") == files
-    assert trained(ok(train_ppo(tmp_path, "two", [0, 1], envs__umaze__ppo__workers=2))) == 4
-    assert outputs(tmp_path, "two") == files
+    apart = tmp_path / "apart"  # not beside "copy": its runs would be copied from there
+    assert trained(ok(train_ppo(apart, "two", [0, 1], envs__umaze__ppo__workers=2))) == 4
+    assert outputs(apart, "two") == files
 
 
 needs_ray = pytest.mark.skipif(
@@ -184,7 +178,7 @@ NO_CLUSTER = {"RAY_ADDRESS": None}
 @needs_ray
 def test_the_ray_backend_writes_the_local_backends_bytes(reference, tmp_path):
     _, files = reference
-    result = train_ppo(tmp_path, "ray", [0, 1], env=NO_CLUSTER, envs__umaze__ppo__backend="ray",
+    result = train_ppo(tmp_path, "ray", [0, 1], environ=NO_CLUSTER, envs__umaze__ppo__backend="ray",
                        envs__umaze__ppo__workers=2)  # fmt: skip
     assert trained(ok(result)) == 4
     assert outputs(tmp_path, "ray") == files
@@ -195,22 +189,22 @@ def test_a_ray_stage_killed_before_a_seed_lands_leaves_no_output_and_a_rerun_com
     """Killed (SIGKILL, at the moment seed 0's metrics folder is complete and not yet renamed)."""
     _, files = reference
     aim = tmp_path / "killed" / "metrics" / "seed0"
-    result = train_ppo(tmp_path, "killed", [0, 1], env={**NO_CLUSTER, KILL_BEFORE_RENAME: str(aim)},
+    result = train_ppo(tmp_path, "killed", [0, 1], environ={**NO_CLUSTER, KILL_BEFORE_RENAME: str(aim)},
                        envs__umaze__ppo__backend="ray")  # fmt: skip
     assert result.returncode == -signal.SIGKILL, result.stderr
     assert not aim.exists() and not (tmp_path / "killed" / "models" / "seed0").exists()
-    result = train_ppo(tmp_path, "killed", [0, 1], env=NO_CLUSTER, envs__umaze__ppo__backend="ray")
+    result = train_ppo(tmp_path, "killed", [0, 1], environ=NO_CLUSTER, envs__umaze__ppo__backend="ray")
     assert trained(ok(result)) in (2, 4)  # seed 1 may have landed before the kill
     assert outputs(tmp_path, "killed") == files
 
 
 @needs_ray
 def test_a_ray_worker_killed_mid_run_is_retried_to_the_same_bytes(reference, tmp_path):
-    """The first run to finish its first evaluation SIGKILLs its worker (``pcrl.ppo.KILL_RUN``):
+    """The first run to finish its first evaluation SIGKILLs its worker (``pcrl.rl.ppo.KILL_RUN``):
     Ray runs the task again, and nothing of the killed attempt reaches the outputs."""
     _, files = reference
     marker = tmp_path / "killed-once"
-    result = train_ppo(tmp_path, "retried", [0, 1], env={**NO_CLUSTER, KILL_RUN: str(marker)},
+    result = train_ppo(tmp_path, "retried", [0, 1], environ={**NO_CLUSTER, KILL_RUN: str(marker)},
                        envs__umaze__ppo__backend="ray")  # fmt: skip
     assert trained(ok(result)) == 4 and marker.exists()  # a worker did die, and the stage completed
     assert outputs(tmp_path, "retried") == files
@@ -219,6 +213,30 @@ def test_a_ray_worker_killed_mid_run_is_retried_to_the_same_bytes(reference, tmp
 @needs_ray
 def test_an_unreachable_ray_address_is_one_line_naming_it(tmp_path):
     address = "127.0.0.1:9"  # the discard port: nothing listens
-    result = train_ppo(tmp_path, "nowhere", [0], env={"RAY_ADDRESS": address}, envs__umaze__ppo__backend="ray")
+    result = train_ppo(tmp_path, "nowhere", [0], environ={"RAY_ADDRESS": address}, envs__umaze__ppo__backend="ray")
     assert_one_line_error(result, "train_ppo: error:", f"RAY_ADDRESS={address}")
     assert not (tmp_path / "nowhere" / "models").exists() and not (tmp_path / "nowhere" / "metrics").exists()
+
+
+def test_an_env_with_the_same_runs_copies_them_instead_of_training(reference, tmp_path):
+    """Two env blocks that differ in name and in their list of schemes run the same ``sparse``
+    runs: the second copies them (the curves, diagnostics and policies byte for byte, the record
+    rewritten for its own name) and trains only its ``cluster`` runs, which are then the bytes
+    training both would give."""
+    _, files = reference
+    assert trained(ok(train_ppo(tmp_path, "first", [0, 1], envs__umaze__ppo__schemes=["sparse"]))) == 2
+    params = yaml.safe_load(yaml.safe_dump(PARAMS))
+    twin = {"env": "twin", "envs__twin": params["envs"]["umaze"]}
+    twin |= {key.replace("umaze", "twin"): value for key, value in TOY.items()}
+    out = ok(train_ppo(tmp_path, "second", [0, 1], **twin))
+    assert trained(out) == 2 and "2 copied from another env" in out
+    second = outputs(tmp_path, "second")
+    assert second.keys() == files.keys()
+    differ = sorted(name for name in files if second[name] != files[name])
+    assert differ == sorted(f"{folder}/seed{s}/{name}" for s in (0, 1) for folder, name in
+                            [("metrics", "cluster.json"), ("metrics", "sparse.json"), ("models", "runs.json")])
+    for seed in (0, 1):
+        record = json.loads((tmp_path / "second" / "metrics" / f"seed{seed}" / "sparse.json").read_text())
+        first = json.loads((tmp_path / "first" / "metrics" / f"seed{seed}" / "sparse.json").read_text())
+        assert record["env"] == "twin" and {**record, "env": "umaze"} == {**first, "config": record["config"]}
+    assert trained(ok(train_ppo(tmp_path, "second", [0, 1], **twin))) == 0  # its own receipts now stand

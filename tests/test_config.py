@@ -6,8 +6,8 @@ from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pcrl.config import load_params
 from pcrl.errors import ConfigError
+from pcrl.params import load_params
 
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
@@ -38,6 +38,10 @@ def test_shipped_params_are_valid():
     assert {params.envs[e].kind for e in params.envs} == {"gridworld", "pendulum", "reacher", "halfcheetah", "antmaze"}
 
 
+TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_size": 512, "learning_rate": 3e-4,
+            "discount": 0.99, "expectile": 0.9, "future_goals": 0.625, "target_rate": 0.005}  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
@@ -53,9 +57,9 @@ def test_shipped_params_are_valid():
         ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", "envs.umaze.task: .*disconnected"),
         ("seeds", [], "seeds: .*at least 1"),
         ("envs.umaze.ppo.schemes", [], "envs.umaze.ppo.schemes: .*at least 1"),
-        ("envs.pendulum.kind", "cartpole", "envs.pendulum: 'cartpole' is not one of 'gridworld', "),
+        ("envs.pendulum.kind", "cartpole", "envs.pendulum: 'cartpole' is not one of 'antmaze', 'gridworld', "),
         ("envs.antmaze.cpc.geodesic", {"method": "tsne"}, "envs.antmaze.cpc.geodesic: 'tsne' is not one of 'graph'"),
-        ("envs.antmaze.cpc.geodesic", {"method": "temporal", "discount": 1.0}, "geodesic.discount: .*less than 1"),
+        ("envs.antmaze.cpc.geodesic", {**TEMPORAL, "discount": 1.0}, "geodesic.discount: .*less than 1"),
         ("envs.umaze.ppo.preset", "ppo3", r"envs.umaze.ppo.preset: 'ppo3' is not one of ppo_presets \('ppo2'\)"),
         ("envs.umaze.cpc.geodesic.fit_steps", 0, "envs.umaze.cpc.geodesic.fit_steps: .*greater than 0"),
         ("envs.umaze.cpc.geodesic.discount", 0.9, "envs.umaze.cpc.geodesic.discount: Extra inputs"),

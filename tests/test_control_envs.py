@@ -4,10 +4,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from pcrl.envs import HalfCheetah, Pendulum, Reacher
-from pcrl.envs.halfcheetah import halfcheetah_hand_reward
-from pcrl.envs.pendulum import pendulum_hand_reward
-from pcrl.envs.reacher import FOREARM, UPPER_ARM, fingertip, inverse_kinematics, reacher_hand_reward
+from pcrl.envs.halfcheetah import HalfCheetah, halfcheetah_hand_reward
+from pcrl.envs.pendulum import Pendulum, pendulum_hand_reward
+from pcrl.envs.reacher import FOREARM, UPPER_ARM, Reacher, fingertip, inverse_kinematics, reacher_hand_reward
 
 
 def hold_pendulum(env: Pendulum, theta: float, steps: int) -> list[tuple[float, bool]]:
@@ -175,8 +174,8 @@ def test_shipped_env_blocks_build_the_paper_envs(env, obs_dim, action_dim, horiz
     """Table A.1's dimensions and horizons (Reacher-v5 has 10 dims: v2's constant z offset is gone)."""
     from conftest import ROOT
 
-    from pcrl.config import load_params
     from pcrl.envs import make_env, step_schema
+    from pcrl.params import load_params
 
     cfg = load_params(ROOT / "params.yaml").envs[env]
     task = make_env(cfg)

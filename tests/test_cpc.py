@@ -3,11 +3,22 @@ import math
 import numpy as np
 import pytest
 import torch
+from conftest import shipped
 
 from pcrl.config import CpcConfig
-from pcrl.cpc import CPC, batches, embed, gather_windows, info_nce, load_cpc, save_cpc, train_cpc, window_starts
-from pcrl.data import read_parquet
+from pcrl.data.trajectories import read_parquet
 from pcrl.errors import DataError, TrainingError
+from pcrl.representation.cpc import (
+    CPC,
+    batches,
+    embed,
+    gather_windows,
+    info_nce,
+    load_cpc,
+    save_cpc,
+    train_cpc,
+    window_starts,
+)
 
 
 def _embeddings(b=16, k=3, e=8, seed=0):
@@ -85,7 +96,7 @@ def test_masked_entries_are_neither_positives_nor_negatives():
 def test_context_never_sees_the_future_steps():
     """The context (GRU over the first ``context_length`` steps) and so every prediction W_k c_t
     ignore the future steps; each target z_{t+k} depends on step t+k alone."""
-    cfg = CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=12, context_length=4, predict_length=3)
+    cfg = shipped(CpcConfig, hidden_dim=16, embedding_dim=8, context_dim=12, context_length=4, predict_length=3)
     torch.manual_seed(0)
     model = CPC((5,), cfg).eval()
     contexts = []

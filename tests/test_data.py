@@ -4,7 +4,7 @@ import pyarrow.parquet as pq
 import pytest
 from conftest import collect_to
 
-from pcrl.data import StepSchema, read_mcap, read_parquet, write_trajectories
+from pcrl.data.trajectories import StepSchema, read_mcap, read_parquet, write_trajectories
 from pcrl.errors import DataError
 
 COLUMNS = ["episode", "t", "obs", "action", "reward", "terminated", "truncated"]

@@ -13,7 +13,8 @@ import yaml
 from conftest import ROOT
 from stable_baselines3.common.logger import Logger
 
-from pcrl.diagnostics import (
+from pcrl.envs.maze import Maze
+from pcrl.rl.diagnostics import (
     DIAGNOSTICS,
     INDEX,
     LEARN_KWARGS,
@@ -26,7 +27,6 @@ from pcrl.diagnostics import (
     record_diagnostics,
     seed_means,
 )
-from pcrl.maze import Maze
 
 pytestmark = pytest.mark.xdist_group("diagnostics")  # a module fixture: one worker runs the file
 
@@ -35,7 +35,7 @@ PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 def test_logger_writes_one_row_per_update_over_chunked_learn_calls(tiny_cfg):
     from pcrl.envs import make_env
-    from pcrl.ppo import build_ppo
+    from pcrl.rl.ppo import build_ppo
 
     model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo, seed=0)  # 2 envs x 64 steps per update
     rows: list[dict] = []
@@ -155,7 +155,7 @@ def test_seed_means_reads_train_ppos_files_and_names_a_missing_one(tmp_path):
 
 def test_figure_has_a_panel_per_diagnostic(tmp_path):
     from pcrl.atomic import write_tsv
-    from pcrl.plotting import plot_diagnostics
+    from pcrl.reporting.plotting import plot_diagnostics
 
     for learner in ("sparse", "cluster_to_cluster", "cluster_to_goal"):
         write_tsv(tmp_path / f"{learner}.tsv", [row(learner, s, 0.01 * s, 0.5) for s in (128, 256)])

@@ -3,15 +3,17 @@
 import numpy as np
 import pytest
 import torch
-from conftest import ROOT
+from conftest import ROOT, shipped
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from pcrl.config import CpcConfig, GeodesicConfig, TemporalConfig
-from pcrl.cpc import CPC
-from pcrl.envs import HalfCheetah, Pendulum, Reacher
-from pcrl.rewards.embedding import embedding_distance_reward
-from pcrl.rewards.raw import raw_distance_reward
-from pcrl.rewards.shaped import ShapedReward
+from pcrl.envs.halfcheetah import HalfCheetah
+from pcrl.envs.pendulum import Pendulum
+from pcrl.envs.reacher import Reacher
+from pcrl.representation.cpc import CPC
+from pcrl.rl.rewards.embedding import embedding_distance_reward
+from pcrl.rl.rewards.raw import raw_distance_reward
+from pcrl.rl.rewards.shaped import ShapedReward
 
 TASKS = {"pendulum": Pendulum, "reacher": Reacher, "halfcheetah": HalfCheetah}
 
@@ -27,7 +29,7 @@ def scheme_reward(scheme: str, env, cpc):
 
 def encoder(obs_dim: int, seed: int = 0) -> CPC:
     torch.manual_seed(seed)
-    cfg = CpcConfig(hidden_dim=16, embedding_dim=8, context_dim=8, context_length=2, predict_length=2)
+    cfg = shipped(CpcConfig, hidden_dim=16, embedding_dim=8, context_dim=8, context_length=2, predict_length=2)
     return CPC((obs_dim,), cfg)
 
 
@@ -169,14 +171,14 @@ def test_reacher_rewards_take_the_nearer_of_the_two_arm_poses():
         assert fn(state, np.zeros((1, 2)), state)[0] == pytest.approx(0.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("geodesic", [None, GeodesicConfig(dimensions=3)])
+@pytest.mark.parametrize("geodesic", [None, shipped(GeodesicConfig, dimensions=3)])
 @pytest.mark.parametrize("normalize", [True, False])
 @pytest.mark.parametrize("encoder_kind", ["mlp", "conv"])
 def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind, geodesic):
-    from pcrl.frozen import frozen_embedding
+    from pcrl.representation.frozen import frozen_embedding
 
     torch.manual_seed(3)
-    cfg = CpcConfig(encoder=encoder_kind, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize,
+    cfg = shipped(CpcConfig, encoder=encoder_kind, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize,
                     context_dim=8, context_length=2, predict_length=2, geodesic=geodesic)  # fmt: skip
     cpc = CPC((18,), cfg)
     cpc.obs_mean.normal_()
@@ -188,16 +190,16 @@ def test_frozen_embedding_is_bit_identical_to_cpc_embed(normalize, encoder_kind,
         assert torch.equal(frozen_embedding(cpc)(states), expected)
 
 
-HEADS = [None, GeodesicConfig(dimensions=3), TemporalConfig(method="temporal", dimensions=4)]
+HEADS = [None, shipped(GeodesicConfig, dimensions=3), shipped(TemporalConfig, method="temporal", dimensions=4)]
 
 
 @pytest.mark.parametrize("geodesic", HEADS, ids=["z", "graph", "temporal"])
 @pytest.mark.parametrize("normalize", [True, False])
 def test_numpy_embedding_matches_cpc_embed_to_float32_rounding(normalize, geodesic):
-    from pcrl.frozen import numpy_embedding
+    from pcrl.representation.frozen import numpy_embedding
 
     torch.manual_seed(4)
-    cfg = CpcConfig(hidden_dim=64, embedding_dim=64, normalize_embedding=normalize, context_dim=8,
+    cfg = shipped(CpcConfig, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize, context_dim=8,
                     context_length=2, predict_length=2, geodesic=geodesic)  # fmt: skip
     cpc = CPC((18,), cfg)
     cpc.obs_mean.normal_()
@@ -216,9 +218,10 @@ def test_numpy_embedding_matches_cpc_embed_to_float32_rounding(normalize, geodes
 
 
 def test_conv_encoders_keep_torch():
-    from pcrl.frozen import fastest_embedding, numpy_embedding
+    from pcrl.representation.frozen import fastest_embedding, numpy_embedding
 
-    cfg = CpcConfig(encoder="conv", hidden_dim=8, embedding_dim=8, context_dim=8, context_length=2, predict_length=2)
+    cfg = shipped(CpcConfig, encoder="conv", hidden_dim=8, embedding_dim=8, context_dim=8, context_length=2,
+                  predict_length=2)  # fmt: skip
     cpc = CPC((18,), cfg)
     assert numpy_embedding(cpc) is None
     states = np.random.default_rng(0).normal(size=(4, 18)).astype(np.float32)
@@ -231,7 +234,7 @@ def reference_embedding_reward(task, cpc: CPC):
     encoder layer by layer with ``np.linalg.norm``, the scale applied even when it is ones, the
     reward ``-min_g ‖z - z_g‖² + penalty``. Goal states are embedded when an env's goal key changes
     (how many rows go through BLAS at once can move the last bits, so that stays as it was)."""
-    from pcrl.rewards.embedding import GoalEmbeddings
+    from pcrl.rl.rewards.embedding import GoalEmbeddings
 
     layers = cpc.encoder.net[1], cpc.encoder.net[3]
     weights = [(np.ascontiguousarray(layer.weight.detach().numpy().T), layer.bias.detach().numpy()) for layer in layers]
@@ -257,7 +260,7 @@ def test_embedding_reward_keeps_the_bits_of_the_plain_formula(kind, normalize, s
     task = TASKS[kind]
     make = lambda: task(max_steps=5)  # noqa: E731
     torch.manual_seed(5)
-    cfg = CpcConfig(hidden_dim=64, embedding_dim=64, normalize_embedding=normalize, context_dim=8,
+    cfg = shipped(CpcConfig, hidden_dim=64, embedding_dim=64, normalize_embedding=normalize, context_dim=8,
                     context_length=2, predict_length=2)  # fmt: skip
     cpc = CPC(task().observation_space.shape, cfg)
     cpc.obs_mean.normal_()
@@ -275,8 +278,8 @@ def test_goal_states_are_embedded_once_per_episode_and_follow_a_new_target():
     """Reacher's goal poses change with the target: the reward embeds them again only for the envs
     whose target moved, and gets what embedding every goal afresh gets, to float32 rounding (BLAS
     may round a 2-row batch differently from a 6-row one: seen on an AVX2-only AMD EPYC)."""
-    from pcrl.frozen import numpy_embedding
-    from pcrl.rewards.embedding import GoalEmbeddings
+    from pcrl.representation.frozen import numpy_embedding
+    from pcrl.rl.rewards.embedding import GoalEmbeddings
 
     cpc, task = encoder(10), Reacher()
     calls = []
@@ -296,8 +299,8 @@ def test_goal_states_depend_on_the_goal_key_only(kind):
     """What :class:`GoalEmbeddings` relies on: observations with equal ``goal_key`` have equal goal
     states, whatever their other entries."""
     if kind == "antmaze":
-        from pcrl.config import load_params
         from pcrl.envs import make_env
+        from pcrl.params import load_params
 
         task = make_env(load_params(ROOT / "params.yaml").envs["antmaze"])
     else:

@@ -2,7 +2,6 @@
 every value that changes results is spelled out in params.yaml. (What each stage *reads* of the
 params is checked against its ``params:`` by ``test_pipeline``, from a traced run.)"""
 
-import ast
 import re
 from pathlib import Path
 
@@ -11,58 +10,10 @@ import yaml
 from conftest import ROOT
 from pydantic import BaseModel
 
-from pcrl.config import load_params
+from pcrl.codebase import PACKAGES, transitive_files
+from pcrl.params import load_params
 
-PROJECT = ("pcrl", "stages")
-
-
-def module_file(name: str, root: Path = ROOT) -> Path | None:
-    """The file of project module ``name`` (``pcrl.envs`` -> ``pcrl/envs/__init__.py``), or None."""
-    base = root.joinpath(*name.split("."))
-    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
-        if candidate.is_file():
-            return candidate
-    return None
-
-
-def imported_modules(path: Path, root: Path = ROOT) -> set[str]:
-    """Project modules ``path`` imports anywhere in it (function-level imports included), with the
-    packages whose ``__init__`` Python runs on the way; a package that discovers its modules
-    (``pkgutil.iter_modules(__path__)``, the reward schemes) imports all of them."""
-    module = ".".join(path.relative_to(root).with_suffix("").parts)
-    package = module.removesuffix(".__init__") if path.name == "__init__.py" else module.rpartition(".")[0]
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:  # relative import
-                base = ".".join([*package.split(".")[: len(package.split(".")) - node.level + 1], base]).strip(".")
-            names.add(base)
-            names.update(f"{base}.{alias.name}" for alias in node.names)  # `from pcrl import cli`
-    out = set()
-    for name in names:
-        if name.split(".")[0] in PROJECT and module_file(name, root) is not None:
-            parts = name.split(".")
-            out.update(".".join(parts[:i]) for i in range(1, len(parts) + 1))
-    if path.name == "__init__.py" and "pkgutil.iter_modules(__path__)" in path.read_text():
-        out.update(f"{package}.{f.stem}" for f in path.parent.glob("*.py") if f.name != "__init__.py")  # discovered
-    return {name for name in out if module_file(name, root) is not None}
-
-
-def transitive_files(stage_module: str, root: Path = ROOT) -> set[str]:
-    """Every project file ``python -m <stage_module>`` can execute, relative to ``root``."""
-    seen: set[str] = set()
-    parts = stage_module.split(".")
-    todo = [".".join(parts[:i]) for i in range(1, len(parts) + 1)]  # `-m a.b` runs a/__init__.py first
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        seen.add(name)
-        todo.extend(imported_modules(module_file(name, root), root))
-    return {module_file(name, root).relative_to(root).as_posix() for name in seen}
+PROJECT = PACKAGES
 
 
 def declared_code_deps(deps: list[str], root: Path = ROOT) -> set[str]:

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from pcrl.config import load_params
 from pcrl.envs import make_env, tracked_fields
 from pcrl.envs.gridworld import GridWorld
-from pcrl.evaluation import evaluate
-from pcrl.maze import MOVES, Maze
+from pcrl.envs.maze import MOVES, Maze
+from pcrl.params import load_params
+from pcrl.rl.evaluation import evaluate
 
 MAZE = Maze.parse("#######\n#.#...#\n#.#.#.#\n#...#G#\n#######")
 

@@ -14,7 +14,7 @@ from conftest import ROOT
 from test_stages import PARAMS, collect_args, params_with
 
 from pcrl.atomic import KILL_BEFORE_RENAME
-from pcrl.maze import Maze
+from pcrl.envs.maze import Maze
 
 
 def start(args: list[str]) -> subprocess.Popen:

@@ -3,16 +3,17 @@
 
 import numpy as np
 import torch
+from conftest import shipped
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from pcrl.config import CpcConfig, PpoConfig, ReacherConfig, ReacherEnv
-from pcrl.cpc import CPC, embed, save_cpc
-from pcrl.envs import Reacher
-from pcrl.frozen import frozen_embedding
-from pcrl.ppo import RunSpec, train_run
-from pcrl.rewards.features import ObservationMap, with_embedding
+from pcrl.config import CpcConfig, PpoConfig
+from pcrl.envs.reacher import Reacher, ReacherEnv, ReacherTask
+from pcrl.representation.cpc import CPC, embed, save_cpc
+from pcrl.representation.frozen import frozen_embedding
+from pcrl.rl.ppo import RunSpec, train_run
+from pcrl.rl.rewards.features import ObservationMap, with_embedding
 
-CPC_CFG = CpcConfig(hidden_dim=16, embedding_dim=5, context_dim=8, context_length=2, predict_length=1)
+CPC_CFG = shipped(CpcConfig, hidden_dim=16, embedding_dim=5, context_dim=8, context_length=2, predict_length=1)
 
 
 def encoder() -> CPC:
@@ -63,12 +64,9 @@ def test_a_final_observation_is_mapped_too():
 def test_a_features_run_trains_and_is_evaluated_on_the_sparse_task(tmp_path):
     cpc = tmp_path / "cpc.pt"
     save_cpc(encoder(), CPC_CFG, str(cpc))
-    cfg = ReacherEnv(
-        kind="reacher",
-        task=ReacherConfig(max_steps=10),
-        ppo=PpoConfig(schemes=["features"], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2, n_steps=64,
-                      batch_size=64, n_epochs=1, workers=1),  # fmt: skip
-    )
+    ppo = shipped(PpoConfig, schemes=["features"], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2,
+                  n_steps=64, batch_size=64, n_epochs=1, workers=1)  # fmt: skip
+    cfg = shipped(ReacherEnv, task=shipped(ReacherTask, max_steps=10), ppo=ppo)
     result = train_run(RunSpec(cfg, cfg.ppo, "features", 0, cpc=cpc, progress=False))
     assert [row["timesteps"] for row in result.curve] == [0, 128, 256]
     assert list(result.policies) == ["features"] and result.policies["features"][:2] == b"PK"  # a zip archive

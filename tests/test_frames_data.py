@@ -9,12 +9,12 @@ import pyarrow.parquet as pq
 import pytest
 from mcap.reader import make_reader
 
-from pcrl import data
-from pcrl.data import StepSchema, read_mcap, read_parquet, write_trajectories
-from pcrl.envs import Pendulum
+from pcrl.data import trajectories as data
+from pcrl.data.exploration import random_exploration
+from pcrl.data.trajectories import StepSchema, read_mcap, read_parquet, write_trajectories
+from pcrl.envs.pendulum import Pendulum
+from pcrl.envs.textures import TRUTH, TexturedPendulum
 from pcrl.errors import DataError
-from pcrl.exploration import random_exploration
-from pcrl.textures import TRUTH, TexturedPendulum
 
 SIZE = 24
 

@@ -3,12 +3,13 @@
 import numpy as np
 import pytest
 import torch
+from conftest import shipped
 from scipy import stats
 
 from pcrl.config import GeodesicConfig, TemporalConfig
+from pcrl.envs.maze import Maze
 from pcrl.errors import ConfigError
-from pcrl.geodesic import fit_geodesic, fit_temporal, make_head, state_graph, subsample
-from pcrl.maze import Maze
+from pcrl.representation.geodesic import fit_geodesic, fit_temporal, make_head, state_graph, subsample
 
 
 def _corridor_walks(length: int, walks: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -62,7 +63,7 @@ def test_the_head_learns_the_graph_distances():
     obs, episode = _corridor_walks(length=25, walks=30, steps=40, seed=2)
     rows, gap = subsample(episode, states=len(episode))
     graph = state_graph(obs[rows], obs[rows], gap, neighbours=0)
-    cfg = GeodesicConfig(states=len(episode), neighbours=0, dimensions=2, fit_steps=1500)
+    cfg = shipped(GeodesicConfig, states=len(episode), neighbours=0, dimensions=2, fit_steps=1500)
     head = make_head(graph.z.shape[1], cfg)
     fit = fit_geodesic(head, graph.z, graph.distances, cfg, seed=0)
     with torch.no_grad():
@@ -102,7 +103,7 @@ def _u_walks(arm: int, walks: int, steps: int, seed: int) -> tuple[np.ndarray, n
 
 def test_the_temporal_head_learns_steps_along_the_walks_not_the_inputs_geometry():
     z, episode, at = _u_walks(arm=12, walks=150, steps=60, seed=0)
-    cfg = TemporalConfig(
+    cfg = shipped(TemporalConfig, 
         method="temporal", dimensions=4, fit_steps=800, batch_size=128, learning_rate=1e-3, target_rate=0.1
     )
     head = make_head(z.shape[1], cfg)
@@ -122,7 +123,7 @@ def test_the_temporal_head_learns_steps_along_the_walks_not_the_inputs_geometry(
 
 def test_the_temporal_fit_is_repeatable_and_needs_walks_that_move():
     z, episode, _ = _u_walks(arm=5, walks=20, steps=10, seed=1)
-    cfg = TemporalConfig(method="temporal", dimensions=2, fit_steps=20, batch_size=16)
+    cfg = shipped(TemporalConfig, method="temporal", dimensions=2, fit_steps=20, batch_size=16)
     a, b = torch.manual_seed(0) and make_head(2, cfg), torch.manual_seed(0) and make_head(2, cfg)
     fit_temporal(a, z, episode, cfg, seed=3, progress=False)
     fit_temporal(b, z, episode, cfg, seed=3, progress=False)
@@ -135,7 +136,7 @@ def test_a_split_goal_cluster_is_cut_to_the_piece_that_holds_the_goal():
     """A maze built to split: the goal's cluster also holds the two far top corners, which are
     pieces of their own; the cluster rewards must not pay for entering them."""
     from pcrl.envs.gridworld import GridWorld
-    from pcrl.rewards.cluster import GoalClusterReward, spawn_partition
+    from pcrl.rl.rewards.cluster import GoalClusterReward, spawn_partition
 
     maze = Maze.parse("#######\n#.....#\n#.###.#\n#..G..#\n#######")
     cells = [tuple(int(v) for v in c) for c in maze.free_cells]

@@ -4,7 +4,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from pcrl.envs.gridworld import GridWorld, observation_table
-from pcrl.maze import Maze
+from pcrl.envs.maze import Maze
 
 MAZE = Maze.parse("""
 ######

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from pcrl.envs.maze import Maze
 from pcrl.errors import MazeError
-from pcrl.maze import Maze
 
 
 def test_parse_finds_goal_and_free_cells():

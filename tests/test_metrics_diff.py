@@ -5,7 +5,7 @@ import sys
 import pytest
 from conftest import ROOT
 
-from pcrl.metrics_diff import GITHUB_COMMENT_LIMIT, Row, comment_markdown, rows_of
+from pcrl.reporting.metrics_diff import GITHUB_COMMENT_LIMIT, Row, comment_markdown, rows_of
 
 SCHEMES = ("sparse", "hand", "raw", "embedding", "cluster")
 
@@ -73,7 +73,10 @@ def test_no_change_says_so():
 
 def test_cli_compares_the_working_tree_with_a_revision():
     result = subprocess.run(
-        [sys.executable, "-m", "pcrl.metrics_diff", "--base", "HEAD"], cwd=ROOT, capture_output=True, text=True
+        [sys.executable, "-m", "pcrl.reporting.metrics_diff", "--base", "HEAD"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("## Metrics against `HEAD`")
@@ -83,7 +86,10 @@ def test_cli_compares_the_working_tree_with_a_revision():
 
 def test_cli_names_a_bad_revision_in_one_line():
     result = subprocess.run(
-        [sys.executable, "-m", "pcrl.metrics_diff", "--base", "no-such-rev"], cwd=ROOT, capture_output=True, text=True
+        [sys.executable, "-m", "pcrl.reporting.metrics_diff", "--base", "no-such-rev"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
     )
     assert result.returncode == 1
     assert result.stderr.startswith("metrics_diff: error: dvc metrics diff no-such-rev")

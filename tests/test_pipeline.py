@@ -12,7 +12,7 @@ import yaml
 from conftest import ROOT
 from test_dvc_deps import declared_params, uncovered_reads, unused_params
 
-from pcrl.maze import Maze
+from pcrl.envs.maze import Maze
 from pcrl.params_trace import TRACE_ENV, read_trace
 
 pytestmark = pytest.mark.xdist_group("pipeline")  # a module fixture: one worker runs the file
@@ -194,6 +194,80 @@ def test_forced_rerun_is_byte_identical(repo):
     assert before.keys() == after.keys()
     changed = [name for name in before if before[name] != after[name]]
     assert changed == []
+
+
+PROVENANCE = [sys.executable, "-m", "pcrl.reporting.provenance"]
+
+
+def findings(output: str) -> dict[str, tuple[str, str]]:
+    """The provenance table's rows of one env: ``{"stage cluster": ("stale", why), ...}``."""
+    rows = {}
+    for line in output.splitlines():
+        parts = line.split(None, 4)
+        if len(parts) >= 4 and parts[1] in ("stage", "run"):
+            rows[f"{parts[1]} {parts[2]}"] = (parts[3], parts[4] if len(parts) > 4 else "")
+    return rows
+
+
+def test_provenance_names_what_differs_from_what_produced_the_results(repo):
+    """``--record`` after a run; then an edited scheme, a changed param and a hand-edited metrics
+    file are each named, with the stages and runs downstream of them."""
+    sh(*PROVENANCE, "--record", "umaze", cwd=repo)
+    current = findings(sh(*PROVENANCE, "umaze", "--check", cwd=repo).stdout)
+    assert {state for state, _ in current.values()} == {"current"} and "run sparse@0,1" in current
+    sparse, params = repo / "pcrl/rl/rewards/sparse.py", repo / "params.yaml"
+    summary = repo / "metrics/umaze/summary.json"
+    originals = {path: path.read_bytes() for path in (sparse, params, summary)}
+    try:
+        sparse.write_text(originals[sparse].decode() + "# an edit\n")
+        changed = yaml.safe_load(originals[params])
+        changed["envs"]["umaze"]["cluster"]["k"] = 3
+        params.write_text(yaml.safe_dump(changed, sort_keys=False))
+        summary.write_bytes(originals[summary] + b"\n")
+        result = subprocess.run([*PROVENANCE, "umaze", "--check"], cwd=repo, capture_output=True, text=True)
+        assert result.returncode == 1, result.stderr
+        rows = findings(result.stdout)
+        assert rows["stage collect"] == ("current", "") and rows["stage train_cpc"] == ("current", "")
+        assert rows["stage cluster"] == ("stale", "params envs.umaze.cluster")
+        assert rows["stage train_ppo"][0] == "stale" and "code pcrl/rl/rewards/sparse.py" in rows["stage train_ppo"][1]
+        assert rows["run sparse@0,1"] == ("stale", "code pcrl/rl/rewards/sparse.py")
+        assert rows["run cluster@0,1"] == ("stale", "it reads the outputs of stale stage cluster")
+        assert "committed outputs differ from what it wrote: metrics/umaze/summary.json" in rows["stage aggregate"][1]
+    finally:
+        for path, data in originals.items():
+            path.write_bytes(data)
+    assert findings(sh(*PROVENANCE, "umaze", "--check", cwd=repo).stdout) == current
+
+
+def test_an_edit_no_run_executes_keeps_every_ppo_run(repo):
+    """The reporting code edited and a scheme module added: train_ppo runs again (its folder of
+    schemes changed) and keeps every run, whose keys name only the code each run executes."""
+    report, mine = repo / "pcrl/reporting/report.py", repo / "pcrl/rl/rewards/mine.py"
+    original = report.read_text()
+    try:
+        report.write_text(original + "# an edit\n")
+        mine.write_text('"""A scheme of a user\'s, not written yet."""\n')
+        out = sh("dvc", "repro", cwd=repo).stdout
+        assert "train_ppo: 0 runs to train" in out and "4 kept" in out
+    finally:
+        report.write_text(original)
+        mine.unlink()
+    assert "train_ppo: 0 runs to train" in sh("dvc", "repro", cwd=repo).stdout
+
+
+def test_a_new_seed_trains_only_its_own_runs(repo):
+    params = repo / "params.yaml"
+    original = params.read_text()
+    try:
+        params.write_text(original.replace("seeds:\n- 0\n- 1\n", "seeds:\n- 0\n- 1\n- 2\n", 1))
+        assert "- 2" in params.read_text()
+        out = sh("dvc", "repro", cwd=repo).stdout
+        assert "train_ppo: 2 runs to train" in out and "4 kept" in out
+        assert (repo / "metrics" / "umaze" / "ppo" / "seed2" / "cluster.json").is_file()
+    finally:
+        params.write_text(original)
+    out = sh("dvc", "repro", cwd=repo).stdout
+    assert "train_ppo: 0 runs to train" in out and "seed 2 is no longer in seeds" in out
 
 
 def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:

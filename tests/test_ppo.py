@@ -6,23 +6,25 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import shipped
 from stable_baselines3 import PPO
 
-from pcrl.config import PendulumEnv, PpoConfig
-from pcrl.ppo import LinearDecay, RunSpec, train_run
+from pcrl.config import PpoConfig
+from pcrl.envs.pendulum import PendulumEnv
+from pcrl.rl.ppo import LinearDecay, RunSpec, train_run
 
 
 def scheme_run(spec: RunSpec):
     """The learners, evaluated policy and evaluation env a run of ``spec`` trains and evaluates."""
-    from pcrl import rewards
-    from pcrl.ppo import RunTrainer
+    from pcrl.rl import rewards
+    from pcrl.rl.ppo import RunTrainer
 
     return rewards.build(spec.scheme, RunTrainer(spec))
 
 
 def test_decay_callback_sets_the_schedule_from_the_learners_steps(tiny_cfg, tmp_path):
     from pcrl.envs import make_env
-    from pcrl.ppo import DecayCallback, build_ppo
+    from pcrl.rl.ppo import DecayCallback, build_ppo
 
     model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo, seed=0)
     schedule = LinearDecay(1e-3, budget=512)
@@ -62,13 +64,13 @@ def test_run_trains_with_the_scheduled_learning_rate_and_saves(tiny_cfg, tmp_pat
 @pytest.mark.parametrize("scheme", ["sparse", "hand", "raw", "embedding"])
 def test_control_schemes_train_and_are_judged_on_the_sparse_task(tmp_path, scheme):
     from pcrl.config import CollectConfig, CpcConfig
-    from pcrl.cpc import CPC, save_cpc
+    from pcrl.representation.cpc import CPC, save_cpc
 
-    cpc_cfg = CpcConfig(hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
+    cpc_cfg = shipped(CpcConfig, hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
     save_cpc(CPC((3,), cpc_cfg), cpc_cfg, str(tmp_path / "cpc.pt"))
-    ppo = PpoConfig(schemes=[scheme], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2, n_steps=64,
+    ppo = shipped(PpoConfig, schemes=[scheme], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1, normalize_reward=True)  # fmt: skip
-    cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
+    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(CollectConfig), cpc=cpc_cfg, ppo=ppo)
     result = train_run(RunSpec(cfg, ppo, scheme, 0, cpc=tmp_path / "cpc.pt", progress=False))
     final = result.final
     assert 0 <= final["success_rate"] <= 1 and final["sparse_return"] == pytest.approx(final["success_rate"])
@@ -80,7 +82,7 @@ def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_p
     import time
 
     from pcrl.envs import make_env
-    from pcrl.ppo import build_ppo, save_policy
+    from pcrl.rl.ppo import build_ppo, save_policy
 
     model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo, seed=0)
     model.learn(128)
@@ -91,7 +93,7 @@ def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_p
     save_policy(model, tmp_path / "b.zip")
     assert (tmp_path / "a.zip").read_bytes() == (tmp_path / "b.zip").read_bytes()
     train = (
-        "import sys, gymnasium as gym; from stable_baselines3 import PPO; from pcrl.ppo import save_policy;"
+        "import sys, gymnasium as gym; from stable_baselines3 import PPO; from pcrl.rl.ppo import save_policy;"
         "m = PPO('MlpPolicy', gym.make('CartPole-v1'), n_steps=64, batch_size=32, seed=0, device='cpu');"
         "m.learn(128); save_policy(m, sys.argv[1])"
     )
@@ -111,12 +113,12 @@ def test_dense_schemes_train_on_the_shaped_reward_not_the_sparse_one(tmp_path, s
     """What PPO collected is the scheme's reward: negative on every Pendulum step (the sparse one is
     0 away from the goal), and for ``hand`` exactly -(θ² + α|ω| + β|a|) of the state reached."""
     from pcrl.config import CollectConfig, CpcConfig
-    from pcrl.cpc import CPC, save_cpc
-    cpc_cfg = CpcConfig(hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
+    from pcrl.representation.cpc import CPC, save_cpc
+    cpc_cfg = shipped(CpcConfig, hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
     save_cpc(CPC((3,), cpc_cfg), cpc_cfg, str(tmp_path / "cpc.pt"))
-    ppo = PpoConfig(schemes=[scheme], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
+    ppo = shipped(PpoConfig, schemes=[scheme], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1, normalize_reward=False)  # fmt: skip
-    cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
+    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(CollectConfig), cpc=cpc_cfg, ppo=ppo)
     model = scheme_run(RunSpec(cfg, ppo, scheme, 0, cpc=tmp_path / "cpc.pt")).learners[0].model
     model.learn(128)
     buffer = model.rollout_buffer  # the last rollout: (n_steps, n_envs)
@@ -143,7 +145,7 @@ INSIDE = {(1, 3), (1, 4), (1, 5), (2, 5), (3, 4), (3, 5)}  # the goal's cluster 
 
 
 def tiny_clusters():
-    from pcrl.ppo import Clusters
+    from pcrl.rl.ppo import Clusters
 
     cells = {**{c: 0 for c in OUTSIDE}, **{c: 1 for c in INSIDE}, (3, 3): 1}
     return Clusters(cells, goal_cluster=1)
@@ -161,7 +163,7 @@ def test_cluster_scheme_spawns_each_policy_in_its_part_and_splits_the_budget(tin
     """First policy: spawned outside the goal's cluster, paid for entering it. Second: spawned in
     the goal's cluster (never on the goal), on the task's own reward. The budget splits by
     ``cluster_first_fraction`` or, when None, by the spawn cells each serves (4 of 10 here)."""
-    from pcrl.rewards.cluster import GoalClusterReward
+    from pcrl.rl.rewards.cluster import GoalClusterReward
 
     ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": first_fraction, "timesteps": 1280,
                                           "eval_every": 1280})  # fmt: skip
@@ -216,17 +218,17 @@ def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, d
     import torch
 
     from pcrl.config import CollectConfig, CpcConfig
-    from pcrl.cpc import CPC, save_cpc
     from pcrl.errors import DataError
+    from pcrl.representation.cpc import CPC, save_cpc
 
-    cpc_cfg = CpcConfig(hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
+    cpc_cfg = shipped(CpcConfig, hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
     model = CPC((3,), cpc_cfg)
     with torch.no_grad():
         model.encoder.net[3].weight.mul_(0.0 if damage == "constant" else float("nan"))
     save_cpc(model, cpc_cfg, str(tmp_path / "cpc.pt"))
-    ppo = PpoConfig(schemes=["embedding"], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
-                    batch_size=64, n_epochs=1, workers=1)  # fmt: skip
-    cfg = PendulumEnv(kind="pendulum", collect=CollectConfig(), cpc=cpc_cfg, ppo=ppo)
+    ppo = shipped(PpoConfig, schemes=["embedding"], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2,
+                  n_steps=64, batch_size=64, n_epochs=1, workers=1)  # fmt: skip
+    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(CollectConfig), cpc=cpc_cfg, ppo=ppo)
     spec = RunSpec(cfg, ppo, "embedding", 0, cpc=tmp_path / "cpc.pt")
     with pytest.raises(DataError, match="same point" if damage == "constant" else "not finite"):
         scheme_run(spec)
@@ -236,7 +238,7 @@ def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, d
 def test_value_clipping_reaches_sb3(tiny_cfg, clip_vf):
     """The ppo2 preset clips value updates as stable-baselines' PPO2 does; SB3's default does not."""
     from pcrl.envs import make_env
-    from pcrl.ppo import build_ppo
+    from pcrl.rl.ppo import build_ppo
 
     model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo.model_copy(update={"clip_range_vf": clip_vf}), seed=0)
     assert (model.clip_range_vf if clip_vf is None else model.clip_range_vf(1.0)) == clip_vf

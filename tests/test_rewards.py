@@ -6,21 +6,22 @@ import pkgutil
 import pytest
 from conftest import ROOT
 
-import pcrl.rewards
-from pcrl.config import KINDS, load_params
+import pcrl.rl.rewards
+from pcrl.envs.kind import FAMILIES
 from pcrl.errors import ConfigError
-from pcrl.rewards import SCHEMES, check_schemes, colours, schemes_for
+from pcrl.params import load_params
+from pcrl.rl.rewards import SCHEMES, check_schemes, colours, schemes_for
 
 PARAMS = load_params(ROOT / "params.yaml")
 
 
 def test_every_module_with_a_scheme_is_registered_under_its_own_name():
-    modules = [m.name for m in pkgutil.iter_modules(pcrl.rewards.__path__)]
-    with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rewards.{m}"), "SCHEME")]
+    modules = [m.name for m in pkgutil.iter_modules(pcrl.rl.rewards.__path__)]
+    with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rl.rewards.{m}"), "SCHEME")]
     shipped = ["cluster", "cluster_bonus", "embedding", "features", "hand", "raw", "sparse"]
     assert sorted(SCHEMES) == sorted(with_scheme) == shipped
     assert all(name == scheme.name for name, scheme in SCHEMES.items())
-    assert all(set(scheme.kinds) <= set(KINDS) for scheme in SCHEMES.values())
+    assert all(set(scheme.families) <= set(FAMILIES) for scheme in SCHEMES.values())
 
 
 def test_schemes_per_kind_in_table_order():

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from pcrl.envs.gridworld import GridWorld
-from pcrl.maze import Maze
-from pcrl.rewards.cluster import GoalClusterReached, GoalClusterReward, TwoStepPolicy
+from pcrl.envs.maze import Maze
+from pcrl.rl.rewards.cluster import GoalClusterReached, GoalClusterReward, TwoStepPolicy
 
 MAZE = Maze.parse("#######\n#.....#\n#....G#\n#######")
 # left half cluster 0, right half (with the goal) cluster 1
@@ -55,7 +55,7 @@ def test_two_step_policy_dispatches_per_episode():
 
 
 def test_cluster_bonus_is_paid_once_per_episode_on_top_of_the_task_reward():
-    from pcrl.rewards.cluster_bonus import GoalClusterBonus
+    from pcrl.rl.rewards.cluster_bonus import GoalClusterBonus
 
     env = GoalClusterBonus(GridWorld(MAZE), CLUSTERS, goal_cluster=1, bonus=0.25)
     env.reset(seed=0, options={"cell": (2, 3)})

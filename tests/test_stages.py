@@ -107,10 +107,10 @@ def test_train_cpc_names_a_damaged_parquet_file(tmp_path, damage):
 def test_inspect_names_a_truncated_mcap_file(tmp_path):
     _, data = small_data(tmp_path)
     mcap = data / "trajectories.mcap"
-    ok = run("pcrl.inspect", str(mcap), str(data / "trajectories.parquet"), cwd=ROOT)
+    ok = run("pcrl.data.inspect", str(mcap), str(data / "trajectories.parquet"), cwd=ROOT)
     assert ok.returncode == 0 and "6 trajectories, 180 steps" in ok.stdout
     mcap.write_bytes(mcap.read_bytes()[:-200])
-    assert_one_line_error(run("pcrl.inspect", str(mcap), cwd=ROOT), "inspect: error:", str(mcap))
+    assert_one_line_error(run("pcrl.data.inspect", str(mcap), cwd=ROOT), "inspect: error:", str(mcap))
 
 
 def pendulum_data(tmp_path: Path) -> tuple[Path, Path]:
@@ -124,7 +124,7 @@ def pendulum_data(tmp_path: Path) -> tuple[Path, Path]:
 
 
 def test_control_collect_logs_the_ground_truth_and_the_collection_horizon(tmp_path):
-    from pcrl.data import read_parquet
+    from pcrl.data.trajectories import read_parquet
 
     _, parquet = pendulum_data(tmp_path)
     data = read_parquet(parquet)
@@ -144,8 +144,8 @@ def test_control_analysis_stages_name_a_damaged_parquet_file(tmp_path, stage):
     }[stage]
     outputs = [str(tmp_path / o) if i % 2 else o for i, o in enumerate(outputs)]
     cpc = tmp_path / "cpc.pt"
-    from pcrl.config import load_params
-    from pcrl.cpc import CPC, save_cpc
+    from pcrl.params import load_params
+    from pcrl.representation.cpc import CPC, save_cpc
 
     cfg = load_params(params).active.cpc
     save_cpc(CPC((3,), cfg), cfg, str(cpc))
@@ -216,8 +216,8 @@ def test_walks_that_never_meet_fail_train_cpc_with_the_key_to_change(tmp_path):
 def test_train_cpc_fits_a_temporal_head_that_embed_then_applies(tmp_path):
     """``geodesic: {method: temporal}``: the head is saved with the encoder, ``load_cpc`` rebuilds it
     (standardisation included) and the collected states span the diameter it was scaled to."""
-    from pcrl.cpc import embed, load_cpc
-    from pcrl.data import read_parquet
+    from pcrl.data.trajectories import read_parquet
+    from pcrl.representation.cpc import embed, load_cpc
 
     _, parquet = pendulum_data(tmp_path)
     temporal = {"method": "temporal", "dimensions": 3, "fit_steps": 40, "batch_size": 32}

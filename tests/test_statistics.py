@@ -2,11 +2,20 @@
 
 import numpy as np
 import pytest
+from conftest import shipped
 
+from pcrl.analysis.statistics import (
+    improvement,
+    interval,
+    iqm,
+    mean,
+    probability_of_improvement,
+    score_intervals,
+    verdict,
+)
 from pcrl.config import StatisticsConfig
-from pcrl.statistics import improvement, interval, iqm, mean, probability_of_improvement, score_intervals, verdict
 
-CFG = StatisticsConfig(resamples=2000)
+CFG = shipped(StatisticsConfig, resamples=2000)
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -32,7 +41,7 @@ def test_intervals_cover_the_true_mean_at_about_their_level():
 def test_intervals_are_repeatable_and_points_where_nothing_varies():
     values = [0.2, 0.9, 0.4, 1.0, 0.7]
     assert score_intervals(values, CFG) == score_intervals(values, CFG)
-    other = score_intervals(values, StatisticsConfig(resamples=2000, seed=1))["mean"]
+    other = score_intervals(values, shipped(StatisticsConfig, resamples=2000, seed=1))["mean"]
     assert other != score_intervals(values, CFG)["mean"]  # the seed drives the resampling
     assert interval((np.ones(3),), mean, CFG) == {"estimate": 1.0, "low": 1.0, "high": 1.0}
     assert interval((np.array([0.3]),), mean, CFG) == {"estimate": 0.3, "low": 0.3, "high": 0.3}

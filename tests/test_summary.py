@@ -2,10 +2,9 @@ import json
 
 import numpy as np
 import pytest
+from conftest import shipped
 
-from pcrl.config import StatisticsConfig
-from pcrl.errors import DataError
-from pcrl.summary import (
+from pcrl.analysis.summary import (
     area_under_curve,
     collect_runs,
     headline,
@@ -15,6 +14,8 @@ from pcrl.summary import (
     read_json,
     summarize,
 )
+from pcrl.config import StatisticsConfig
+from pcrl.errors import DataError
 
 
 def test_mean_std_uses_sample_std():
@@ -43,7 +44,7 @@ def test_summary_over_seeds(tmp_path):
     for seed, rates in enumerate([[0, 0, 0], [0, 0, 0.5], [0, 0, 0]]):
         _write_run(tmp_path, "sparse", seed, rates)
     runs = collect_runs(tmp_path)
-    cfg = StatisticsConfig(resamples=2000)
+    cfg = shipped(StatisticsConfig, resamples=2000)
     summary = summarize(runs, cfg)
     s = summary["cluster"]
     assert s["success_rate"] == {"mean": 0.5, "std": 0.5}
@@ -70,7 +71,7 @@ def test_a_tracked_field_is_summarised_where_the_last_evaluation_left_it(tmp_pat
     for seed, xs in enumerate([[0.0, 4.0, 2.0], [0.0, 1.0, 6.0]]):
         _write_run(tmp_path, "raw", seed, [0, 0, 0], end_x=xs)
         _write_run(tmp_path, "sparse", seed, [0, 0, 0], end_x=[0.0, -1.0, -3.0])
-    summary = summarize(collect_runs(tmp_path), StatisticsConfig(resamples=2000))
+    summary = summarize(collect_runs(tmp_path), shipped(StatisticsConfig, resamples=2000))
     x = summary["raw"]["at_end"]["x"]
     assert x["final"]["estimate"] == 4.0 and x["final"]["low"] == 2.0 and x["final"]["high"] == 6.0
     assert x["per_seed"] == {"0": 2.0, "1": 6.0} and x["curves"]["1"] == [0.0, 1.0, 6.0]
@@ -78,7 +79,7 @@ def test_a_tracked_field_is_summarised_where_the_last_evaluation_left_it(tmp_pat
     assert "| x at episode end |" in table.splitlines()[0]
     assert table.splitlines()[2].endswith("| 4.00 [2.00, 6.00] |") and "-3.00 [-3.00, -3.00]" in table
     _write_run(tmp_path / "untracked", "sparse", 0, [0, 1])
-    plain = summarize(collect_runs(tmp_path / "untracked"), StatisticsConfig(resamples=2000))
+    plain = summarize(collect_runs(tmp_path / "untracked"), shipped(StatisticsConfig, resamples=2000))
     assert "at_end" not in plain["sparse"] and "episode end" not in markdown_table("umaze", plain)
 
 

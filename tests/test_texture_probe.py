@@ -1,15 +1,15 @@
-"""The texture study's three numbers (pcrl.texture_probe) on encoders whose answer is known."""
+"""The texture study's three numbers (pcrl.analysis.texture_probe) on encoders whose answer is known."""
 
 import numpy as np
 import pytest
 
-from pcrl.texture_probe import (
+from pcrl.analysis.texture_probe import (
     compare,
     cross_texture_distance,
     frames_on,
     probe_states,
 )
-from pcrl.textures import ROD_COLOUR
+from pcrl.envs.textures import ROD_COLOUR
 
 pytestmark = pytest.mark.xdist_group("texture_probe")  # a module fixture: one worker runs the file
 

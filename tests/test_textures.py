@@ -1,12 +1,12 @@
-"""Procedural textures, the rod rasteriser and the textured Pendulum (pcrl.textures)."""
+"""Procedural textures, the rod rasteriser and the textured Pendulum (pcrl.envs.textures)."""
 
 import numpy as np
 import pytest
 
 from pcrl.config import TEXTURE_FAMILIES
-from pcrl.envs import Pendulum
+from pcrl.envs.pendulum import Pendulum
 from pcrl.envs.task import angle_of
-from pcrl.textures import FAMILIES, ROD_COLOUR, TexturedPendulum, make_texture, render
+from pcrl.envs.textures import FAMILIES, ROD_COLOUR, TexturedPendulum, make_texture, render
 
 
 def test_the_families_are_the_ones_the_params_name_in_the_same_order():

@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest import shipped
 
 from pcrl.config import WalkerSettings
-from pcrl.errors import DataError
-from pcrl.walker import (
+from pcrl.envs.walker import (
     FEATURE_DIM,
     AntSim,
     DirectionWalkEnv,
@@ -21,6 +21,7 @@ from pcrl.walker import (
     walker_features,
     walker_quality,
 )
+from pcrl.errors import DataError
 
 pytestmark = pytest.mark.xdist_group("walker")  # a module fixture: one worker runs the file
 
@@ -98,7 +99,7 @@ def test_quality_rollout_of_a_still_policy():
 
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory):
-    cfg = WalkerSettings(timesteps=64, n_envs=1, n_steps=64, batch_size=32, n_epochs=1, net_arch=[16])
+    cfg = shipped(WalkerSettings, timesteps=64, n_envs=1, n_steps=64, batch_size=32, n_epochs=1, net_arch=[16])
     model, vecnorm = train_walker(cfg)
     path = tmp_path_factory.mktemp("walker") / "walker.pt"
     save_walker(path, model, vecnorm, {"note": "test"})
@@ -128,7 +129,7 @@ def test_missing_or_damaged_walker_file_names_it(saved, tmp_path):
 
 def test_training_is_deterministic_for_a_seed(saved, tmp_path):
     path, *_ = saved
-    cfg = WalkerSettings(timesteps=64, n_envs=1, n_steps=64, batch_size=32, n_epochs=1, net_arch=[16])
+    cfg = shipped(WalkerSettings, timesteps=64, n_envs=1, n_steps=64, batch_size=32, n_epochs=1, net_arch=[16])
     save_walker(tmp_path / "again.pt", *train_walker(cfg))
     a, b = FrozenWalker(path), FrozenWalker(tmp_path / "again.pt")
     for wa, wb in zip(a.weights + a.biases + [a.obs_mean], b.weights + b.biases + [b.obs_mean]):

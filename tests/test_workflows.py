@@ -59,7 +59,7 @@ def test_the_job_that_runs_pr_code_cannot_write():
         checkout = next(s for s in job["steps"] if s.get("uses", "").startswith("actions/checkout@"))
         assert checkout["with"]["persist-credentials"] is False
         assert any(s.get("uses", "").startswith("actions/upload-artifact@") for s in job["steps"])
-        assert any("pcrl.metrics_diff" in s.get("run", "") for s in job["steps"])
+        assert any("pcrl.reporting.metrics_diff" in s.get("run", "") for s in job["steps"])
 
 
 def test_the_job_that_posts_never_runs_pr_code():

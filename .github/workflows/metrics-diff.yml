@@ -1,5 +1,5 @@
 # On every pull request, with read-only permissions: a smoke reproduction of the default env with
-# tiny budgets, then the metrics comparison against the base branch (pcrl.metrics_diff, cut to fit
+# tiny budgets, then the metrics comparison against the base branch (pcrl.reporting.metrics_diff, cut to fit
 # a comment), uploaded as an artifact. This job runs the pull request's code, so it holds no write
 # token; metrics-comment.yml, which never checks out or runs that code, posts the artifact.
 name: metrics diff
@@ -41,7 +41,7 @@ jobs:
         run: |
           . .venv/bin/activate
           mkdir -p comment
-          python -m pcrl.metrics_diff --base "origin/${BASE_REF}" --out comment/metrics-diff.md \
+          python -m pcrl.reporting.metrics_diff --base "origin/${BASE_REF}" --out comment/metrics-diff.md \
             --title "Metrics (smoke budgets) against \`${BASE_REF}\`" \
             --note "_Smoke budgets: 50 trajectories, 1 CPC epoch, 20k PPO steps; full numbers come from \`make repro\`._"
           echo "${PR_NUMBER}" > comment/pr-number

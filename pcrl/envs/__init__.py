@@ -1,115 +1,95 @@
-"""Environments, built from an env block of ``params.yaml`` by its ``kind``.
+"""The env kinds, found by themselves: every module here that defines ``KIND`` (:mod:`pcrl.envs.kind`).
 
-| kind | class | based on |
+| kind | module | based on |
 |---|---|---|
-| ``gridworld`` | :class:`GridWorld` | an ASCII maze (``pcrl.maze``) |
-| ``pendulum`` | :class:`Pendulum` | Gymnasium ``Pendulum-v1`` |
-| ``reacher`` | :class:`Reacher` | Gymnasium ``Reacher-v5`` |
-| ``halfcheetah`` | :class:`HalfCheetah` | Gymnasium ``HalfCheetah-v5``, x kept in the observation |
-| ``antmaze`` | :class:`AntMaze` | Gymnasium's Ant in a maze with a thin wall, driven by a frozen walker |
+| ``gridworld`` | :mod:`~pcrl.envs.gridworld` | an ASCII maze (:mod:`pcrl.envs.maze`) |
+| ``pendulum`` | :mod:`~pcrl.envs.pendulum` | Gymnasium ``Pendulum-v1`` |
+| ``reacher`` | :mod:`~pcrl.envs.reacher` | Gymnasium ``Reacher-v5`` |
+| ``halfcheetah`` | :mod:`~pcrl.envs.halfcheetah` | Gymnasium ``HalfCheetah-v5``, x kept in the observation |
+| ``antmaze`` | :mod:`~pcrl.envs.antmaze` | Gymnasium's Ant in a maze with a thin wall, driven by a frozen walker |
 
-``GridWorld`` is also registered with Gymnasium as ``pcrl/GridWorld-v0``
-(``gym.make("pcrl/GridWorld-v0", maze=Maze.parse(text))``).
+A new kind is a new module beside these (docs/extending.md); the stages reach it through the
+functions below and never name a kind. ``GridWorld`` is also registered with Gymnasium as
+``pcrl/GridWorld-v0`` (``gym.make("pcrl/GridWorld-v0", maze=Maze.parse(text))``).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import functools
+import importlib
+import pkgutil
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Union
 
 import gymnasium as gym
+from pydantic import Field
 
-from pcrl.config import AntMazeEnv, EnvConfig, GridWorldEnv
-from pcrl.data import StepSchema
-from pcrl.envs.antmaze import AntMaze, MazeGeometry
-from pcrl.envs.gridworld import GridWorld
-from pcrl.envs.halfcheetah import HalfCheetah
-from pcrl.envs.pendulum import Pendulum
-from pcrl.envs.reacher import Reacher
-from pcrl.envs.task import SparseGoalTask
-from pcrl.errors import ConfigError, DataError, MazeError
-from pcrl.maze import Maze
-from pcrl.walker import Policy
+from pcrl.config import EnvBlock
+from pcrl.data.trajectories import StepSchema
+from pcrl.envs.kind import Kind, check_kind
+from pcrl.errors import ConfigError, DataError, first_line
 
 gym.register("pcrl/GridWorld-v0", entry_point="pcrl.envs.gridworld:GridWorld")
 
-__all__ = [
-    "AntMaze",
-    "GridWorld",
-    "HalfCheetah",
-    "Maze",
-    "MazeError",
-    "Pendulum",
-    "Reacher",
-    "SparseGoalTask",
-    "WALKER_FILE",
-    "ground_truth",
-    "load_walker",
-    "walker_for",
-    "make_env",
-    "maze_of",
-    "step_schema",
-    "tracked_fields",
-]
 
-CONTROL_TASKS: dict[str, type[SparseGoalTask]] = {
-    "pendulum": Pendulum,
-    "reacher": Reacher,
-    "halfcheetah": HalfCheetah,
-}
+def _discover() -> tuple[dict[str, Kind], list[str]]:
+    kinds: dict[str, Kind] = {}
+    broken = []
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        name = f"{__name__}.{info.name}"
+        try:
+            kind = getattr(importlib.import_module(name), "KIND", None)
+            if kind is None:
+                continue
+            check_kind(kind, name)
+            if kind.name in kinds:
+                raise ValueError(f"{name}: kind {kind.name!r} is already defined by another module")
+        except ValueError as err:
+            broken.append(str(err))
+            continue
+        except Exception as err:  # noqa: BLE001 - any error in a kind's module is reported as one line
+            broken.append(f"{name}: cannot import it ({type(err).__name__}: {first_line(err)})")
+            continue
+        kinds[kind.name] = kind
+    return kinds, broken
 
 
-def maze_of(cfg: GridWorldEnv) -> Maze:
-    return _parse(cfg.task.maze)
-
-
-@functools.lru_cache(maxsize=16)
-def _parse(text: str) -> Maze:  # evaluation builds many envs of one maze
-    return Maze.parse(text)
-
-
-def make_env(cfg: EnvConfig, walker: Policy | None = None, **kwargs: Any) -> GridWorld | SparseGoalTask | AntMaze:
-    """The task environment of ``cfg``; keyword arguments override the task block's (e.g.
-    ``max_steps`` for collection) or go to the constructor (``goal_terminates``, ``spawn_cells``).
-    AntMaze steps with ``walker`` (:class:`pcrl.walker.FrozenWalker`); without one it can be
-    reset and asked for goals and distances, not stepped."""
-    if cfg.kind == "antmaze":
-        return make_antmaze(cfg, walker, **kwargs)
-    task = {**cfg.task.model_dump(), **kwargs}
-    if cfg.kind == "gridworld":
-        task.pop("maze")
-        return GridWorld(maze_of(cfg), **task)
-    return CONTROL_TASKS[cfg.kind](**task)
-
-
-def make_antmaze(cfg: AntMazeEnv, walker: Policy | None, start_anywhere: bool = False, **kwargs: Any) -> AntMaze:
-    """``start_anywhere``: episodes start in any free cell, not only the ``S`` cells (exploration)."""
-    t = cfg.task
-    geometry = geometry_of(cfg)
-    if start_anywhere:
-        geometry = dataclasses.replace(geometry, start_cells=tuple(map(tuple, geometry.maze.free_cells)))
-    args = {
-        "low_level_steps": t.low_level_steps,
-        "max_steps": t.max_steps,
-        "start_noise": t.start_noise,
-        "contact_forces": t.contact_forces,
-        "wall_height": t.wall_height,
-        "recover_fallen": t.recover_fallen,
-        **kwargs,
-    }
-    return AntMaze(walker if walker is not None else _no_walker, geometry, **args)
-
+KINDS, BROKEN = _discover()
+"""Every kind, by name; and one line per kind module that is not a complete kind (the params
+check, :func:`pcrl.params.load_params`, refuses to go on while there is one)."""
+_CONFIGS = tuple(kind.config for kind in KINDS.values()) or (EnvBlock,)
+EnvConfig = Annotated[Union[_CONFIGS], Field(discriminator="kind")]  # noqa: UP007
+"""One env block of ``params.yaml``; its ``kind`` picks the kind and so the schema of ``task``."""
 
 WALKER_FILE = "walker.pt"
 """The frozen walker inside the train_walker stage's output folder."""
 
 
-def load_walker(folder: str | Path) -> Policy | None:
+def kind_of(cfg: EnvBlock) -> Kind:
+    """The kind of env block ``cfg``."""
+    return KINDS[cfg.kind]  # type: ignore[attr-defined]
+
+
+def make_env(cfg: EnvBlock, walker: Any = None, **overrides: Any) -> Any:
+    """The task environment of ``cfg`` (:meth:`Kind.make_env`)."""
+    return kind_of(cfg).make_env(cfg, walker, **overrides)
+
+
+def step_schema(cfg: EnvBlock) -> StepSchema:
+    return kind_of(cfg).step_schema(cfg)
+
+
+def ground_truth(cfg: EnvBlock) -> Callable[[dict[str, Any]], dict[str, Any]]:
+    return kind_of(cfg).ground_truth(cfg)
+
+
+def tracked_fields(cfg: EnvBlock) -> tuple[str, ...]:
+    return kind_of(cfg).tracked_fields(cfg)
+
+
+def load_walker(folder: str | Path) -> Any:
     """The frozen walker the train_walker stage left in ``folder``; None for an env without one."""
-    from pcrl.walker import FrozenWalker
+    from pcrl.envs.walker import FrozenWalker
 
     folder = Path(folder)
     if (folder / "none.json").is_file():
@@ -117,68 +97,19 @@ def load_walker(folder: str | Path) -> Policy | None:
     return FrozenWalker(folder / WALKER_FILE)
 
 
-def walker_for(cfg: EnvConfig, folder: str | Path | None) -> Policy | None:
-    """The walker an env steps with: AntMaze's from ``folder`` (which it needs), None otherwise.
+def walker_for(cfg: EnvBlock, folder: str | Path | None) -> Any:
+    """The walker an env steps with: from ``folder`` for a kind that needs one, None otherwise.
 
     Raises:
-        ConfigError: an AntMaze without a walker folder.
+        ConfigError: a kind that needs a walker, without a walker folder.
         DataError: a missing or damaged walker file.
     """
-    if cfg.kind != "antmaze":
+    kind = kind_of(cfg)
+    if not kind.needs_walker:
         return None
     if folder is None:
-        raise ConfigError("antmaze needs its walker: pass --walker models/<env>/walker (the train_walker stage)")
+        raise ConfigError(f"{kind.name} needs its walker: pass --walker models/<env>/walker (the train_walker stage)")
     walker = load_walker(folder)
     if walker is None:
         raise DataError(f"{folder}: holds no walker (train_walker ran for an env without one)")
     return walker
-
-
-def geometry_of(cfg: AntMazeEnv) -> MazeGeometry:
-    return cfg.task.geometry()  # built once per maze, when the params were validated
-
-
-def maze_view(cfg: AntMazeEnv) -> tuple[tuple[Any, ...], tuple[float, float, float, float]]:
-    """AntMaze from above, for figures: its wall boxes ``(centre, half sizes, yaw)`` and the free
-    cells with half a cell of wall around them as ``(x0, x1, y0, y1)``."""
-    geometry = geometry_of(cfg)
-    centres = geometry.cell_center(geometry.maze.free_cells)
-    margin = cfg.task.cell_size
-    (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
-    return tuple(geometry.boxes), (float(x0), float(x1), float(y0), float(y1))
-
-
-def _no_walker(states: Any, commands: Any) -> Any:
-    raise RuntimeError("this AntMaze was built without a walker (make_env(cfg, walker=FrozenWalker(path)))")
-
-
-def step_schema(cfg: EnvConfig) -> StepSchema:
-    """What a collected step of this environment holds."""
-    if cfg.kind == "gridworld":
-        shape = maze_of(cfg).shape
-        return StepSchema(obs_shape=(*shape, 3), action_dim=None, truth={"row": "int32", "col": "int32"})
-    env = make_env(cfg)
-    return StepSchema(
-        obs_shape=env.observation_space.shape,
-        action_dim=env.action_space.shape[0],
-        truth={name: "float32" for name in env.truth_fields},
-    )
-
-
-def ground_truth(cfg: EnvConfig) -> Callable[[dict[str, Any]], dict[str, Any]]:
-    """The ground-truth fields of a step, from the env's ``info``."""
-    if cfg.kind == "gridworld":
-        return _cell
-    fields = AntMaze.truth_fields if cfg.kind == "antmaze" else CONTROL_TASKS[cfg.kind].truth_fields
-    return lambda info: {name: info[name] for name in fields}
-
-
-def tracked_fields(cfg: EnvConfig) -> tuple[str, ...]:
-    """The truth fields evaluation records at episode end (:attr:`SparseGoalTask.tracked`); none
-    for the mazes."""
-    return CONTROL_TASKS[cfg.kind].tracked if cfg.kind in CONTROL_TASKS else ()
-
-
-def _cell(info: dict[str, Any]) -> dict[str, Any]:
-    row, col = info["cell"]
-    return {"row": row, "col": col}

@@ -4,18 +4,17 @@ Our own MuJoCo build (no gymnasium-robotics): Gymnasium's ``ant.xml`` plus box g
 maze's wall cells and for *thin walls*, stepped with raw ``mj_step`` (frame skip 5, as Ant-v5).
 
 ## Map
-An ASCII layout (:mod:`pcrl.maze`'s, plus ``S``): ``#`` wall, ``.`` free, ``G`` the goal cell
+An ASCII layout (:mod:`pcrl.envs.maze`'s, plus ``S``): ``#`` wall, ``.`` free, ``G`` the goal cell
 (exactly one), ``S`` a start cell (free; the start region unless ``start_cells`` is given).
 Cells outside the rectangle are walls (a border is added). Each cell is ``cell_size`` metres
-(default 4, Gymnasium-Robotics' scale; HIRO used 8); walls are ``wall_height`` tall. Rows run
-down the page and y up, and the map is placed so that the goal cell's centre is (0, 0).
+(Gymnasium-Robotics uses 4, HIRO 8); walls are ``wall_height`` tall. Rows run down the page and
+y up, and the map is placed so that the goal cell's centre is (0, 0). Every setting comes from
+the env block's ``task`` (``params.yaml``); nothing here has a default of its own.
 
 A thin wall is a box ``thin_wall_thickness`` thick between two endpoints in world metres
-(``thin_walls``). The default map (:data:`DEFAULT_LAYOUT`, :data:`DEFAULT_THIN_WALLS`) is a U:
-two 4 m corridors, one above the other, joined at the right; a thin wall between them from the left
-border to the right column leaves a 4 m passage at the right. The start (top-left cell, centre
-(0, 4)) is 4 m from the goal as the crow flies but ≈ 14 m along the maze — "a state on the other
-side of the wall may appear close to the agent, but is in reality very far".
+(``thin_walls``): the shipped map is a U, two corridors joined at one end, the thin wall between
+them, so that the start is close to the goal as the crow flies but far along the maze — "a state
+on the other side of the wall may appear close to the agent, but is in reality very far".
 
 All walls collide with the ant (``contype = conaffinity = 1``).
 
@@ -27,8 +26,8 @@ All walls collide with the ant (``contype = conaffinity = 1``).
 ## Action
 ``Box(-1, 1, (2,))``: a direction vector; its angle ``atan2(a₁, a₀)`` (0 for the zero vector) is
 executed by the walker for ``low_level_steps`` (K) Ant steps of 0.05 s. The walker acts on
-``(state, angle)`` for a batch of ants (:class:`pcrl.walker.FrozenWalker` or any
-:data:`pcrl.walker.Policy`).
+``(state, angle)`` for a batch of ants (:class:`pcrl.envs.walker.FrozenWalker` or any
+:data:`pcrl.envs.walker.Policy`).
 
 ## Reward (sparse)
 1 when, after a high-level step, the torso's xy lies in the goal square (side ``goal_size`` = 2,
@@ -42,8 +41,8 @@ A start cell drawn uniformly from ``self.np_random``, the torso at its centre pl
 Terminated on reaching the goal (unless ``goal_terminates=False``, for random exploration);
 truncated after ``max_steps`` (600) high-level steps. A fall does **not** end an episode (as in
 Gymnasium-Robotics). ``info["fallen"]`` is True when, after a high-level step, the ant is not
-healthy (:func:`pcrl.walker.is_healthy`: torso z outside (0.2, 1) or tilted past 90°). With
-``recover_fallen`` (default) the ant is then put back on its feet where it lies (Ant-v5's reset
+healthy (:func:`pcrl.envs.walker.is_healthy`: torso z outside (0.2, 1) or tilted past 90°). With
+``recover_fallen`` the ant is then put back on its feet where it lies (Ant-v5's reset
 pose and noise at its xy) and the returned observation is the righted ant; without it a flipped
 ant stays flipped for the rest of the episode. A walker trained on open ground flips when it
 walks into a wall, so without recovery most random-exploration episodes end with a flipped ant.
@@ -57,40 +56,37 @@ progress along θ at the start point, ``(x' − x) cos θ + (y' − y) sin θ`` 
 a leading minus, which would pay for moving away from the goal; we take the sign that rewards
 moving towards it. The true distance to the goal is the path distance.
 
->>> geo = MazeGeometry()
+>>> geo = MazeGeometry("#S..#\\n#G..#", cell_size=4.0, thin_walls=(((-2.0, 2.0), (6.0, 2.0)),),
+...     thin_wall_thickness=0.2, goal_size=2.0, ant_radius=0.5, resolution=0.25, keep_clear=1.5, clear_cost=4.0)
 >>> round(float(geo.goal_distance(np.array([[0.0, 4.0]]))[0]), 0) > 3 * 4.0
 True
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from copy import deepcopy
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Annotated, Any, ClassVar, Literal
 
 import gymnasium as gym
 import numpy as np
+from pydantic import Field, model_validator
 from scipy import ndimage
 from scipy.sparse import coo_matrix, identity
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from pcrl.config import Block, EnvBlock, Pair, PositiveFloat, PositiveInt, WalkerSettings
+from pcrl.envs.kind import Kind
+from pcrl.envs.maze import Maze
+from pcrl.envs.walker import ANT_XML, STATE_DIM, AntSim, Policy, is_healthy
 from pcrl.errors import MazeError
-from pcrl.maze import Maze
-from pcrl.walker import ANT_XML, STATE_DIM, AntSim, Policy, is_healthy
 
 START = "S"
-DEFAULT_LAYOUT = """
-#####
-#S..#
-#G..#
-#####
-"""
-DEFAULT_THIN_WALLS: tuple[tuple[tuple[float, float], tuple[float, float]], ...] = (((-2.0, 2.0), (6.0, 2.0)),)
-"""Between the two corridors of :data:`DEFAULT_LAYOUT` (4 m cells), open over the right column."""
 OBS_DIM = STATE_DIM + 78
 HEALTHY_Z = (0.2, 1.0)
 MIN_UP = 0.0
@@ -116,20 +112,20 @@ class MazeGeometry:
         start_cells: ``(row, col)`` start cells; the layout's ``S`` cells when None.
 
     Raises:
-        MazeError: bad layout (via :meth:`pcrl.maze.Maze.parse`), no start cell, a start cell in a
+        MazeError: bad layout (via :meth:`pcrl.envs.maze.Maze.parse`), no start cell, a start cell in a
             wall or outside the map, a thin wall of zero length, or a start cell or the goal with no
             free space or no path to the goal.
     """
 
-    layout: str = DEFAULT_LAYOUT
-    cell_size: float = 4.0
-    thin_walls: Sequence[Segment] = DEFAULT_THIN_WALLS
-    thin_wall_thickness: float = 0.2
-    goal_size: float = 2.0
-    ant_radius: float = 0.5
-    resolution: float = 0.25
-    keep_clear: float = 1.5
-    clear_cost: float = 4.0
+    layout: str
+    cell_size: float
+    thin_walls: Sequence[Segment]
+    thin_wall_thickness: float
+    goal_size: float
+    ant_radius: float
+    resolution: float
+    keep_clear: float
+    clear_cost: float
     start_cells: Sequence[tuple[int, int]] | None = None
     maze: Maze = field(init=False, repr=False)
     starts: np.ndarray = field(init=False, repr=False)
@@ -374,7 +370,7 @@ class MazeGeometry:
         return d[:, 0] * np.cos(theta) + d[:, 1] * np.sin(theta)
 
     # MuJoCo
-    def mjcf(self, wall_height: float = 1.5) -> str:
+    def mjcf(self, wall_height: float) -> str:
         """Gymnasium's ``ant.xml`` with every wall added as a colliding box geom of the world body."""
         root = ET.fromstring(ANT_XML.read_text())
         world = root.find("worldbody")
@@ -402,7 +398,7 @@ class AntMaze(gym.Env):
 
     Args:
         walker: the low-level policy, ``(states (N, ≥29), angles (N,)) -> actions (N, 8)``.
-        geometry: the maze; :class:`MazeGeometry` defaults when None.
+        geometry: the maze (:class:`MazeGeometry`).
         low_level_steps: K, Ant steps (0.05 s each) per high-level step.
         max_steps: high-level steps per episode.
         goal_terminates: end the episode on reaching the goal (False for exploration).
@@ -419,17 +415,18 @@ class AntMaze(gym.Env):
     def __init__(
         self,
         walker: Policy,
-        geometry: MazeGeometry | None = None,
-        low_level_steps: int = 10,
-        max_steps: int = 600,
+        geometry: MazeGeometry,
+        *,
+        low_level_steps: int,
+        max_steps: int,
+        start_noise: float,
+        contact_forces: bool,
+        wall_height: float,
+        recover_fallen: bool,
         goal_terminates: bool = True,
-        start_noise: float = 0.75,
-        contact_forces: bool = True,
-        wall_height: float = 1.5,
-        recover_fallen: bool = True,
     ) -> None:
         self.walker = walker
-        self.geometry = geometry if geometry is not None else MazeGeometry()
+        self.geometry = geometry
         self.low_level_steps, self.max_steps = low_level_steps, max_steps
         self.goal_terminates, self.start_noise, self.contact_forces = goal_terminates, start_noise, contact_forces
         self.recover_fallen = recover_fallen
@@ -553,3 +550,138 @@ def batched_vec_env(envs: Sequence[AntMaze], walker: Policy) -> Any:
             return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), deepcopy(self.buf_infos)
 
     return BatchedAntMaze([lambda e=e: e for e in envs])
+
+
+# The kind -------------------------------------------------------------------------------------
+class AntMazeTask(Block):
+    """The AntMaze task (paper §5.2, Appendix A.1): see :mod:`pcrl.envs.antmaze`."""
+
+    maze: str
+    """The ASCII layout: ``#`` wall, ``.`` free, ``G`` the goal cell (its centre is (0, 0)), ``S``
+    the start cells."""
+    thin_walls: list[Annotated[list[Pair], Field(min_length=2, max_length=2)]]
+    """Thin walls as ``[[x0, y0], [x1, y1]]`` endpoints in metres: what blocks the direct passage."""
+    cell_size: PositiveFloat
+    """Metres per maze cell (Gymnasium-Robotics' scale)."""
+    thin_wall_thickness: PositiveFloat
+    goal_size: PositiveFloat
+    """Side of the goal square around (0, 0) (Appendix A.1: 2)."""
+    ant_radius: Annotated[float, Field(ge=0)] = 0.5
+    """How far the torso's centre keeps from walls in the path-distance grid."""
+    keep_clear: Annotated[float, Field(ge=0)] = 1.5
+    """The hand-shaped reward's direction field prefers paths this far from walls (metres): a walker
+    that brushes a wall tends to flip."""
+    clear_cost: Annotated[float, Field(ge=0)] = 4.0
+    """How much dearer a metre right at a wall is for that field (1 + clear_cost times)."""
+    resolution: PositiveFloat
+    """Spacing of the grid over free space for path distances and the direction field, metres."""
+    start_noise: Annotated[float, Field(ge=0)] = 0.75
+    """Half-width of the uniform xy noise around a start cell's centre, metres."""
+    low_level_steps: PositiveInt
+    """K: walker steps (0.05 s each) per high-level direction."""
+    max_steps: PositiveInt
+    """High-level steps per episode (Table A.1: 600)."""
+    contact_forces: bool
+    """Observation with Ant-v5's 78 contact-force entries (107 numbers) or without (29)."""
+    wall_height: PositiveFloat
+    recover_fallen: bool
+    """Put a flipped ant back on its feet where it lies (a fall does not end an episode)."""
+
+    def geometry(self) -> MazeGeometry:
+        """The maze in world coordinates (:class:`pcrl.envs.antmaze.MazeGeometry`), built once per
+        block: validation builds it, every env of the block reuses it (its path distances are the
+        expensive part)."""
+        key = self.model_dump_json()
+        if key not in _GEOMETRIES:
+            _GEOMETRIES[key] = MazeGeometry(
+                layout=self.maze,
+                cell_size=self.cell_size,
+                thin_walls=tuple((tuple(a), tuple(b)) for a, b in self.thin_walls),
+                thin_wall_thickness=self.thin_wall_thickness,
+                goal_size=self.goal_size,
+                ant_radius=self.ant_radius,
+                resolution=self.resolution,
+                keep_clear=self.keep_clear,
+                clear_cost=self.clear_cost,
+            )
+        return _GEOMETRIES[key]
+
+    @model_validator(mode="after")
+    def _maze_is_valid(self) -> AntMazeTask:
+        try:
+            self.geometry()
+        except MazeError as err:
+            raise ValueError(str(err)) from None
+        return self
+
+
+_GEOMETRIES: dict[str, Any] = {}
+
+
+_GEOMETRIES: dict[str, MazeGeometry] = {}
+
+
+class AntMazeEnv(EnvBlock):
+    HAS_WALKER: ClassVar[bool] = True
+    kind: Literal["antmaze"]
+    task: AntMazeTask
+    walker: WalkerSettings
+
+
+class AntMazeKind(Kind):
+    """The Ant in a continuous maze, stepped by the frozen walker of the train_walker stage."""
+
+    name, config, family = "antmaze", AntMazeEnv, "control"
+    needs_walker = True
+    distance_label = "true distance (shortest path through the maze, m)"
+
+    def make_env(
+        self, cfg: AntMazeEnv, walker: Policy | None = None, start_anywhere: bool = False, **overrides: Any
+    ) -> AntMaze:
+        """Without ``walker`` the env can be reset and asked for goals and distances, not stepped;
+        ``start_anywhere``: episodes start in any free cell, not only the ``S`` cells (exploration)."""
+        t = cfg.task
+        geometry = t.geometry()
+        if start_anywhere:
+            geometry = dataclasses.replace(geometry, start_cells=tuple(map(tuple, geometry.maze.free_cells)))
+        args = {
+            "low_level_steps": t.low_level_steps,
+            "max_steps": t.max_steps,
+            "start_noise": t.start_noise,
+            "contact_forces": t.contact_forces,
+            "wall_height": t.wall_height,
+            "recover_fallen": t.recover_fallen,
+            **overrides,
+        }
+        return AntMaze(walker if walker is not None else _no_walker, geometry, **args)
+
+    def explore_overrides(self, cfg: AntMazeEnv) -> dict[str, Any]:
+        return {"start_anywhere": True}  # walks from every free cell
+
+    def tracked_fields(self, cfg: AntMazeEnv) -> tuple[str, ...]:
+        return ()
+
+    def ground_truth(self, cfg: AntMazeEnv) -> Any:
+        return lambda info: {name: info[name] for name in AntMaze.truth_fields}
+
+    def path_distance(self, cfg: AntMazeEnv) -> Any:
+        return cfg.task.geometry().path_distance
+
+    def regions(self, cfg: AntMazeEnv, xy: np.ndarray, labels: np.ndarray, k: int) -> list[int]:
+        return cfg.task.geometry().regions(xy, labels, k)
+
+    def view(self, cfg: AntMazeEnv) -> tuple[tuple[Any, ...], tuple[float, float, float, float]]:
+        """Its wall boxes ``(centre, half sizes, yaw)`` and the free cells with half a cell of wall
+        around them as ``(x0, x1, y0, y1)``."""
+        geometry = cfg.task.geometry()
+        centres = geometry.cell_center(geometry.maze.free_cells)
+        margin = cfg.task.cell_size
+        (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
+        return tuple(geometry.boxes), (float(x0), float(x1), float(y0), float(y1))
+
+
+def _no_walker(states: Any, commands: Any) -> Any:
+    raise RuntimeError("this AntMaze was built without a walker (make_env(cfg, walker=FrozenWalker(path)))")
+
+
+KIND = AntMazeKind()

@@ -38,13 +38,19 @@ what evaluation counts as success.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from typing import Any
+import functools
+from collections.abc import Callable, Iterable
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
+from pydantic import model_validator
 
-from pcrl.maze import Maze
+from pcrl.config import Block, EnvBlock, PositiveInt
+from pcrl.data.trajectories import StepSchema
+from pcrl.envs.kind import Kind
+from pcrl.envs.maze import Maze
+from pcrl.errors import MazeError
 
 
 class GridWorld(gym.Env[np.ndarray, np.int64]):
@@ -124,3 +130,62 @@ def observation_table(maze: Maze) -> np.ndarray:
     rows, cols = maze.free_cells.T
     table[np.arange(maze.n_free), rows, cols, 2] = 1.0
     return table
+
+
+# The kind -------------------------------------------------------------------------------------
+class GridWorldTask(Block):
+    maze: str
+    """The ASCII layout: ``#`` wall, ``.`` free, ``G`` goal (see ``pcrl.envs.maze``)."""
+    max_steps: PositiveInt
+    """Task horizon: an episode is truncated after this many steps (paper Table A.1: 100)."""
+
+    @model_validator(mode="after")
+    def _maze_is_valid(self) -> GridWorldTask:
+        try:
+            parse_maze(self.maze)
+        except MazeError as err:
+            raise ValueError(str(err)) from None
+        return self
+
+
+class GridWorldEnv(EnvBlock):
+    kind: Literal["gridworld"]
+    task: GridWorldTask
+
+
+@functools.lru_cache(maxsize=16)
+def parse_maze(text: str) -> Maze:
+    """The maze of an ASCII layout, parsed once (evaluation builds many envs of one maze)."""
+    return Maze.parse(text)
+
+
+class GridWorldKind(Kind):
+    """A point agent in an ASCII maze: every free cell is a state."""
+
+    name, config, family = "gridworld", GridWorldEnv, "maze"
+    distance_label = "true distance (shortest path, moves)"
+
+    def make_env(self, cfg: GridWorldEnv, walker: Any = None, **overrides: Any) -> GridWorld:
+        task = {**cfg.task.model_dump(), **overrides}
+        return GridWorld(parse_maze(task.pop("maze")), **task)
+
+    def step_schema(self, cfg: GridWorldEnv) -> StepSchema:
+        shape = parse_maze(cfg.task.maze).shape
+        return StepSchema(obs_shape=(*shape, 3), action_dim=None, truth={"row": "int32", "col": "int32"})
+
+    def ground_truth(self, cfg: GridWorldEnv) -> Callable[[dict[str, Any]], dict[str, Any]]:
+        return _cell
+
+    def tracked_fields(self, cfg: GridWorldEnv) -> tuple[str, ...]:
+        return ()
+
+    def cells(self, cfg: GridWorldEnv) -> Maze:
+        return parse_maze(cfg.task.maze)
+
+
+def _cell(info: dict[str, Any]) -> dict[str, Any]:
+    row, col = info["cell"]
+    return {"row": row, "col": col}
+
+
+KIND = GridWorldKind()

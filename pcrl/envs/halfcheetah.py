@@ -31,11 +31,14 @@ adds the same control penalty (paper §5.2).
 from __future__ import annotations
 
 import warnings
+from typing import Annotated, Literal
 
 import mujoco
 import numpy as np
+from pydantic import Field
 
-from pcrl.envs.task import SparseGoalTask
+from pcrl.config import Block, EnvBlock, PositiveFloat, PositiveInt
+from pcrl.envs.task import ControlKind, SparseGoalTask
 
 KNOWN_MODEL_WARNING = "compiler attribute 'settotalmass' is deprecated"
 """HalfCheetah-v5's model file still uses ``settotalmass``; MuJoCo prints this (and appends it to
@@ -89,3 +92,27 @@ def halfcheetah_hand_reward(x: np.ndarray, next_x: np.ndarray, action: np.ndarra
     array([0.4])
     """
     return next_x - x - alpha * np.linalg.norm(action, axis=-1)
+
+
+# The kind -------------------------------------------------------------------------------------
+class HalfCheetahTask(Block):
+    max_steps: PositiveInt
+    """Task horizon (Table A.1: 1000)."""
+    goal_x: PositiveFloat
+    """The goal: x position at least this (Appendix A.1: 10)."""
+    hand_alpha: Annotated[float, Field(ge=0)]
+    """α of the hand-shaped reward (x_{t+1} - x_t) - α‖a‖, and of the embedding scheme's control
+    penalty (docs/design.md)."""
+
+
+class HalfCheetahEnv(EnvBlock):
+    kind: Literal["halfcheetah"]
+    task: HalfCheetahTask
+
+
+class HalfCheetahKind(ControlKind):
+    name, config, env_class = "halfcheetah", HalfCheetahEnv, HalfCheetah
+    distance_label = "true distance to the goal (goal_x - x)"
+
+
+KIND = HalfCheetahKind()

@@ -30,9 +30,13 @@ Upright at rest: ``(1, 0, 0)``.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Annotated, ClassVar, Literal
 
-from pcrl.envs.task import SparseGoalTask, angle_of
+import numpy as np
+from pydantic import Field
+
+from pcrl.config import Block, EnvBlock, PositiveFloat, PositiveInt, TexturesConfig
+from pcrl.envs.task import ControlKind, SparseGoalTask, angle_of
 
 
 class Pendulum(SparseGoalTask):
@@ -84,3 +88,33 @@ def pendulum_hand_reward(
     array([-0.46])
     """
     return -(theta**2 + alpha * np.abs(omega) + beta * np.linalg.norm(action, axis=-1))
+
+
+# The kind -------------------------------------------------------------------------------------
+class PendulumTask(Block):
+    max_steps: PositiveInt
+    """Task horizon (Table A.1: 200)."""
+    goal_angle: PositiveFloat
+    """The goal: |θ| at most this (radians, 0 = upright; Appendix A.1: 0.1) ..."""
+    hold_steps: PositiveInt
+    """... for this many consecutive steps (§5.2: 5)."""
+    hand_alpha: Annotated[float, Field(ge=0)]
+    """α of the hand-shaped reward -(θ² + α|ω| + β|a|): Pendulum-v1's own weight on ω."""
+    hand_beta: Annotated[float, Field(ge=0)]
+    """β of the hand-shaped reward: Pendulum-v1's own weight on the torque."""
+
+
+class PendulumEnv(EnvBlock):
+    HAS_TEXTURES: ClassVar[bool] = True
+    kind: Literal["pendulum"]
+    task: PendulumTask
+    textures: TexturesConfig | None
+    """§6.2's texture study (the collect_frames, train_frames and texture stages)."""
+
+
+class PendulumKind(ControlKind):
+    name, config, env_class = "pendulum", PendulumEnv, Pendulum
+    distance_label = "true distance to the goal (|θ|, radians)"
+
+
+KIND = PendulumKind()

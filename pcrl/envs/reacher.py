@@ -31,9 +31,13 @@ computed from each observation.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Annotated, Literal
 
-from pcrl.envs.task import SparseGoalTask, angle_of
+import numpy as np
+from pydantic import Field
+
+from pcrl.config import Block, EnvBlock, PositiveFloat, PositiveInt
+from pcrl.envs.task import ControlKind, SparseGoalTask, angle_of
 
 UPPER_ARM, FOREARM = 0.1, 0.11
 """Shoulder to elbow and elbow to fingertip, from Reacher-v5's model (``reacher.xml``)."""
@@ -117,3 +121,26 @@ def reacher_hand_reward(tip_to_target: np.ndarray, action: np.ndarray, alpha: fl
     array([-0.15])
     """
     return -(np.linalg.norm(tip_to_target, axis=-1) + alpha * np.linalg.norm(action, axis=-1))
+
+
+# The kind -------------------------------------------------------------------------------------
+class ReacherTask(Block):
+    max_steps: PositiveInt
+    """Task horizon (Table A.1: 50)."""
+    goal_radius: PositiveFloat
+    """The goal: fingertip within this distance of the target (the two spheres touch)."""
+    hand_alpha: Annotated[float, Field(ge=0)]
+    """α of the hand-shaped reward -(‖p - p_g‖ + α‖a‖): Reacher-v5's own control weight."""
+
+
+class ReacherEnv(EnvBlock):
+    kind: Literal["reacher"]
+    task: ReacherTask
+
+
+class ReacherKind(ControlKind):
+    name, config, env_class = "reacher", ReacherEnv, Reacher
+    distance_label = "true distance to the goal (fingertip to target)"
+
+
+KIND = ReacherKind()

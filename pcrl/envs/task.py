@@ -20,10 +20,13 @@ so that a vectorised wrapper can shape the rewards of all parallel envs at once:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+
+from pcrl.envs.kind import Kind
 
 
 class SparseGoalTask(gym.Wrapper):
@@ -96,3 +99,20 @@ class SparseGoalTask(gym.Wrapper):
 def angle_of(cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
     """The angle in (-π, π] from its cosine and sine."""
     return np.arctan2(sin, cos)
+
+
+class ControlKind(Kind):
+    """A kind whose env is a :class:`SparseGoalTask` built from its task block's settings."""
+
+    family = "control"
+    env_class: ClassVar[type[SparseGoalTask]]
+
+    def make_env(self, cfg: Any, walker: Any = None, **overrides: Any) -> SparseGoalTask:
+        return self.env_class(**{**cfg.task.model_dump(), **overrides})
+
+    def tracked_fields(self, cfg: Any) -> tuple[str, ...]:
+        return self.env_class.tracked
+
+    def ground_truth(self, cfg: Any) -> Callable[[dict[str, Any]], dict[str, Any]]:
+        fields = self.env_class.truth_fields
+        return lambda info: {name: info[name] for name in fields}

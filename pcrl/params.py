@@ -1,0 +1,106 @@
+"""``params.yaml`` as a whole: the schema of every env block's kind (:mod:`pcrl.envs`) over the
+shared blocks (:mod:`pcrl.config`).
+
+``load_params`` validates the whole file before a stage does any work and turns every problem
+into one :class:`ConfigError` line naming the key, e.g.
+``params.yaml: envs.umaze.collect.trajectories: must be greater than 0 (got -5)``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import Field, ValidationError, model_validator
+
+from pcrl.config import GEODESIC_METHODS, Block, StatisticsConfig
+from pcrl.envs import BROKEN, KINDS, EnvConfig
+from pcrl.errors import ConfigError, first_line
+
+
+class Params(Block):
+    env: str
+    """The environment the pipeline runs on: a key of ``envs``."""
+    seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
+    """PPO seeds; ``train_ppo`` trains every (scheme, seed) run and keeps those whose receipts stand."""
+    statistics: StatisticsConfig
+    ppo_presets: dict[str, dict[str, Any]]
+    """Named sets of ``ppo`` settings an env block takes with ``ppo.preset``."""
+    envs: dict[str, EnvConfig]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_ppo_presets(cls, raw: Any) -> Any:
+        """Each env's ``ppo`` block with its preset's settings merged over it."""
+        if not isinstance(raw, dict) or not isinstance(raw.get("envs"), dict):
+            return raw
+        presets = raw.get("ppo_presets") or {}
+        envs = {}
+        for name, env in raw["envs"].items():
+            ppo = env.get("ppo") if isinstance(env, dict) else None
+            preset = ppo.get("preset") if isinstance(ppo, dict) else None
+            if preset is not None:
+                if preset not in presets or not isinstance(presets[preset], dict):
+                    known = ", ".join(map(repr, presets)) or "none"
+                    raise ValueError(f"envs.{name}.ppo.preset: {preset!r} is not one of ppo_presets ({known})")
+                env = {**env, "ppo": {**ppo, **presets[preset]}}
+            envs[name] = env
+        return {**raw, "envs": envs}
+
+    @model_validator(mode="after")
+    def _env_is_known(self) -> Params:
+        if self.env not in self.envs:
+            raise ValueError(f"env: unknown environment {self.env!r}; known: {', '.join(self.envs)}")
+        return self
+
+    @property
+    def active(self) -> Any:
+        return self.envs[self.env]
+
+
+def load_params(path: str | Path = "params.yaml") -> Params:
+    """Reads and validates ``params.yaml``.
+
+    Raises:
+        ConfigError: one line, ``<file>: <key>: <problem>``.
+    """
+    path = Path(path)
+    if BROKEN:
+        raise ConfigError(BROKEN[0])
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"{path}: cannot read params: {first_line(err)}") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    try:
+        return Params.model_validate(raw)
+    except ValidationError as err:
+        raise ConfigError(f"{path}: {_first_problem(err, raw)}") from None
+
+
+def _first_problem(err: ValidationError, raw: dict[str, Any]) -> str:
+    # Errors inside the active env are the ones that matter; report those first.
+    active = [e for e in err.errors() if e["loc"][:2] == ("envs", raw.get("env"))]
+    problem = (active or err.errors())[0]
+    # Pydantic puts a union's tag into the path: the env block's ``kind`` (envs.X.<kind>.key) and
+    # the geodesic ``method`` (....geodesic.<method>.key). Drop them.
+    path = problem["loc"]
+    loc = [
+        str(p)
+        for i, p in enumerate(path)
+        if not ((i == 2 and p in KINDS) or (i > 0 and path[i - 1] == "geodesic" and p in GEODESIC_METHODS))
+    ]
+    msg = problem["msg"].removeprefix("Value error, ")
+    if problem["type"] == "union_tag_invalid":
+        msg = f"{problem['ctx']['tag']!r} is not one of {problem['ctx']['expected_tags']}"
+    if not loc:  # a top-level check: its message starts with the key
+        return msg
+    if (
+        "input" in problem
+        and problem["type"] not in ("missing", "value_error")
+        and not isinstance(problem["input"], (dict, list))
+    ):
+        msg += f" (got {problem['input']!r})"
+    return f"{'.'.join(loc)}: {msg}"

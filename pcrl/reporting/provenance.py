@@ -1,0 +1,320 @@
+"""Which committed results HEAD would change: per env, stage and PPO run, what differs from what
+produced them.
+
+    python -m pcrl.reporting.provenance              # every env: current, stale or unknown, and why
+    python -m pcrl.reporting.provenance --check      # the same, exit 1 unless everything is current
+    python -m pcrl.reporting.provenance --record [ENV]   # after `dvc repro` / `dvc exp run` of ENV
+
+``--record ENV`` writes ``metrics/<ENV>/provenance.json`` from the workspace that just ran ENV's
+pipeline (``make repro`` and ``make paper`` do it): for every stage of ``dvc.yaml`` its command,
+the digest of every code file it depends on, the values of the params it declares and the digest
+of every committed file it wrote; for every PPO run its key (from the runs' receipts), the files
+its code executes (:func:`pcrl.rl.receipts.run_modules`) and the settings it read; and the commit
+it ran on. The check recomputes the same from HEAD's files and ``params.yaml`` and names what
+differs: a code file, a param key, a committed output edited or missing. A stage whose upstream
+stage is stale is stale too (its inputs would change).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pcrl.atomic import write_json
+from pcrl.codebase import PACKAGES, ROOT, digest, transitive_files
+from pcrl.errors import DataError, PipelineError
+from pcrl.params import Params, load_params
+from pcrl.rl.ppo import RunSpec
+from pcrl.rl.receipts import read_receipt, run_modules
+from pcrl.rl.sweep import NEEDS_CLUSTERS, Inputs, run_spec
+
+INPUT_FILES = {"cpc": Path("cpc.pt"), "walker": Path("walker"), "clusters": Path("clusters.json")}
+"""The files under ``models/<env>/`` a run may read, as train_ppo's command names them."""
+RECORD = "provenance.json"
+"""In each ``metrics/<env>/`` folder."""
+SHORT = 16
+"""Hex digits kept of each file digest (enough to tell versions apart)."""
+
+
+@dataclass(frozen=True)
+class Finding:
+    env: str
+    what: str
+    """``stage <name>`` or ``run <scheme>@<seeds>``."""
+    state: str
+    """``current``, ``stale`` or ``unknown``."""
+    why: str = ""
+
+
+# What the pipeline declares ---------------------------------------------------------------------
+def stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
+    return yaml.safe_load((root / "dvc.yaml").read_text())["stages"]
+
+
+def _paths(entries: list[Any], env: str) -> list[str]:
+    """DVC's deps / outs list (strings or one-key mappings) with ``${env}`` filled in."""
+    names = [next(iter(e)) if isinstance(e, dict) else e for e in entries]
+    return [n.replace("${env}", env) for n in names]
+
+
+def code_files(deps: list[str], root: Path = ROOT) -> list[str]:
+    """The ``.py`` files a stage's code deps name (a folder stands for every file in it)."""
+    out = set()
+    for dep in deps:
+        if dep.split("/")[0] in PACKAGES:
+            path = root / dep
+            files = path.rglob("*.py") if path.is_dir() else [path]
+            out.update(f.relative_to(root).as_posix() for f in files if "__pycache__" not in f.parts)
+    return sorted(out)
+
+
+def param_values(keys: list[str], env: str, raw: dict[str, Any]) -> dict[str, Any]:
+    """The values of the declared params keys (``envs.${env}.cpc``) in ``raw`` (params.yaml)."""
+    out = {}
+    for key in keys:
+        key = key.replace("${env}", env)
+        node: Any = raw
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        out[key] = node
+    return out
+
+
+def committed_outputs(outs: list[str], root: Path = ROOT) -> dict[str, str]:
+    """The digest of every file under the stage's ``metrics/`` outputs (the committed ones)."""
+    files: dict[str, str] = {}
+    for out in outs:
+        if not out.startswith("metrics/"):
+            continue
+        path = root / out
+        for f in sorted(path.rglob("*")) if path.is_dir() else [path]:
+            if f.is_file():
+                files[f.relative_to(root).as_posix()] = file_digest(f)
+    return files
+
+
+def file_digest(path: Path) -> str:
+    return digest(path.read_bytes())[:SHORT]
+
+
+def upstream(declared: dict[str, dict[str, Any]], env: str) -> dict[str, set[str]]:
+    """For each stage, the stages whose outputs it depends on."""
+    outs = {name: _paths(s.get("outs", []), env) for name, s in declared.items()}
+    return {
+        name: {
+            other for other, paths in outs.items() if other != name
+            for dep in _paths(s.get("deps", []), env) for p in paths if dep == p or dep.startswith(p + "/")
+        }
+        for name, s in declared.items()
+    }  # fmt: skip
+
+
+def run_settings(spec: RunSpec) -> dict[str, Any]:
+    """What a run reads of the params (its key's settings)."""
+    ppo = {k: v for k, v in spec.ppo.recorded().items() if k != "schemes"}
+    return {"kind": spec.env.kind, "task": spec.env.task.model_dump(), "ppo": ppo}
+
+
+# Recording --------------------------------------------------------------------------------------
+def record(env: str, root: Path = ROOT, models: Path | None = None, params: Params | None = None) -> dict[str, Any]:
+    """What produced ``env``'s committed results, read off the workspace that just ran them."""
+    raw = yaml.safe_load((root / "params.yaml").read_text())
+    params = params if params is not None else load_params(root / "params.yaml")
+    if env not in params.envs:
+        raise DataError(f"--record {env}: no such env in params.yaml (known: {', '.join(params.envs)})")
+    cfg = params.envs[env]
+    declared = stages(root)
+    files: dict[str, str] = {}
+    out: dict[str, Any] = {"env": env, "commit": commit(root), "stages": {}, "runs": {}, "files": files}
+    for name, stage in declared.items():
+        code = code_files(_paths(stage.get("deps", []), env), root)
+        files.update({f: file_digest(root / f) for f in code})
+        out["stages"][name] = {
+            "cmd": stage["cmd"].replace("${env}", env),
+            "code": code,
+            "params": param_values(stage.get("params", []), env, raw),
+            "outs": committed_outputs(_paths(stage.get("outs", []), env), root),
+        }
+    models = models if models is not None else root / "models" / env / "ppo"
+    for scheme in cfg.ppo.schemes:
+        spec = RunSpec(cfg, cfg.ppo, scheme, 0)
+        run_files = sorted(transitive_files(run_modules(spec), root, discover=False))
+        files.update({f: file_digest(root / f) for f in run_files})
+        keys = {}
+        for seed in params.seeds:
+            entry = read_receipt(models / f"seed{seed}").get(scheme)
+            keys[str(seed)] = entry.key if entry is not None else None
+        out["runs"][scheme] = {"code": run_files, "settings": run_settings(spec), "keys": keys}
+    out["files"] = dict(sorted(files.items()))
+    return out
+
+
+def commit(root: Path) -> str:
+    """HEAD's commit, with ``+dirty`` when tracked code files differ from it."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", *PACKAGES, "dvc.yaml", "params.yaml"],
+                               cwd=root, capture_output=True, text=True, check=True)  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+# Checking ---------------------------------------------------------------------------------------
+def read_record(path: Path) -> dict[str, Any] | None:
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text())
+        if not all(isinstance(data.get(k), dict) for k in ("stages", "runs", "files")):
+            raise ValueError("expected stages, runs and files")
+        return data
+    except (ValueError, AttributeError) as err:
+        raise DataError(f"{path}: not a provenance record ({err}); run --record again") from None
+
+
+def check(env: str, root: Path = ROOT, params: Params | None = None) -> list[Finding]:
+    """Per stage and run of ``env``: is what produced its committed files what HEAD would run?"""
+    params = params if params is not None else load_params(root / "params.yaml")
+    recorded = read_record(root / "metrics" / env / RECORD)
+    if recorded is None:
+        return [Finding(env, "all stages", "unknown", f"no metrics/{env}/{RECORD}: produced before records were kept")]
+    now = record(env, root, models=Path("/nonexistent"), params=params)  # HEAD's side; run keys: the record's
+    findings, stale = [], set()
+    declared = stages(root)
+    above = upstream(declared, env)
+    for name in _in_dag_order(declared, above):
+        was, will = recorded["stages"].get(name), now["stages"][name]
+        why = _stage_differences(was, will, recorded["files"], now["files"], root)
+        late = sorted(above[name] & stale)
+        if late and not why:
+            why = [f"upstream stage {', '.join(late)} is stale"]
+        if why:
+            stale.add(name)
+        findings.append(Finding(env, f"stage {name}", "stale" if why else "current", "; ".join(why)))
+    producers = {path: name for name, stage in declared.items() for path in _paths(stage.get("outs", []), env)}
+    cfg = params.envs[env]
+    for scheme, will in now["runs"].items():
+        was = recorded["runs"].get(scheme)
+        why = _run_differences(was, will, recorded["files"], now["files"])
+        seeds = sorted(will["keys"], key=int)
+        missing = [s for s in seeds if was is None or (was.get("keys") or {}).get(s) is None]
+        if missing and was is not None:
+            why.append(f"no recorded run for seed {', '.join(missing)}")
+        spec = run_spec(cfg, scheme, 0, Inputs(None, INPUT_FILES["cpc"], INPUT_FILES["walker"]), progress=False)
+        reads = [f"models/{env}/{INPUT_FILES[name]}" for name in ("cpc", "walker") if getattr(spec, name) is not None]
+        reads += [f"models/{env}/{INPUT_FILES['clusters']}"] if scheme in NEEDS_CLUSTERS else []
+        late = sorted({producers[f] for f in reads if f in producers} & stale)
+        if late and not why:
+            why = [f"it reads the outputs of stale stage {', '.join(late)}"]
+        findings.append(Finding(env, f"run {scheme}@{','.join(seeds)}", "stale" if why else "current", "; ".join(why)))
+    return findings
+
+
+def _in_dag_order(declared: dict[str, Any], above: dict[str, set[str]]) -> Iterator[str]:
+    done: set[str] = set()
+    while len(done) < len(declared):
+        for name in declared:
+            if name not in done and above[name] <= done:
+                done.add(name)
+                yield name
+
+
+def _stage_differences(
+    was: dict[str, Any] | None, will: dict[str, Any], old_files: dict[str, str], new_files: dict[str, str], root: Path
+) -> list[str]:
+    if was is None:
+        return ["not in the record (a new stage)"]
+    why = []
+    if was.get("cmd") != will["cmd"]:
+        why.append("its command changed")
+    why += _code_differences(was.get("code", []), will["code"], old_files, new_files)
+    changed = sorted(k for k in set(was.get("params", {})) | set(will["params"])
+                     if was.get("params", {}).get(k) != will["params"].get(k))  # fmt: skip
+    if changed:
+        why.append(f"params {', '.join(changed)}")
+    outs = was.get("outs", {})
+    edited = sorted(f for f, d in outs.items() if not (root / f).is_file() or file_digest(root / f) != d)
+    extra = sorted(set(will["outs"]) - set(outs))
+    if edited:
+        why.append(f"committed outputs differ from what it wrote: {_few(edited)}")
+    if extra:
+        why.append(f"committed outputs it did not write: {_few(extra)}")
+    return why
+
+
+def _run_differences(
+    was: dict[str, Any] | None, will: dict[str, Any], old_files: dict[str, str], new_files: dict[str, str]
+) -> list[str]:
+    if was is None:
+        return ["not in the record (a new scheme)"]
+    why = _code_differences(was.get("code", []), will["code"], old_files, new_files)
+    old, new = was.get("settings", {}), will["settings"]
+    if old != new:
+        keys = sorted(k for k in {*old.get("ppo", {}), *new["ppo"]} if old.get("ppo", {}).get(k) != new["ppo"].get(k))
+        what = [f"ppo.{k}" for k in keys] + ([] if old.get("task") == new["task"] else ["task"])
+        why.append(f"settings {', '.join(what) or 'kind'}")
+    return why
+
+
+def _code_differences(
+    old: list[str], new: list[str], old_files: dict[str, str], new_files: dict[str, str]
+) -> list[str]:
+    changed = sorted(f for f in set(old) & set(new) if old_files.get(f) != new_files.get(f))
+    added, removed = sorted(set(new) - set(old)), sorted(set(old) - set(new))
+    why = []
+    if changed:
+        why.append(f"code {_few(changed)}")
+    if added or removed:
+        why.append(f"imports changed ({_few([*('+' + f for f in added), *('-' + f for f in removed)])})")
+    return why
+
+
+def _few(names: list[str], n: int = 3) -> str:
+    return ", ".join(names[:n]) + (f" and {len(names) - n} more" if len(names) > n else "")
+
+
+def table(findings: list[Finding]) -> str:
+    width = max(len(f.what) for f in findings)
+    envs = max(len(f.env) for f in findings)
+    return "\n".join(f"{f.env:<{envs}}  {f.what:<{width}}  {f.state:<7}  {f.why}".rstrip() for f in findings)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml)")
+    p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
+                   help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
+    p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
+    args = p.parse_args(argv)
+    try:
+        if args.record is not None:
+            env = args.record or load_params(ROOT / "params.yaml").env
+            path = ROOT / "metrics" / env / RECORD
+            write_json(path, record(env))
+            print(f"provenance: wrote {path.relative_to(ROOT)}")
+            return 0
+        params = load_params(ROOT / "params.yaml")
+        unknown = [env for env in args.envs if env not in params.envs]
+        if unknown:
+            raise DataError(f"no env {', '.join(unknown)} in params.yaml (known: {', '.join(params.envs)})")
+        findings = [f for env in args.envs or params.envs for f in check(env, ROOT, params)]
+    except PipelineError as err:
+        print(f"provenance: error: {err}", file=sys.stderr)
+        return 1
+    print(table(findings))
+    stale = [f for f in findings if f.state != "current"]
+    print(f"\n{len(findings) - len(stale)} current, {len(stale)} stale or unknown")
+    return 1 if args.check and stale else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,378 @@
+"""Contrastive Predictive Coding over state trajectories (paper §2 eq. 2, §4.1, Appendix A.2).
+
+A window of ``n + K`` consecutive states of one trajectory is encoded, ``z_t = g_enc(s_t)``; a GRU
+summarises the first ``n`` embeddings into the context ``c_t``; each future step ``k = 1..K`` is
+scored against every candidate ``z`` with ``f_k(z, c_t) = exp(z^T W_k c_t)``. InfoNCE is the cross
+entropy of picking the true ``z_{t+k}`` among the batch's ``z_{t+k}`` of other windows (in-batch
+negatives).
+
+Windows never mix trajectories: a window starts where its whole context lies in one episode, and
+future steps past that episode's end are masked out, both as positives and as negatives.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from pcrl.config import CpcConfig
+from pcrl.errors import ConfigError, DataError, TrainingError, first_line
+from pcrl.representation.geodesic import make_head
+
+
+class MlpEncoder(nn.Module):
+    """Two fully connected layers, flattened state -> z (Table A.2, GridWorld)."""
+
+    def __init__(self, obs_dim: int, hidden_dim: int, embedding_dim: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Flatten(), nn.Linear(obs_dim, hidden_dim), nn.ReLU(), nn.Linear(hidden_dim, embedding_dim)
+        )
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs)
+
+
+class ConvEncoder(nn.Module):
+    """Two convolutions (kernel 3, stride 2, padding 1, ReLU) and a linear layer to z (Table A.2,
+    the envs other than GridWorld). A grid state ``(H, W, C)`` is convolved in 2-D over its C layers;
+    a state vector ``(D,)`` in 1-D along its entries, as one channel."""
+
+    def __init__(self, obs_shape: tuple[int, ...], hidden_dim: int, embedding_dim: int) -> None:
+        super().__init__()
+        if len(obs_shape) == 3:
+            conv, channels = nn.Conv2d, obs_shape[2]
+            self.to_image = lambda x: x.reshape(len(x), *obs_shape).permute(0, 3, 1, 2)
+        elif len(obs_shape) == 1:
+            conv, channels = nn.Conv1d, 1
+            self.to_image = lambda x: x.reshape(len(x), 1, obs_shape[0])
+        else:
+            raise ConfigError(f"cpc.encoder: conv takes a grid (H, W, C) or a vector state, not {obs_shape}")
+        self.convs = nn.Sequential(
+            conv(channels, hidden_dim, 3, stride=2, padding=1),
+            nn.ReLU(),
+            conv(hidden_dim, hidden_dim, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            flat = self.convs(self.to_image(torch.zeros(1, math.prod(obs_shape)))).shape[1]
+        self.head = nn.Linear(flat, embedding_dim)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.head(self.convs(self.to_image(obs)))
+
+
+ENCODERS = {"mlp": lambda shape, h, e: MlpEncoder(math.prod(shape), h, e), "conv": ConvEncoder}
+
+
+class CPC(nn.Module):
+    """Encoder, GRU context and one linear predictor W_k per future step."""
+
+    def __init__(self, obs_shape: tuple[int, ...], cfg: CpcConfig) -> None:
+        super().__init__()
+        self.obs_shape = tuple(obs_shape)
+        self.context_length = cfg.context_length
+        self.predict_length = cfg.predict_length
+        self.normalize = cfg.normalize_embedding
+        self.encoder = ENCODERS[cfg.encoder](self.obs_shape, cfg.hidden_dim, cfg.embedding_dim)
+        # The data set's mean state, subtracted before encoding. GridWorld's wall and goal layers
+        # are constant: uncentred, their large fixed input swamps the one-hot agent layer at
+        # initialisation and training needs several times more steps.
+        self.register_buffer("obs_mean", torch.zeros(math.prod(obs_shape)))
+        # With ``standardize``, 1 / the data set's std per entry (1 where it is constant), so that
+        # no entry outweighs the others by its units alone (Reacher's joint velocities span ±20,
+        # its target ±0.2); otherwise ones.
+        self.register_buffer("obs_scale", torch.ones(math.prod(obs_shape)))
+        self.gru = nn.GRU(cfg.embedding_dim, cfg.context_dim, batch_first=True)
+        self.predictors = nn.ModuleList(
+            nn.Linear(cfg.context_dim, cfg.embedding_dim, bias=False) for _ in range(cfg.predict_length)
+        )
+        # z -> global coordinates (pcrl.representation.geodesic), fitted after CPC training; None: z itself (the paper)
+        self.geodesic = None if cfg.geodesic is None else make_head(cfg.embedding_dim, cfg.geodesic)
+
+    def local_embed(self, obs: torch.Tensor) -> torch.Tensor:
+        """The encoder's z for a batch of states ``(B, *obs_shape)`` -> ``(B, embedding_dim)``: what
+        InfoNCE trains."""
+        z = self.encoder((obs.reshape(len(obs), -1) - self.obs_mean) * self.obs_scale)
+        return nn.functional.normalize(z, dim=-1) if self.normalize else z
+
+    def embed(self, obs: torch.Tensor) -> torch.Tensor:
+        """The embedding every later stage uses: z, or its geodesic coordinates when the model has them."""
+        z = self.local_embed(obs)
+        return z if self.geodesic is None else self.geodesic(z)
+
+    def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Embeds windows ``(B, n + K, *obs_shape)``.
+
+        Returns:
+            ``z_future`` ``(B, K, E)``: embeddings of the K future states, and
+            ``predicted`` ``(B, K, E)``: ``W_k c_t`` for each k.
+        """
+        b, length = windows.shape[:2]
+        z = self.local_embed(windows.reshape(b * length, *windows.shape[2:])).reshape(b, length, -1)
+        _, h = self.gru(z[:, : self.context_length])
+        context = h[-1]
+        predicted = torch.stack([w(context) for w in self.predictors], dim=1)
+        return z[:, self.context_length :], predicted
+
+
+def info_nce(
+    z_future: torch.Tensor, predicted: torch.Tensor, valid: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """InfoNCE with in-batch negatives, per future step.
+
+    Args:
+        z_future: ``(B, K, E)`` true future embeddings.
+        predicted: ``(B, K, E)`` predictions ``W_k c_t``.
+        valid: ``(B, K)`` bool; False where step t+k lies past the window's episode. Such entries
+            are neither scored as positives nor offered as negatives.
+
+    Returns:
+        The mean loss over valid entries, and the top-1 accuracy of the positive per k ``(K,)``
+        (NaN for a k with no valid entry).
+    """
+    # logits[k, i, j] = z_j,t+k . W_k c_i
+    logits = torch.einsum("ike,jke->kij", predicted, z_future)
+    candidates = valid.T[:, None, :]  # (K, 1, B): column j is a candidate if valid
+    # A large finite value, not -inf: a k with no valid entry must not turn gradients into NaN.
+    logits = logits.masked_fill(~candidates, -1e9)
+    target = torch.arange(len(valid), device=valid.device).expand(valid.shape[1], -1)  # (K, B)
+    rows = valid.T  # (K, B): a row is scored if its positive is valid
+    log_prob = logits.log_softmax(dim=-1)
+    positive = log_prob.gather(-1, target[..., None]).squeeze(-1)
+    loss = -positive[rows].mean()
+    hit = (logits.argmax(dim=-1) == target) & rows
+    accuracy = hit.sum(dim=1) / rows.sum(dim=1)
+    return loss, accuracy
+
+
+def window_starts(episode: np.ndarray, context_length: int) -> np.ndarray:
+    """Row indices where a window's whole context fits inside one episode."""
+    n = len(episode)
+    last = np.arange(n) + context_length - 1
+    ok = last < n
+    ok[ok] = episode[last[ok]] == episode[np.flatnonzero(ok)]
+    return np.flatnonzero(ok)
+
+
+def gather_windows(
+    obs: torch.Tensor, episode: np.ndarray, starts: np.ndarray, length: int, context_length: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Cuts windows of ``length`` rows at ``starts``.
+
+    Returns:
+        ``windows`` ``(B, length, *obs_shape)`` and ``valid`` ``(B, length - context_length)``
+        marking the future rows that belong to the window's own episode.
+    """
+    idx = starts[:, None] + np.arange(length)[None, :]
+    inside = idx < len(episode)
+    idx = np.minimum(idx, len(episode) - 1)
+    inside &= episode[idx] == episode[starts][:, None]
+    return obs[torch.from_numpy(idx)], torch.from_numpy(inside[:, context_length:])
+
+
+def fit_input_statistics(model: nn.Module, data: torch.Tensor, standardize: bool) -> nn.Module:
+    """Sets ``model``'s ``obs_mean`` (and with ``standardize`` its ``obs_scale``, 1 / std, 1 where
+    an entry is constant) from the data set ``(N, *obs_shape)``; returns the model."""
+    flat = data.reshape(len(data), -1)
+    model.obs_mean.copy_(flat.mean(dim=0))
+    if standardize:
+        std = flat.std(dim=0)
+        model.obs_scale.copy_(torch.where(std > 1e-6, 1 / std, torch.ones_like(std)))
+    return model
+
+
+@dataclass
+class CpcResult:
+    model: CPC
+    curve: list[dict[str, float]]
+    """One row every few steps: step, epoch, loss, accuracy (mean over k)."""
+    loss: float
+    """InfoNCE after training, over as many random windows as an epoch has (all with stride 1)."""
+    accuracy: list[float]
+    """Top-1 accuracy per k = 1..K after training, over the same windows."""
+    windows: int
+    """Number of window starts in the data set (one epoch visits each once)."""
+
+
+def train_cpc(
+    obs: np.ndarray,
+    episode: np.ndarray,
+    cfg: CpcConfig,
+    seed: int,
+    progress: bool = True,
+    on_step: Callable[[int, float], None] | None = None,
+) -> CpcResult:
+    """Trains CPC on trajectories (``obs`` ``(N, *shape)``, ``episode`` ``(N,)``) for ``cfg.epochs``;
+    an epoch takes ``1 / cfg.window_stride`` of the window starts, a fresh random share each time.
+
+    Raises:
+        TrainingError: the loss is not finite (names the step and the learning rate).
+        ConfigError: no episode is long enough for one context.
+    """
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    starts = window_starts(episode, cfg.context_length)
+    if len(starts) < 2:
+        raise ConfigError(
+            f"cpc.context_length: no trajectory holds {cfg.context_length} steps; collect longer ones"
+        )
+    length = cfg.context_length + cfg.predict_length
+    data = torch.from_numpy(np.array(obs, dtype=np.float32))
+    model = fit_input_statistics(CPC(obs.shape[1:], cfg), data, cfg.standardize)
+    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+    batch = min(cfg.batch_size, len(starts))
+    per_epoch = max(1, len(starts) // cfg.window_stride // batch)
+    curve: list[dict[str, float]] = []
+    bar = tqdm(total=cfg.epochs * per_epoch, desc="train_cpc", unit="batch", disable=not progress)
+    step = 0
+    for epoch in range(cfg.epochs):
+        for rows in batches(starts, episode, batch, per_epoch, rng, cfg.negatives):
+            windows, valid = gather_windows(data, episode, rows, length, cfg.context_length)
+            loss, accuracy = info_nce(*model(windows), valid)
+            if not torch.isfinite(loss):
+                raise TrainingError(
+                    f"CPC loss became {loss.item()} at step {step} (epoch {epoch}); "
+                    f"lower cpc.learning_rate (now {cfg.learning_rate})"
+                )
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            step += 1
+            bar.update()
+            if on_step is not None:
+                on_step(step, loss.item())
+            if step % 10 == 0 or step == cfg.epochs * per_epoch:
+                curve.append(
+                    {"step": step, "epoch": epoch, "loss": loss.item(), "accuracy": float(accuracy.nanmean())}
+                )
+                bar.set_postfix(loss=f"{loss.item():.3f}")
+    bar.close()
+    if cfg.negatives == "batch":  # one epoch's worth of windows
+        held = rng.permutation(starts)[: max(batch, len(starts) // cfg.window_stride)]
+    else:  # batches as training draws them: evaluate_cpc takes them in order
+        held = np.concatenate(list(batches(starts, episode, batch, per_epoch, rng, cfg.negatives)))
+    final_loss, final_accuracy = evaluate_cpc(model, data, episode, held, batch)
+    return CpcResult(model, curve, final_loss, final_accuracy, len(starts))
+
+
+def batches(
+    starts: np.ndarray, episode: np.ndarray, batch: int, n: int, rng: np.random.Generator, negatives: str
+) -> Iterator[np.ndarray]:
+    """``n`` batches of ``batch`` window starts (``CpcConfig.negatives``): slices of one shuffle of
+    every start (``batch``), or each drawn from one walk, picked in proportion to its starts (``walk``)."""
+    if negatives == "batch":
+        order = rng.permutation(starts)
+        for i in range(n):
+            yield order[i * batch : (i + 1) * batch]
+        return
+    walks, first, counts = np.unique(episode[starts], return_index=True, return_counts=True)
+    for walk in rng.choice(len(walks), size=n, p=counts / counts.sum()):
+        own = starts[first[walk] : first[walk] + counts[walk]]
+        yield rng.choice(own, size=batch, replace=len(own) < batch)
+
+
+@torch.no_grad()
+def evaluate_cpc(
+    model: CPC, data: torch.Tensor, episode: np.ndarray, starts: np.ndarray, batch: int
+) -> tuple[float, list[float]]:
+    """InfoNCE and per-k accuracy over windows at ``starts``, in that order (batches of ``batch``).
+
+    Pass shuffled starts: consecutive starts overlap, and negatives that nearly equal the positive
+    measure something else than training does.
+    """
+    length = model.context_length + model.predict_length
+    losses, hits, counts = [], torch.zeros(model.predict_length), torch.zeros(model.predict_length)
+    for i in range(0, len(starts) - batch + 1, batch):
+        windows, valid = gather_windows(data, episode, starts[i : i + batch], length, model.context_length)
+        loss, accuracy = info_nce(*model(windows), valid)
+        losses.append(loss.item())
+        n = valid.sum(dim=0)
+        hits += torch.nan_to_num(accuracy) * n
+        counts += n
+    return float(np.mean(losses)), (hits / counts).tolist()
+
+
+@torch.no_grad()
+def embed(model: CPC, obs: np.ndarray, batch: int = 4096, local: bool = False) -> np.ndarray:
+    """Embeddings of states ``(N, *obs_shape)`` -> ``(N, E)`` float32: ``model.embed``, or with
+    ``local`` the encoder's z (``model.local_embed``)."""
+    model.eval()
+    data = torch.from_numpy(np.array(obs, dtype=np.float32))
+    fn = model.local_embed if local else model.embed
+    return torch.cat([fn(data[i : i + batch]) for i in range(0, len(data), batch)]).numpy()
+
+
+SPREAD_FLOOR = 1e-4
+"""Embeddings whose largest per-dimension std is below this share of their largest entry (at least
+1) are one point: a collapsed encoder. Not zero: one state repeated comes out of the encoder with
+rounding noise of ~1e-7, and the geodesic head can amplify it tenfold."""
+
+
+def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.ndarray:
+    """``z (N, E)`` unchanged if it can be clustered and compared, else a one-line error naming the
+    encoder file ``source`` (k-means and t-SNE on NaNs or on one repeated point misbehave, up to
+    crashing the process). ``distinct``: ``z`` embeds different states (not, e.g., one goal state
+    repeated), so that all of them landing on one point means a collapsed encoder."""
+    if not np.isfinite(z).all():
+        raise DataError(f"{source}: the encoder gives non-finite embeddings; retrain it (train_cpc)")
+    if distinct and len(z) > 1 and float(z.std(axis=0).max()) < SPREAD_FLOOR * max(1.0, float(np.abs(z).max())):
+        raise DataError(f"{source}: all {len(z)} embeddings are the same point (a collapsed encoder); retrain it")
+    return z
+
+
+def save_cpc(model: nn.Module, cfg: CpcConfig, path: str | Path, extra: dict | None = None) -> None:
+    """Saves weights with the config that built them (so ``load_cpc`` needs nothing else); any
+    model built from ``(obs_shape, CpcConfig)`` (the autoencoder too)."""
+    torch.save(
+        {
+            "state_dict": model.state_dict(),
+            "obs_shape": model.obs_shape,
+            "config": cfg.model_dump(),
+            **(extra or {}),
+        },
+        path,
+    )
+
+
+M = TypeVar("M", bound=nn.Module)
+
+
+def load_checkpoint(path: str | Path, build: Callable[[tuple[int, ...], CpcConfig], M], what: str, stage: str) -> M:
+    """The ``build(obs_shape, config)`` model of a file written by :func:`save_cpc`, in eval mode.
+
+    Raises:
+        DataError: the file is missing, truncated or not such a checkpoint (names ``what`` and the
+            ``stage`` that writes it).
+    """
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+        model = build(tuple(blob["obs_shape"]), CpcConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"])
+    except FileNotFoundError:
+        raise DataError(f"{path}: file not found (run the {stage} stage)") from None
+    except Exception as err:
+        raise DataError(f"{path}: unreadable {what} checkpoint ({first_line(err)})") from None
+    return model.eval()
+
+
+def load_cpc(path: str | Path) -> CPC:
+    """Loads a model written by :func:`save_cpc`.
+
+    Raises:
+        DataError: the file is missing, truncated or not such a checkpoint, or its weights are not finite.
+    """
+    model = load_checkpoint(path, CPC, "CPC", "train_cpc")
+    if not all(torch.isfinite(t).all() for t in model.state_dict().values()):
+        raise DataError(f"{path}: CPC weights are not finite (NaN or inf); retrain it (train_cpc)")
+    model.eval()
+    return model

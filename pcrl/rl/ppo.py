@@ -1,0 +1,314 @@
+"""PPO runs under each reward scheme, evaluated on the original sparse task (paper Table A.4).
+
+A run's reward scheme (``pcrl.rl.rewards``) decides its learners and the policy evaluated. A run
+trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in alternating
+chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy after each
+chunk: that is the learning curve. A run returns everything it made, the policies as bytes
+included, and writes nothing: where it ran (``pcrl.rl.backends``: worker processes here, or Ray tasks
+on a cluster) cannot change what the stage writes.
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import os
+import re
+import signal
+import time
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
+from tqdm.auto import tqdm
+
+from pcrl.atomic import atomic_path
+from pcrl.config import PpoConfig
+from pcrl.envs import EnvConfig, load_walker, tracked_fields
+from pcrl.envs.antmaze import batched_vec_env, step_batch
+from pcrl.envs.walker import Policy
+from pcrl.rl import rewards
+from pcrl.rl.diagnostics import LEARN_KWARGS, record_diagnostics
+from pcrl.rl.evaluation import evaluate, step_each
+
+EVAL_SEED = 10_000
+"""Evaluation episode i starts from ``reset(seed=EVAL_SEED + i)``: apart from training seeds."""
+KILL_RUN = "PCRL_TEST_KILL_RUN"
+"""Test hook: when this environment variable names a file that does not exist yet, the first run
+to finish its first evaluation creates it and SIGKILLs its own process (a worker dying mid-run,
+at a moment the code chooses). Never set it outside tests."""
+
+
+@dataclass(frozen=True)
+class Clusters:
+    """The cluster of every free cell (from the cluster stage) and the goal's cluster."""
+
+    cell_cluster: dict[tuple[int, int], int]
+    goal_cluster: int
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Clusters:
+        return cls({(r, c): k for r, c, k in data["cells"]}, int(data["goal_cluster"]))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one PPO run needs; picklable, so a worker process or a Ray task can run it."""
+
+    env: EnvConfig
+    ppo: PpoConfig
+    scheme: str
+    seed: int
+    clusters: Clusters | None = None
+    """The cluster table (the ``cluster`` scheme)."""
+    cpc: Path | None = None
+    """The CPC checkpoint (the ``embedding`` scheme)."""
+    walker: Path | None = None
+    """The train_walker stage's output folder (AntMaze: the frozen walker that executes actions)."""
+    progress_position: int = 0
+    progress: bool = True
+
+
+@dataclass
+class RunResult:
+    scheme: str
+    seed: int
+    curve: list[dict[str, Any]] = field(default_factory=list)
+    """One row per evaluation: timesteps (all learners together) and the evaluation numbers."""
+    learner_steps: dict[str, int] = field(default_factory=dict)
+    """Environment steps each learner trained for (the ``cluster`` scheme's split)."""
+    diagnostics: list[dict[str, Any]] = field(default_factory=list)
+    """One row per PPO update of any learner: SB3's training diagnostics (``pcrl.rl.diagnostics``)."""
+    policies: dict[str, bytes] = field(default_factory=dict)
+    """Each learner's policy as a ``.zip`` archive (:func:`policy_bytes`), by learner name."""
+    seconds: float = 0.0
+    """Wall time of the run, training and evaluations (the one number that is not reproducible)."""
+
+    @property
+    def final(self) -> dict[str, Any]:
+        return self.curve[-1]
+
+
+class ProgressCallback(BaseCallback):
+    """Advances a shared progress bar by the number of env steps taken."""
+
+    def __init__(self, bar: tqdm) -> None:
+        super().__init__()
+        self.bar = bar
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+
+class LinearDecay:
+    """A learning rate falling linearly from ``initial`` to 0 over ``budget`` environment steps of
+    one learner. SB3's own schedules run on the progress of the current ``learn`` call, and a run
+    calls ``learn`` once per evaluation interval; :class:`DecayCallback` keeps ``steps`` current."""
+
+    def __init__(self, initial: float, budget: int) -> None:
+        self.initial, self.budget, self.steps = initial, max(1, budget), 0
+
+    def __call__(self, _progress_remaining: float) -> float:
+        return self.initial * max(0.0, 1.0 - self.steps / self.budget)
+
+
+class DecayCallback(BaseCallback):
+    """Tells a :class:`LinearDecay` how many steps its learner has taken, before each update."""
+
+    def __init__(self, schedule: LinearDecay) -> None:
+        super().__init__()
+        self.schedule = schedule
+
+    def _on_rollout_end(self) -> None:
+        self.schedule.steps = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def dummy_vec_env(make: Callable[[], gym.Env], n_envs: int, seed: int) -> VecEnv:
+    """SB3's ``DummyVecEnv`` of ``n_envs`` monitored copies, seeded ``seed + i``."""
+    return make_vec_env(make, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+
+
+def walker_vec_env(walker: Policy) -> Callable[[Callable[[], gym.Env], int, int], VecEnv]:
+    """AntMaze's vector env: one walker forward pass per low-level step for all envs together."""
+
+    def build(make: Callable[[], gym.Env], n_envs: int, seed: int) -> VecEnv:
+        venv = batched_vec_env([make() for _ in range(n_envs)], walker)
+        venv.seed(seed)
+        return VecMonitor(venv)
+
+    return build
+
+
+def build_ppo(
+    make: Callable[[], gym.Env],
+    cfg: PpoConfig,
+    seed: int,
+    wrap: Callable[[VecEnv], VecEnv] | None = None,
+    vec_env: Callable[[Callable[[], gym.Env], int, int], VecEnv] = dummy_vec_env,
+) -> PPO:
+    """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()`` (stepped
+    together by ``vec_env``), the batch passed through ``wrap`` (e.g. a reward-shaping wrapper)
+    and, if asked, reward normalisation."""
+    venv: VecEnv = vec_env(make, cfg.n_envs, seed)
+    if wrap is not None:
+        venv = wrap(venv)
+    if cfg.normalize_reward:
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    return PPO(
+        "MlpPolicy",
+        venv,
+        learning_rate=cfg.learning_rate,
+        n_steps=cfg.n_steps,
+        batch_size=cfg.batch_size,
+        n_epochs=cfg.n_epochs,
+        gamma=cfg.gamma,
+        gae_lambda=cfg.gae_lambda,
+        clip_range=cfg.clip_range,
+        clip_range_vf=cfg.clip_range_vf,
+        ent_coef=cfg.ent_coef,
+        max_grad_norm=cfg.max_grad_norm,
+        policy_kwargs={"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+@dataclass
+class RunTrainer:
+    """:class:`pcrl.rl.rewards.Trainer` for one run: its params and inputs, and PPO learners built by
+    :func:`build_ppo` (on AntMaze's batched walker env when the run has a walker)."""
+
+    spec: RunSpec
+
+    def __post_init__(self) -> None:
+        self.env, self.ppo_config, self.seed = self.spec.env, self.spec.ppo, self.spec.seed
+        self.clusters, self.cpc = self.spec.clusters, self.spec.cpc
+        self.walker = load_walker(self.spec.walker) if self.spec.walker is not None else None
+
+    def learner(self, make: Callable[[], gym.Env], seed: int, wrap: Callable[[VecEnv], VecEnv] | None = None) -> PPO:
+        vec_env = walker_vec_env(self.walker) if self.walker is not None else dummy_vec_env
+        return build_ppo(make, self.ppo_config, seed, wrap=wrap, vec_env=vec_env)
+
+    def greedy(self, model: PPO) -> Callable[[np.ndarray], np.ndarray]:
+        deterministic = self.ppo_config.eval_deterministic
+        return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+
+
+def train_run(spec: RunSpec) -> RunResult:
+    """Trains and evaluates one (scheme, seed) run."""
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    trainer = RunTrainer(spec)
+    run = rewards.build(spec.scheme, trainer)
+    learners, act, make_eval_env = run.learners, run.act, run.make_eval_env
+    cfg = spec.ppo
+    n_evals = cfg.n_evals
+    result = RunResult(spec.scheme, spec.seed)
+
+    walker = trainer.walker
+    step_many = functools.partial(step_batch, walker=walker) if walker is not None else step_each
+
+    def record() -> None:
+        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many, tracked_fields(spec.env))
+        steps = sum(int(learner.model.num_timesteps) for learner in learners)
+        result.curve.append({"timesteps": steps, **ev.as_dict()})
+        bar.set_postfix(success=f"{ev.success_rate:.2f}")
+
+    bar = tqdm(
+        total=cfg.timesteps,
+        desc=f"{spec.scheme} seed {spec.seed}",
+        unit="step",
+        position=spec.progress_position,
+        disable=not spec.progress,
+        leave=True,
+    )
+    callbacks: dict[str, BaseCallback] = {learner.name: ProgressCallback(bar) for learner in learners}
+
+    def run_steps() -> int:
+        return sum(int(learner.model.num_timesteps) for learner in learners)
+
+    for learner in learners:  # SB3's logger, one row per update into result.diagnostics
+        dump = record_diagnostics(learner.model, learner.name, result.diagnostics, run_steps)
+        callbacks[learner.name] = CallbackList([callbacks[learner.name], dump])
+    if cfg.learning_rate_decay:
+        for learner in learners:
+            schedule = LinearDecay(cfg.learning_rate, round(learner.share * cfg.timesteps))
+            learner.model.lr_schedule = schedule
+            callbacks[learner.name] = CallbackList([callbacks[learner.name], DecayCallback(schedule)])
+    record()
+    _die_once_if_asked()
+    for i in range(1, n_evals + 1):
+        for learner in learners:
+            target = round(learner.share * cfg.timesteps * i / n_evals)
+            if target > learner.model.num_timesteps:
+                learner.model.learn(
+                    target - learner.model.num_timesteps,
+                    callback=callbacks[learner.name],
+                    reset_num_timesteps=False,
+                    **LEARN_KWARGS,
+                )
+        record()
+    bar.close()
+    result.learner_steps = {learner.name: int(learner.model.num_timesteps) for learner in learners}
+    result.policies = {learner.name: policy_bytes(learner.model) for learner in learners}
+    result.seconds = time.perf_counter() - start
+    return result
+
+
+def _die_once_if_asked() -> None:
+    marker = os.environ.get(KILL_RUN)
+    if marker:
+        try:
+            with open(marker, "x"):
+                pass
+        except FileExistsError:
+            return
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+WALL_CLOCK_FIELDS = ("start_time", "ep_info_buffer", "ep_success_buffer")
+"""What SB3 stores about the clock (the start time; episode end times in the info buffers)."""
+MEMORY_ADDRESS = re.compile(rb" at 0x[0-9a-f]+>")
+"""SB3's ``data`` entry lists a class's members for reading, as reprs with memory addresses (which
+change with every process); loading uses only the ``:serialized:`` field beside them."""
+MACHINE_ENTRY = "system_info.txt"
+"""SB3's record of the OS and library versions it saved on: left out, the archive is about the policy."""
+ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+def policy_bytes(model: PPO) -> bytes:
+    """``model.save`` as bytes that depend on the weights and settings only: without SB3's
+    wall-clock fields, machine record and memory addresses, every entry dated ``ZIP_EPOCH``, so the
+    same run gives the same file on any machine with the same kind of CPU (and ``dvc.lock`` the
+    same hash; the README's "Determinism"). ``PPO.load`` reads it as usual."""
+    saved, archive = io.BytesIO(), io.BytesIO()
+    model.save(saved, exclude=list(WALL_CLOCK_FIELDS))
+    with zipfile.ZipFile(saved) as src, zipfile.ZipFile(archive, "w") as dst:
+        for entry in src.infolist():
+            if entry.filename != MACHINE_ENTRY:
+                content = src.read(entry)
+                if entry.filename == "data":
+                    content = MEMORY_ADDRESS.sub(b">", content)
+                fixed = zipfile.ZipInfo(entry.filename, date_time=ZIP_EPOCH)
+                dst.writestr(fixed, content, compress_type=zipfile.ZIP_DEFLATED)
+    return archive.getvalue()
+
+
+def save_policy(model: PPO, path: Path) -> None:
+    """:func:`policy_bytes` written to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(policy_bytes(model))

@@ -1,0 +1,135 @@
+"""README.md and docs/: a short README, generated tables that match the committed metrics, a check
+that catches a number edited by hand, links and paths that resolve, and no release history in them
+(CHANGELOG.md holds it)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from pcrl.reporting import report
+
+ROOT = Path(__file__).resolve().parents[1]
+METRICS = ROOT / "metrics"
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+"""The files whose tables the report generates and checks."""
+LINKED = [*DOCS, ROOT / "CHANGELOG.md"]
+README_LIMIT = 15_000
+"""Bytes: a README a newcomer reads in a minute; the details live in docs/."""
+
+CODE = re.compile(r"```.*?```", re.S)
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*$", re.M)
+PROJECT_PATH = re.compile(r"`((?:pcrl|stages|studies|bench|tests)/[\w./-]*)`")
+
+
+def test_readme_is_short():
+    assert (ROOT / "README.md").stat().st_size < README_LIMIT
+
+
+def test_every_section_of_the_report_sits_in_a_file():
+    placed = {m["name"] for path in DOCS for m in report.BLOCK.finditer(path.read_text())}
+    assert placed == set(report.SECTIONS)
+
+
+def test_generated_sections_are_what_the_report_prints():
+    assert report.check(DOCS, METRICS) == []
+
+
+def _copy(tmp_path: Path) -> list[Path]:
+    """README.md, docs/ and the metrics the report reads (its JSON files) under ``tmp_path``."""
+    shutil.copytree(METRICS, tmp_path / "metrics", ignore=shutil.ignore_patterns("*.png", "*.tsv", "*.md"))
+    (tmp_path / "docs").mkdir()
+    for path in DOCS:
+        shutil.copy(path, tmp_path / path.relative_to(ROOT))
+    return [tmp_path / path.relative_to(ROOT) for path in DOCS]
+
+
+def _edit_a_number(path: Path, name: str) -> None:
+    """Changes one digit of the first two-decimal number in the rows of section ``name`` of ``path``."""
+    text = path.read_text()
+    section = next(m for m in report.BLOCK.finditer(text) if m["name"] == name)
+    header = section["body"].index("\n", section["body"].index("\n") + 1)  # the header and the rule
+    number = re.compile(r"\d\.\d\d").search(section["body"], header)
+    assert number is not None, f"{name} has no two-decimal number to edit"
+    at = section.start("body") + number.end() - 1
+    path.write_text(text[:at] + str((int(text[at]) + 1) % 10) + text[at + 1 :])
+
+
+@pytest.mark.parametrize(
+    ("file", "name"), [("README.md", "verdicts"), ("docs/results.md", "control"), ("docs/latent-geometry.md", "latent")]
+)
+def test_check_names_the_file_and_section_edited_by_hand(tmp_path, file, name):
+    files = _copy(tmp_path)
+    _edit_a_number(tmp_path / file, name)
+    assert report.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale"]
+    assert report.write(files, tmp_path / "metrics") == [tmp_path / file]  # --write puts it back
+    assert report.check(files, tmp_path / "metrics") == []
+
+
+def test_check_command_exits_1_with_one_line_per_stale_section(tmp_path, capsys):
+    files = _copy(tmp_path)
+    args = ["--metrics", str(tmp_path / "metrics"), "--check", *map(str, files)]
+    report.main(args)  # current: exit 0, silent
+    assert capsys.readouterr().out == ""
+    _edit_a_number(tmp_path / "README.md", "verdicts")
+    with pytest.raises(SystemExit) as exit_:
+        report.main(args)
+    assert exit_.value.code == 1
+    assert capsys.readouterr().out.splitlines() == [f"{tmp_path / 'README.md'}: section verdicts is stale"]
+
+
+@pytest.mark.parametrize(
+    ("text", "problem"),
+    [
+        ("<!-- report:nope -->\n| a |\n<!-- /report:nope -->\n", "x.md: section nope: not a report section"),
+        ("<!-- report:verdicts -->\n| a |\n", "x.md: section verdicts: no closing marker"),
+    ],
+)
+def test_check_reports_unknown_and_unclosed_sections(text, problem):
+    lines = report.problems(Path("x.md"), text, {"verdicts": "| a |"})
+    assert len(lines) == 1 and lines[0].startswith(problem)
+
+
+def test_a_marker_mentioned_in_prose_is_not_a_section():
+    text = "Sections sit between `<!-- report:NAME -->` markers.\n"
+    assert report.problems(Path("x.md"), text, {}) == []
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped, spaces as hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    return {_slug(m[1]) for m in HEADING.finditer(CODE.sub("", path.read_text()))}
+
+
+@pytest.mark.parametrize("path", LINKED, ids=lambda p: str(p.relative_to(ROOT)))
+def test_relative_links_point_to_existing_files_and_headings(path):
+    broken = []
+    for link in LINK.findall(CODE.sub("", path.read_text())):
+        if re.match(r"[a-z]+:", link):  # https:, mailto:
+            continue
+        target, _, anchor = link.partition("#")
+        file = (path.parent / target).resolve() if target else path
+        if not file.exists():
+            broken.append(f"{link}: no such file")
+        elif anchor and file.suffix == ".md" and anchor not in _anchors(file):
+            broken.append(f"{link}: no such heading")
+    assert broken == []
+
+
+@pytest.mark.parametrize("path", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_project_paths_in_backticks_exist(path):
+    """Module paths named in the docs are the current ones (the code moves; the docs must follow)."""
+    missing = [p for p in PROJECT_PATH.findall(path.read_text()) if not (ROOT / p).exists()]
+    assert missing == []
+
+
+@pytest.mark.parametrize("path", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_release_history_outside_the_changelog(path):
+    assert not re.search(r"\b(this|previous) release\b", path.read_text(), re.I)
