@@ -31,8 +31,8 @@ test: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder
 
 # The whole paper: every env one after another in this workspace (each also an experiment in
-# `dvc exp show`), the default env last so that dvc.lock is its own; then the README's results
-# tables into metrics/report.md. BACKEND=ray sends every env's PPO runs to Ray (RAY_ADDRESS).
+# `dvc exp show`), the default env last so that dvc.lock is its own, each recording its provenance;
+# then every results table into metrics/report.md, README.md and docs/. BACKEND=ray sends every env's PPO runs to Ray (RAY_ADDRESS).
 PAPER_ENVS := four_rooms block_maze serpentine pendulum reacher reacher_features halfcheetah antmaze umaze
 BACKEND ?= local
 paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
@@ -40,7 +40,7 @@ paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
 	  dvc exp run -S env=$$env -S envs.$$env.ppo.backend=$(BACKEND) || exit 1; \
 	  python -m pcrl.reporting.provenance --record $$env || exit 1; \
 	  echo "make paper: $$env took $$(( $$(date +%s) - start )) s"; done
-	. .venv/bin/activate && python -m pcrl.reporting.report > metrics/report.md && cat metrics/report.md
+	. .venv/bin/activate && python -m pcrl.reporting.report > metrics/report.md && python -m pcrl.reporting.report --write
 
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed
 # ones first, cut to fit a GitHub comment (pcrl/reporting/metrics_diff.py).

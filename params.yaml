@@ -55,7 +55,7 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
-      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
         method: graph
         states: 20000
         neighbours: 0
@@ -139,7 +139,7 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
-      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
         method: graph
         states: 20000
         neighbours: 0
@@ -223,7 +223,7 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
-      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
         method: graph
         states: 20000
         neighbours: 0
@@ -307,7 +307,7 @@ envs:
       steps: 100
     cpc:
       window_stride: 1
-      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
         method: graph
         states: 20000
         neighbours: 0
@@ -388,7 +388,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 5
-      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -413,7 +413,7 @@ envs:
       gamma: 0.99
       ent_coef: 0.0
       learning_rate: 0.001
-      learning_rate_decay: true  # see README, "Design choices for the control envs"
+      learning_rate_decay: true  # docs/design.md, the control envs
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
       max_grad_norm: 0.5
@@ -482,7 +482,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 10
-      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -545,7 +545,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 10
-      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -608,7 +608,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 20
-      geodesic: null  # the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -715,7 +715,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 20
-      geodesic:  # null: the CPC embedding itself (the paper); README, "Latent geometry"
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
         method: temporal  # no state recurs: steps between states learnt by TD, not a graph
         dimensions: 16
         fit_steps: 60000
@@ -738,7 +738,7 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (README)
+      timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (docs/design.md, AntMaze)
       eval_every: 5000
       eval_episodes: 10
       eval_deterministic: true

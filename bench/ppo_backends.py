@@ -9,7 +9,7 @@ local with 2 workers, back to back in alternating order (ray, local, local, ray,
 throughput drifts by ±10-20 % over minutes, more than the overhead measured, so each round's
 Ray/local ratio compares two stages run next to each other, and the overhead is their median.
 Prints the wall times, the speed-up of 2 Ray workers over 1 (against the 2-worker Ray stage that
-follows it), the overhead of each round and their median, and checks the sweep model of the README,
+follows it), the overhead of each round and their median, and checks the sweep model of docs/scale-out.md,
 
     wall(N) = runs × per-run / N + overhead,
 

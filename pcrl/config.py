@@ -27,8 +27,7 @@ class WalkerSettings(Block):
 
     seed: Annotated[int, Field(ge=0)]
     timesteps: PositiveInt
-    """800k steps (≈ 8 min on one core) reached 1.6 m/s, 15° heading error, 0.3 falls / 1000 steps
-    (seed 0); 1M was no better (1.57 m/s, 19°, 1.6); at 400k it barely moved."""
+    """Environment steps of the walker's PPO (the budgets tried: docs/design.md, AntMaze)."""
     n_envs: PositiveInt
     learning_rate: PositiveFloat
     n_steps: PositiveInt
@@ -137,7 +136,7 @@ class CpcConfig(Block):
     encoder: Literal["mlp", "conv"]
     """``mlp``: 2 fully connected layers (Table A.2, GridWorld). ``conv``: 2 convolutions, kernel 3,
     stride 2 (Table A.2, the other envs), over the grid's layers or along a state vector, then a
-    linear layer to z. Every env defaults to ``mlp`` (README, 'Design choices')."""
+    linear layer to z. Every env defaults to ``mlp`` (docs/design.md)."""
     hidden_dim: PositiveInt
     embedding_dim: PositiveInt
     """Size of z, the encoder output (Table A.2: 64)."""
@@ -148,7 +147,7 @@ class CpcConfig(Block):
     normalize_embedding: bool
     """Put z on the unit sphere. The bilinear score z^T W_k c can then express -||z - u||^2 up to a
     constant, so distances between embeddings follow the dynamics; without it the score can use
-    the norm of z and L2 distances lose their meaning (see README, 'Design choices')."""
+    the norm of z and L2 distances lose their meaning (docs/design.md)."""
     context_dim: PositiveInt
     """Size of the GRU context c_t (Table A.2: 256)."""
     context_length: PositiveInt
@@ -171,12 +170,12 @@ class CpcConfig(Block):
     geodesic: Geodesic | None
     """What ``embed`` returns: ``null``, the encoder's z (the paper); a block, coordinates in which
     L2 distance follows the steps between states over the whole env, from shortest paths through
-    the graph of the walks (``method: graph``) or learnt by TD (``method: temporal``) (README,
-    'Latent geometry')."""
+    the graph of the walks (``method: graph``) or learnt by TD (``method: temporal``)
+    (docs/latent-geometry.md)."""
     min_accuracy_ratio: PositiveFloat
     """Quality gate: ``train_cpc`` fails, writing nothing, unless the final top-1 accuracy (mean
     over k) is at least this many times chance (1 / ``batch_size``). A collapsed encoder sits at
-    chance; the shipped envs reach 13-29× chance."""
+    chance; what the shipped envs reach: docs/reproducibility.md, quality gates."""
 
 
 class ClusterConfig(Block):
@@ -300,7 +299,7 @@ class PpoConfig(Block):
     cluster_first_fraction: Annotated[float, Field(gt=0, lt=1)] | None
     """Share of ``timesteps`` the ``cluster`` scheme gives its first policy (to the goal's cluster).
     None: the share of spawn cells outside the goal's cluster (each policy gets steps in proportion
-    to the start states it serves). An even split did as well or better on all three mazes (README)."""
+    to the start states it serves). An even split did as well or better on all three mazes (docs/results.md)."""
     cluster_bonus: Annotated[float, Field(ge=0)]
     """What the ``cluster_bonus`` scheme adds to the reward when an episode first enters the goal's
     cluster: as much as reaching the goal."""

@@ -84,11 +84,3 @@ def traced(params: BaseModel, stage: str) -> BaseModel:
         return params
     return Traced(params, "", str(Path(log).resolve()), stage)  # type: ignore[return-value]
 
-
-def read_trace(path: str | Path) -> dict[str, set[str]]:
-    """``{stage: keys read}`` from a trace file."""
-    reads: dict[str, set[str]] = {}
-    for line in Path(path).read_text().splitlines():
-        stage, key = line.split("\t")
-        reads.setdefault(stage, set()).add(key)
-    return reads

@@ -13,7 +13,7 @@ the effective config),
 ``<scheme>_curve.tsv`` (the learning curve) and ``<scheme>_diagnostics.tsv`` (SB3's training
 diagnostics, one row per PPO update of each learner; columns in ``pcrl.rl.diagnostics``). The bytes
 are the same for the same params on either backend, on any machine with the same kind of CPU
-(torch and BLAS pick their kernels by instruction set: the README's "Determinism"). A seed's two
+(torch and BLAS pick their kernels by instruction set: docs/reproducibility.md, "Determinism"). A seed's two
 folders appear whole once its runs are done; folders of seeds no longer in ``seeds`` go.
 
 One stage serves every seed, and a new seed costs only its own runs: the two folders are
@@ -36,14 +36,14 @@ from pcrl.params import Params
 from pcrl.representation.cpc import load_cpc
 from pcrl.rl import rewards
 from pcrl.rl.ppo import Clusters
-from pcrl.rl.sweep import NEEDS_CLUSTERS, Inputs, sweep
+from pcrl.rl.sweep import Inputs, sweep
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     rewards.check_schemes(params.env, cfg)
     schemes = set(cfg.ppo.schemes)
-    clusters = read_clusters(args.clusters) if NEEDS_CLUSTERS & schemes else None
+    clusters = read_clusters(args.clusters) if rewards.NEEDS_CLUSTERS & schemes else None
     cpc = Path(args.cpc) if rewards.NEEDS_CPC & schemes else None
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import yaml
 
-from pcrl.reporting.report import matched_budget_table, results_table
+from pcrl.reporting.tables.gridworld import matched_budget_table, results_table
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,7 +7,7 @@ alone, CPC variants), each run in its own folder with the stages' own CLIs.
 
 Writes, per env, preset and seed, the latent and Euclidean Spearman over all pairs and over the far
 third, the order accuracy, and how many regions of the maze the goal's k-means cluster covers; and
-prints the README's table (min / median / max over seeds). Runs ``--jobs`` seeds at once.
+prints the table of docs/latent-geometry.md (min / median / max over seeds). Runs ``--jobs`` seeds at once.
 
 ``--data antmaze=path/to/trajectories.parquet`` reuses one collection for every seed of that env
 (an AntMaze collection takes half an hour): the seed then drives CPC, its head, k-means and the

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from pcrl.reporting import report
+from pcrl.reporting import report, sections
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ROOT / "metrics"
@@ -31,12 +31,12 @@ def test_readme_is_short():
 
 
 def test_every_section_of_the_report_sits_in_a_file():
-    placed = {m["name"] for path in DOCS for m in report.BLOCK.finditer(path.read_text())}
-    assert placed == set(report.SECTIONS)
+    placed = {m["name"] for path in DOCS for m in sections.BLOCK.finditer(path.read_text())}
+    assert placed == set(sections.SECTIONS)
 
 
 def test_generated_sections_are_what_the_report_prints():
-    assert report.check(DOCS, METRICS) == []
+    assert sections.check(DOCS, METRICS) == []
 
 
 def _copy(tmp_path: Path) -> list[Path]:
@@ -51,7 +51,7 @@ def _copy(tmp_path: Path) -> list[Path]:
 def _edit_a_number(path: Path, name: str) -> None:
     """Changes one digit of the first two-decimal number in the rows of section ``name`` of ``path``."""
     text = path.read_text()
-    section = next(m for m in report.BLOCK.finditer(text) if m["name"] == name)
+    section = next(m for m in sections.BLOCK.finditer(text) if m["name"] == name)
     header = section["body"].index("\n", section["body"].index("\n") + 1)  # the header and the rule
     number = re.compile(r"\d\.\d\d").search(section["body"], header)
     assert number is not None, f"{name} has no two-decimal number to edit"
@@ -65,9 +65,9 @@ def _edit_a_number(path: Path, name: str) -> None:
 def test_check_names_the_file_and_section_edited_by_hand(tmp_path, file, name):
     files = _copy(tmp_path)
     _edit_a_number(tmp_path / file, name)
-    assert report.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale"]
-    assert report.write(files, tmp_path / "metrics") == [tmp_path / file]  # --write puts it back
-    assert report.check(files, tmp_path / "metrics") == []
+    assert sections.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale"]
+    assert sections.write(files, tmp_path / "metrics") == [tmp_path / file]  # --write puts it back
+    assert sections.check(files, tmp_path / "metrics") == []
 
 
 def test_check_command_exits_1_with_one_line_per_stale_section(tmp_path, capsys):
@@ -90,13 +90,13 @@ def test_check_command_exits_1_with_one_line_per_stale_section(tmp_path, capsys)
     ],
 )
 def test_check_reports_unknown_and_unclosed_sections(text, problem):
-    lines = report.problems(Path("x.md"), text, {"verdicts": "| a |"})
+    lines = sections.problems(Path("x.md"), text, {"verdicts": "| a |"})
     assert len(lines) == 1 and lines[0].startswith(problem)
 
 
 def test_a_marker_mentioned_in_prose_is_not_a_section():
     text = "Sections sit between `<!-- report:NAME -->` markers.\n"
-    assert report.problems(Path("x.md"), text, {}) == []
+    assert sections.problems(Path("x.md"), text, {}) == []
 
 
 def _slug(heading: str) -> str:

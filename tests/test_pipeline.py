@@ -13,7 +13,7 @@ from conftest import ROOT
 from test_dvc_deps import declared_params, uncovered_reads, unused_params
 
 from pcrl.envs.maze import Maze
-from pcrl.params_trace import TRACE_ENV, read_trace
+from pcrl.params_trace import TRACE_ENV
 
 pytestmark = pytest.mark.xdist_group("pipeline")  # a module fixture: one worker runs the file
 
@@ -33,6 +33,15 @@ TINY = {
         "workers": 2,
     },
 }
+
+
+def read_trace(path: Path) -> dict[str, set[str]]:
+    """``{stage: keys read}`` from a trace file (``pcrl.params_trace``: one ``stage\tkey`` per line)."""
+    reads: dict[str, set[str]] = {}
+    for line in path.read_text().splitlines():
+        stage, key = line.split("\t")
+        reads.setdefault(stage, set()).add(key)
+    return reads
 
 
 TRACE = ".params-trace.tsv"
@@ -239,33 +248,24 @@ def test_provenance_names_what_differs_from_what_produced_the_results(repo):
     assert findings(sh(*PROVENANCE, "umaze", "--check", cwd=repo).stdout) == current
 
 
-def test_an_edit_no_run_executes_keeps_every_ppo_run(repo):
-    """The reporting code edited and a scheme module added: train_ppo runs again (its folder of
-    schemes changed) and keeps every run, whose keys name only the code each run executes."""
-    report, mine = repo / "pcrl/reporting/report.py", repo / "pcrl/rl/rewards/mine.py"
-    original = report.read_text()
+def test_a_new_seed_trains_only_its_own_runs_and_an_edit_no_run_executes_keeps_the_others(repo):
+    """``seeds`` grown by one, the reporting code edited and a scheme module added, in one ``dvc
+    repro``: train_ppo trains the new seed's two runs and keeps the other four, whose keys name only
+    the code each run executes. Undone, the next repro trains nothing and removes the seed."""
+    params, report, mine = repo / "params.yaml", repo / "pcrl/reporting/report.py", repo / "pcrl/rl/rewards/mine.py"
+    originals = {path: path.read_text() for path in (params, report)}
     try:
-        report.write_text(original + "# an edit\n")
-        mine.write_text('"""A scheme of a user\'s, not written yet."""\n')
-        out = sh("dvc", "repro", cwd=repo).stdout
-        assert "train_ppo: 0 runs to train" in out and "4 kept" in out
-    finally:
-        report.write_text(original)
-        mine.unlink()
-    assert "train_ppo: 0 runs to train" in sh("dvc", "repro", cwd=repo).stdout
-
-
-def test_a_new_seed_trains_only_its_own_runs(repo):
-    params = repo / "params.yaml"
-    original = params.read_text()
-    try:
-        params.write_text(original.replace("seeds:\n- 0\n- 1\n", "seeds:\n- 0\n- 1\n- 2\n", 1))
+        params.write_text(originals[params].replace("seeds:\n- 0\n- 1\n", "seeds:\n- 0\n- 1\n- 2\n", 1))
         assert "- 2" in params.read_text()
+        report.write_text(originals[report] + "# an edit\n")
+        mine.write_text('"""A scheme of a user\'s, not written yet."""\n')
         out = sh("dvc", "repro", cwd=repo).stdout
         assert "train_ppo: 2 runs to train" in out and "4 kept" in out
         assert (repo / "metrics" / "umaze" / "ppo" / "seed2" / "cluster.json").is_file()
     finally:
-        params.write_text(original)
+        for path, text in originals.items():
+            path.write_text(text)
+        mine.unlink(missing_ok=True)
     out = sh("dvc", "repro", cwd=repo).stdout
     assert "train_ppo: 0 runs to train" in out and "seed 2 is no longer in seeds" in out
 

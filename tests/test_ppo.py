@@ -78,24 +78,24 @@ def test_control_schemes_train_and_are_judged_on_the_sparse_task(tmp_path, schem
     assert np.isfinite([row["success_rate"] for row in result.curve]).all()
 
 
-def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_path):
+def test_policy_bytes_depend_on_the_weights_only_and_load_back(tiny_cfg, tmp_path):
     import time
 
     from pcrl.envs import make_env
-    from pcrl.rl.ppo import build_ppo, save_policy
+    from pcrl.rl.ppo import build_ppo, policy_bytes
 
     model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo, seed=0)
     model.learn(128)
-    save_policy(model, tmp_path / "a.zip")
+    (tmp_path / "a.zip").write_bytes(policy_bytes(model))
     model.start_time = time.time_ns() + 10**12  # what SB3 records of the clock on another run
     model.ep_info_buffer.append({"r": 1.0, "l": 5, "t": 123.4})
     time.sleep(2.1)  # zip entry times have a 2 s resolution
-    save_policy(model, tmp_path / "b.zip")
+    (tmp_path / "b.zip").write_bytes(policy_bytes(model))
     assert (tmp_path / "a.zip").read_bytes() == (tmp_path / "b.zip").read_bytes()
     train = (
-        "import sys, gymnasium as gym; from stable_baselines3 import PPO; from pcrl.rl.ppo import save_policy;"
+        "import sys, gymnasium as gym; from stable_baselines3 import PPO; from pcrl.rl.ppo import policy_bytes;"
         "m = PPO('MlpPolicy', gym.make('CartPole-v1'), n_steps=64, batch_size=32, seed=0, device='cpu');"
-        "m.learn(128); save_policy(m, sys.argv[1])"
+        "m.learn(128); open(sys.argv[1], 'wb').write(policy_bytes(m))"
     )
     for name in ("p1.zip", "p2.zip"):  # the same run in two processes: memory addresses differ
         subprocess.run([sys.executable, "-c", train, tmp_path / name], check=True)
@@ -104,7 +104,7 @@ def test_saved_policy_depends_on_the_weights_only_and_loads_back(tiny_cfg, tmp_p
     obs = np.stack([make_env(tiny_cfg).reset(seed=s)[0] for s in range(4)])
     assert (loaded.predict(obs, deterministic=True)[0] == model.predict(obs, deterministic=True)[0]).all()
     model.policy.mlp_extractor.policy_net[0].bias.data += 1.0  # other weights, other bytes
-    save_policy(model, tmp_path / "c.zip")
+    (tmp_path / "c.zip").write_bytes(policy_bytes(model))
     assert (tmp_path / "c.zip").read_bytes() != (tmp_path / "a.zip").read_bytes()
 
 

@@ -49,6 +49,7 @@ def test_the_run_modules_are_the_runner_its_scheme_and_its_kind():
     [
         ("pcrl/reporting/report.py", set()),
         ("pcrl/reporting/plotting.py", set()),
+        ("pcrl/reporting/tables/gridworld.py", set()),
         ("pcrl/analysis/summary.py", set()),
         ("stages/train_ppo.py", set()),
         ("pcrl/envs/pendulum.py", set()),  # another kind

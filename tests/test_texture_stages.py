@@ -84,7 +84,8 @@ def test_an_env_without_textures_writes_only_markers(tmp_path):
 @pytest.mark.parametrize(
     ("changes", "fragments"),
     [
-        ({"envs__umaze__textures": {"size": 32}}, ("envs.umaze", "textures: kind 'gridworld' has no texture study; set it to null")),
+        ({"envs__umaze__textures": {"size": 32}},
+         ("envs.umaze", "textures: kind 'gridworld' has no texture study; set it to null")),  # fmt: skip
         ({"envs__pendulum__textures__held_out": "marble"}, ("envs.pendulum.textures", "'marble' is not a texture")),
         ({"envs__pendulum__textures__train": ["sand", "wood"]}, ("envs.pendulum.textures", "also a training")),
         ({"envs__pendulum__textures__size": 4}, ("envs.pendulum.textures.size", "greater than or equal to 16")),

@@ -94,7 +94,7 @@ def summarize(runs: dict[str, list], cfg: StatisticsConfig) -> dict[str, Any]:
             else None,
             "per_seed_success": {str(run["seed"]): run["final"]["success_rate"] for _, run, _ in items},
             "steps_to": {f"{level:g}": steps_to(items, level, cfg) for level in cfg.success_levels},
-            "curves": {  # per seed, for comparisons at a matched budget (pcrl.reporting.report)
+            "curves": {  # per seed, for comparisons at a matched budget (pcrl.reporting.tables)
                 "timesteps": [int(t) for t in items[0][2]["timesteps"]],
                 "success_rate": {str(run["seed"]): c["success_rate"].tolist() for _, run, c in items},
             },

@@ -17,12 +17,11 @@ at 10 ms per step (no wall clock, so equal inputs give equal bytes). A frame obs
 ``(H, W, 3)``, e.g. the textured Pendulum's) goes to ``/observation`` as a ``foxglove.RawImage``
 (``rgb8``, the pixels base64 in JSON as Foxglove reads it), which Foxglove's Image panel shows. Raw
 pixels, not PNG: a walk keeps its background, so the chunks' zstd finds each frame in the previous
-ones and a 64 × 64 frame takes ~0.6 KB, where a PNG of a noisy texture takes ~8.5 KB and ten times
-as long to encode (``bench/frames_collect.py``).
+ones (sizes and times against PNG: docs/design.md, ``bench/frames_collect.py``).
 
 Frames (uint8 ``(H, W, 3)`` observations, e.g. the textured Pendulum's) are stored in ``obs`` as
 ``fixed_size_binary[H·W·3]``, the pixels in row-major RGB order: one value per row, where a uint8
-list would cost Parquet a repetition level per pixel (writing ~10× slower).
+list would cost Parquet a repetition level per pixel.
 
 Both files carry a ``pcrl`` metadata record (env name, observation shape, row count); the readers
 check it, the page/chunk checksums and the step sequence, so a truncated or corrupted file raises
@@ -188,8 +187,7 @@ class TrajectoryWriter:
                 data=orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY),
                 sequence=self.n_rows,
             )
-        # Buffer observations as arrays: as Python lists, a row group of GridWorld states takes
-        # ~30x the memory.
+        # Buffer observations as arrays: Python lists of floats take many times the memory.
         self._obs.append(obs.copy())
         self._rows.append(row)
         self.n_rows += 1

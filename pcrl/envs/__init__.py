@@ -38,17 +38,19 @@ def _discover() -> tuple[dict[str, Kind], list[str]]:
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         name = f"{__name__}.{info.name}"
         try:
-            kind = getattr(importlib.import_module(name), "KIND", None)
-            if kind is None:
-                continue
+            module = importlib.import_module(name)
+        except Exception as err:  # noqa: BLE001 - any error in a kind's module is reported as one line
+            broken.append(f"{name}: cannot import it ({type(err).__name__}: {first_line(err)})")
+            continue
+        kind = getattr(module, "KIND", None)
+        if kind is None:
+            continue
+        try:
             check_kind(kind, name)
             if kind.name in kinds:
                 raise ValueError(f"{name}: kind {kind.name!r} is already defined by another module")
         except ValueError as err:
             broken.append(str(err))
-            continue
-        except Exception as err:  # noqa: BLE001 - any error in a kind's module is reported as one line
-            broken.append(f"{name}: cannot import it ({type(err).__name__}: {first_line(err)})")
             continue
         kinds[kind.name] = kind
     return kinds, broken

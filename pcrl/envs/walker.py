@@ -37,12 +37,10 @@ the step / ``dt`` (PEARL's ant-dir reward without its contact cost).
 Terminated when the ant falls (:func:`is_healthy`): the torso's z leaves ``healthy_z`` (0.2, 1.0),
 Ant-v5's test, **or** the torso's up axis tilts past ``min_up`` (its world z component; 0 = lying
 on its side). Ant-v5's z test alone misses a flipped ant, whose torso rests at z ≈ 0.27, so
-training never saw flips as failures: trained that way (same budget and seed) the walker flipped
-1.9 times per 1000 steps when its command changed every 0.5 s, against 0.4 with the tilt test
-(:func:`switching_falls`). Truncated after ``episode_steps``. φ is redrawn uniformly in [−π, π) every
-``command_every`` steps (default 50, 2.5 s) from ``self.np_random``. (Redrawing every 10 steps,
-the maze's K, kept PPO from ever leaving the stand-still optimum in 600k steps: a command held for
-0.5 s pays too little for starting to walk.)
+training would never see flips as failures (the falls with and without the tilt test:
+docs/design.md, AntMaze; :func:`switching_falls` counts them). Truncated after ``episode_steps``.
+φ is redrawn uniformly in [−π, π) every ``command_every`` steps from ``self.np_random``: a
+command held too briefly pays too little for starting to walk (docs/design.md).
 
 >>> sim = AntSim(n=2)
 >>> sim.reset(np.random.default_rng(0))

@@ -30,11 +30,13 @@ import yaml
 
 from pcrl.atomic import write_json
 from pcrl.codebase import PACKAGES, ROOT, digest, transitive_files
+from pcrl.config import PpoConfig
 from pcrl.errors import DataError, PipelineError
 from pcrl.params import Params, load_params
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
-from pcrl.rl.sweep import NEEDS_CLUSTERS, Inputs, run_spec
+from pcrl.rl.rewards import NEEDS_CLUSTERS
+from pcrl.rl.sweep import Inputs, run_spec
 
 INPUT_FILES = {"cpc": Path("cpc.pt"), "walker": Path("walker"), "clusters": Path("clusters.json")}
 """The files under ``models/<env>/`` a run may read, as train_ppo's command names them."""
@@ -186,7 +188,7 @@ def check(env: str, root: Path = ROOT, params: Params | None = None) -> list[Fin
     params = params if params is not None else load_params(root / "params.yaml")
     recorded = read_record(root / "metrics" / env / RECORD)
     if recorded is None:
-        return [Finding(env, "all stages", "unknown", f"no metrics/{env}/{RECORD}: produced before records were kept")]
+        return [Finding(env, "all stages", "unknown", f"no metrics/{env}/{RECORD}; {_params_of_summary(env, root)}")]
     now = record(env, root, models=Path("/nonexistent"), params=params)  # HEAD's side; run keys: the record's
     findings, stale = [], set()
     declared = stages(root)
@@ -217,6 +219,34 @@ def check(env: str, root: Path = ROOT, params: Params | None = None) -> list[Fin
             why = [f"it reads the outputs of stale stage {', '.join(late)}"]
         findings.append(Finding(env, f"run {scheme}@{','.join(seeds)}", "stale" if why else "current", "; ".join(why)))
     return findings
+
+
+def _params_of_summary(env: str, root: Path) -> str:
+    """What can be said without a record: the env block its summary.json was made with against HEAD's."""
+    path = root / "metrics" / env / "summary.json"
+    if not path.is_file():
+        return "no results either"
+    try:
+        used = json.loads(path.read_text())["params"]
+    except (ValueError, KeyError, TypeError):
+        return f"{path.relative_to(root)} is unreadable"
+    block = yaml.safe_load((root / "params.yaml").read_text())["envs"][env]
+    for ppo in (used.get("ppo") or {}, block.get("ppo") or {}):  # where runs execute is not recorded
+        for key in PpoConfig.EXECUTION:
+            ppo.pop(key, None)
+    changed = sorted(_changed_keys(used, block))
+    if not changed:
+        return "its summary.json was made with HEAD's params for this env; the code it ran is not known"
+    return f"its summary.json was made with other params: {_few(changed, 6)}"
+
+
+def _changed_keys(old: Any, new: Any, prefix: str = "") -> Iterator[str]:
+    """Dotted keys whose values differ, two levels deep."""
+    if isinstance(old, dict) and isinstance(new, dict) and prefix.count(".") < 2:
+        for key in sorted(set(old) | set(new)):
+            yield from _changed_keys(old.get(key), new.get(key), f"{prefix}{key}.")
+    elif old != new:
+        yield prefix.rstrip(".")
 
 
 def _in_dag_order(declared: dict[str, Any], above: dict[str, set[str]]) -> Iterator[str]:

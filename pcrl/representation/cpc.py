@@ -315,7 +315,7 @@ def embed(model: CPC, obs: np.ndarray, batch: int = 4096, local: bool = False) -
 SPREAD_FLOOR = 1e-4
 """Embeddings whose largest per-dimension std is below this share of their largest entry (at least
 1) are one point: a collapsed encoder. Not zero: one state repeated comes out of the encoder with
-rounding noise of ~1e-7, and the geodesic head can amplify it tenfold."""
+float32 rounding noise, which the geodesic head can amplify."""
 
 
 def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The frozen CPC encoder as numpy arrays, for the embedding reward's call on every env step.
 
-A PPO step embeds a handful of states (one per parallel env): on 8 rows of a 2-layer MLP the
-arithmetic takes a few microseconds, and torch spends ~10× that dispatching its operations.
+A PPO step embeds a handful of states (one per parallel env): on a few rows of a 2-layer MLP
+torch spends most of a call dispatching its operations (bench/embedding_reward_speed.py).
 :func:`numpy_embedding` copies the weights out once and evaluates the same layers with numpy:
 ``cpc.embed`` to float32 rounding (the summation order of the matrix products differs, so the
 last bits do), tested against it. Models with a convolutional encoder keep torch

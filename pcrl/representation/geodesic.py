@@ -1,5 +1,5 @@
 """Global latent distances from local experience: shortest paths through the graph of collected
-states, distilled into the embedding (README, 'Latent geometry').
+states, distilled into the embedding (docs/latent-geometry.md).
 
 CPC trained on short random walks orders states well within a walk's reach and saturates beyond
 it: on the unit sphere everything far away is about equally far, and on a long winding maze the

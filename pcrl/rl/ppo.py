@@ -31,7 +31,6 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 from tqdm.auto import tqdm
 
-from pcrl.atomic import atomic_path
 from pcrl.config import PpoConfig
 from pcrl.envs import EnvConfig, load_walker, tracked_fields
 from pcrl.envs.antmaze import batched_vec_env, step_batch
@@ -294,7 +293,7 @@ def policy_bytes(model: PPO) -> bytes:
     """``model.save`` as bytes that depend on the weights and settings only: without SB3's
     wall-clock fields, machine record and memory addresses, every entry dated ``ZIP_EPOCH``, so the
     same run gives the same file on any machine with the same kind of CPU (and ``dvc.lock`` the
-    same hash; the README's "Determinism"). ``PPO.load`` reads it as usual."""
+    same hash; docs/reproducibility.md, "Determinism"). ``PPO.load`` reads it as usual."""
     saved, archive = io.BytesIO(), io.BytesIO()
     model.save(saved, exclude=list(WALL_CLOCK_FIELDS))
     with zipfile.ZipFile(saved) as src, zipfile.ZipFile(archive, "w") as dst:
@@ -307,8 +306,3 @@ def policy_bytes(model: PPO) -> bytes:
                 dst.writestr(fixed, content, compress_type=zipfile.ZIP_DEFLATED)
     return archive.getvalue()
 
-
-def save_policy(model: PPO, path: Path) -> None:
-    """:func:`policy_bytes` written to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(policy_bytes(model))

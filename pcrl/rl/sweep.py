@@ -37,9 +37,6 @@ from pcrl.rl.backends import run_all
 from pcrl.rl.ppo import Clusters, RunResult, RunSpec
 from pcrl.rl.receipts import RECEIPT, Entry, digest, read_receipt, run_key, still_stands
 
-NEEDS_CLUSTERS = frozenset({"cluster", "cluster_bonus"})
-"""The schemes that read the cluster stage's table."""
-
 
 @dataclass(frozen=True)
 class Inputs:
@@ -84,7 +81,7 @@ def run_spec(cfg: EnvConfig, scheme: str, seed: int, inputs: Inputs, progress: b
         cfg.ppo,
         scheme,
         seed,
-        clusters=inputs.clusters if scheme in NEEDS_CLUSTERS else None,
+        clusters=inputs.clusters if scheme in rewards.NEEDS_CLUSTERS else None,
         cpc=inputs.cpc if scheme in rewards.NEEDS_CPC else None,
         walker=inputs.walker,
         progress=progress,

@@ -115,6 +115,8 @@ ORDER = ("sparse", "cluster", "cluster_bonus", "hand", "raw", "features", "embed
 """The order of the shipped schemes in tables (others follow in name order)."""
 NEEDS_CPC = frozenset({"features", "embedding"})
 """The schemes that read the CPC encoder."""
+NEEDS_CLUSTERS = frozenset({"cluster", "cluster_bonus"})
+"""The schemes that read the cluster stage's table."""
 
 
 def in_table_order(names: Iterable[str]) -> list[str]:

@@ -1,0 +1,54 @@
+"""The provenance check without a pipeline run: a missing record, a damaged one, an unknown env.
+(``tests/test_pipeline.py`` records a real run and checks what an edit, a param and a hand-edited
+metrics file make stale.)"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+
+from pcrl.errors import DataError
+from pcrl.reporting.provenance import RECORD, check
+
+
+@pytest.fixture
+def project(tmp_path) -> Path:
+    for package in ("pcrl", "stages"):
+        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("dvc.yaml", "params.yaml"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    (tmp_path / "metrics" / "umaze").mkdir(parents=True)
+    return tmp_path
+
+
+def test_without_a_record_the_env_is_unknown_and_its_summary_params_are_compared(project):
+    (finding,) = check("umaze", project)
+    assert finding.state == "unknown" and "no results either" in finding.why
+    summary = json.loads((ROOT / "metrics" / "umaze" / "summary.json").read_text())
+    summary["params"]["cluster"]["k"] = 9
+    (project / "metrics" / "umaze" / "summary.json").write_text(json.dumps(summary))
+    (finding,) = check("umaze", project)
+    assert finding.why.endswith("its summary.json was made with other params: cluster.k")
+
+
+@pytest.mark.parametrize("content", ["{not json", "[]", '{"stages": {}}'])
+def test_a_damaged_record_is_one_error_naming_the_file(project, content):
+    (project / "metrics" / "umaze" / RECORD).write_text(content)
+    with pytest.raises(DataError, match=r"metrics/umaze/provenance.json: not a provenance record"):
+        check("umaze", project)
+
+
+def test_an_unknown_env_is_one_line():
+    result = subprocess.run([sys.executable, "-m", "pcrl.reporting.provenance", "nosuch"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 1 and result.stdout == ""
+    assert result.stderr.strip().splitlines() == [
+        "provenance: error: no env nosuch in params.yaml (known: umaze, four_rooms, block_maze, serpentine, pendulum, "
+        "reacher, reacher_features, halfcheetah, antmaze)"
+    ]

@@ -1,0 +1,105 @@
+"""The results tables (``pcrl.reporting.tables``): every maze, env and scheme in its row, missing
+metrics marked, scores with their intervals, matched budgets and spreads over seeds."""
+
+import json
+
+import numpy as np
+
+from pcrl.reporting.tables.control import control_table
+from pcrl.reporting.tables.gridworld import matched_budget_table, results_table
+from pcrl.reporting.tables.latent import latent_table
+from pcrl.reporting.tables.runs import runs_table
+
+
+def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
+    (tmp_path / "umaze").mkdir()
+    stat = {"mean": 0.5, "std": 0.25}
+    mean = {"mean": {"estimate": 0.5, "low": 0.25, "high": 0.75}}
+    p = {"estimate": 0.5, "low": 0.2, "high": 0.8}
+    scheme = {"success_rate": stat, "success_auc": stat, "intervals": {"success_rate": mean, "success_auc": mean}}
+    cluster = scheme | {"improvement": {"success_rate": p, "success_auc": p}}
+    (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": {"sparse": scheme, "cluster": cluster}}))
+    fit = {"spearman": 0.8, "pearson": 0.7}
+    bands = {"latent": {"far": {"spearman": 0.6}}, "euclidean": {"far": {"spearman": None}}}  # None: too few pairs
+    (tmp_path / "umaze" / "distance.json").write_text(json.dumps({"latent": fit, "euclidean": fit, "bands": bands}))
+    table = results_table(tmp_path)
+    lines = table.splitlines()
+    row = lines.index(next(line for line in lines if line.startswith("| umaze")))
+    scores = "50% [25%, 75%] | 0.50 [0.25, 0.75]"
+    assert lines[row] == f"| umaze | 61% → 98% | sparse | {scores} | — | 0.80 / 0.80 | 0.60 / — |"
+    assert lines[row + 1] == f"|  |  | cluster | {scores} | 0.50 [0.20, 0.80] / 0.50 [0.20, 0.80] |  |  |"
+    assert "| four_rooms | 71% → 98% | not run |" in table
+    assert "| serpentine | — | not run |" in table  # our own maze: no paper figure
+
+
+def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
+    (tmp_path / "reacher").mkdir()
+    rate, auc = {"mean": 0.9, "std": 0.1}, {"mean": 0.6, "std": 0.0}
+    intervals = {"success_rate": {"mean": {"estimate": 0.9, "low": 0.8, "high": 1.0}}}
+    scheme = {"success_rate": rate, "success_auc": auc, "intervals": intervals}
+    schemes = {s: scheme for s in ("sparse", "hand", "embedding")}
+    summary = {"schemes": schemes, "params": {"ppo": {"timesteps": 300_000}}}
+    (tmp_path / "reacher" / "summary.json").write_text(json.dumps(summary))
+    fits = {"latent": {"spearman": 0.81}, "euclidean": {"spearman": 0.42}}
+    (tmp_path / "reacher" / "distance.json").write_text(json.dumps(fits))
+    table = control_table(tmp_path)
+    row = next(line for line in table.splitlines() if line.startswith("| reacher"))
+    cell = "90% [80%, 100%] (0.60)"
+    assert f"| 300k | {cell} | {cell} | — | {cell} | 0.81 / 0.42 |" in row
+    assert "| pendulum |" in table and "not run" in next(r for r in table.splitlines() if r.startswith("| pendulum"))
+
+
+def test_matched_budget_table_compares_where_sparse_reaches_the_papers_figure(tmp_path):
+    (tmp_path / "umaze").mkdir()
+    steps = [0, 10_000, 20_000, 30_000]
+
+    def scheme(curves, to80):
+        return {"curves": {"timesteps": steps, "success_rate": {str(i): c for i, c in enumerate(curves)}},
+                "steps_to": {"0.8": to80, "0.9": {"reached": 0, "seeds": len(curves), "steps": None}}}  # fmt: skip
+
+    never = {"reached": 0, "seeds": 3, "steps": None}
+    reach = {"reached": 2, "seeds": 3, "steps": {"estimate": 25_000, "low": 20_000, "high": 30_000}}
+    schemes = {
+        # sparse's mean passes the paper's 61 % at 20k (0.3, 0.6, 0.9 -> 0.6 at 10k is not enough)
+        "sparse": scheme([[0, 0.3, 0.7, 0.9], [0, 0.6, 0.6, 0.9], [0, 0.9, 0.6, 0.9]], reach),
+        "cluster": scheme([[0, 0, 0.1, 0.2], [0, 0, 0.2, 0.2], [0, 0, 0.3, 0.2]], never),
+    }
+    (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": schemes}))
+    rows = {line.split(" | ")[3]: line for line in matched_budget_table(tmp_path).splitlines()[2:]}
+    assert list(rows) == ["sparse", "cluster"]  # table order, whatever the file's
+    assert rows["sparse"].startswith("| umaze | 61% | 20k | sparse | 63% [")
+    assert "25k [20k, 30k] (2/3)" in rows["sparse"]
+    assert "| 20% [10%, 30%] | 0.00 [0.00, 0.00] | never (0/3) | never (0/3) |" in rows["cluster"]
+
+
+def _scheme(finals, curves, steps=(0, 10_000, 20_000), improvement=None):
+    """A summary.json scheme with per-seed final success and success curves."""
+    stat = {"estimate": float(np.mean(finals)), "low": min(finals), "high": max(finals)}
+    return {
+        "per_seed_success": {str(i): f for i, f in enumerate(finals)},
+        "curves": {"timesteps": list(steps), "success_rate": {str(i): c for i, c in enumerate(curves)}},
+        "intervals": {"success_rate": {"mean": stat}, "success_auc": {"mean": stat}},
+        "improvement": improvement,
+        "steps_to": {"0.8": {"reached": 0, "seeds": len(finals), "steps": None}},
+    }
+
+
+def test_runs_table_lists_every_seed(tmp_path):
+    better = {k: {"estimate": 1.0, "low": 1.0, "high": 1.0} for k in ("success_rate", "success_auc")}
+    embedding = _scheme([1.0, 0.9], [[0, 1, 1]] * 2, improvement=better)
+    schemes = {"embedding": embedding, "sparse": _scheme([0.2, 0.0], [[0, 0, 0]] * 2)}
+    table = runs_table([("toy", schemes)])
+    rows = table.splitlines()
+    assert rows[0].startswith("| env | scheme | final success |") and "steps to 80% (seeds reaching)" in rows[0]
+    assert rows[2].startswith("| toy | sparse | 10% [0%, 20%] |") and rows[2].endswith("| never (0/2) | 20 / 0 |")
+    assert "| 1.00 [1.00, 1.00] / 1.00 [1.00, 1.00] |" in rows[3] and rows[3].endswith("| 100 / 90 |")
+
+
+def test_latent_table_spreads_over_seeds():
+    run = {"far_spearman": {"latent": 0.5, "euclidean": 0.6}, "order": {"latent": 1.0}, "goal_cluster_regions": 2}
+    seeds = {str(i): run | {"spearman": {"latent": 0.8 + i / 10, "euclidean": 0.85}} for i in range(3)}
+    table = latent_table({"umaze": {"paper": seeds}, "other": {}}, ["umaze", "missing"])
+    row = table.splitlines()[2]
+    spreads = "0.80 / 0.90 / 1.00 | 0.85 / 0.85 / 0.85 | 0.50 / 0.50 / 0.50 | 0.60 / 0.60 / 0.60"
+    assert row == f"| umaze | paper | {spreads} | -0.05 / -0.10 | 1.00 / 1.00 / 1.00 | 2 |"
+    assert len(table.splitlines()) == 3
