@@ -28,7 +28,7 @@ repro: $(VENV_STAMP)
 
 # two workers, one per core; each file with a module fixture on one worker (tests/conftest.py)
 test: $(VENV_STAMP)
-	. .venv/bin/activate && python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder
+	. .venv/bin/activate && python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder --durations=15
 
 # The whole paper: every env one after another in this workspace (each also an experiment in
 # `dvc exp show`), the default env last so that dvc.lock is its own, each recording its provenance;
