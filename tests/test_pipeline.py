@@ -93,8 +93,9 @@ def repo(tmp_path_factory) -> Path:
             env["collect"].update(trajectories=8, hold_steps=5)
             env["ppo"].update(eval_episodes=4)
             env["cpc"]["geodesic"].update(fit_steps=50, batch_size=64)  # the temporal head: a few TD steps
-    params["envs"]["pendulum"]["textures"].update(TINY_TEXTURES)
-    params["envs"]["pendulum"]["textures"]["cpc"].update(TINY_TEXTURE_CPC)
+    textures = params["envs"]["pendulum"]["textures"]
+    for key, value in {**TINY_TEXTURES, "cpc": TINY_TEXTURE_CPC}.items():  # every key stays spelled out
+        textures[key] = {**textures[key], **value} if isinstance(value, dict) else value
     (dest / "params.yaml").write_text(yaml.safe_dump({**params, "env": "pendulum"}, sort_keys=False))
     sh("git", "init", "-q", cwd=dest)
     sh("dvc", "repro", "texture", cwd=dest)  # the texture study's stages, traced like the rest
