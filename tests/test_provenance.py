@@ -35,6 +35,10 @@ def test_without_a_record_the_env_is_unknown_and_its_summary_params_are_compared
     (project / "metrics" / "umaze" / "summary.json").write_text(json.dumps(summary))
     (finding,) = check("umaze", project)
     assert finding.why.endswith("its summary.json was made with other params: cluster.k")
+    summary["seeds"] = [0]
+    (project / "metrics" / "umaze" / "summary.json").write_text(json.dumps(summary))
+    (finding,) = check("umaze", project)
+    assert finding.why.endswith("its summary.json was made with other params: cluster.k, seeds")
 
 
 @pytest.mark.parametrize("content", ["{not json", "[]", '{"stages": {}}'])

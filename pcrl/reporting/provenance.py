@@ -227,14 +227,16 @@ def _params_of_summary(env: str, root: Path) -> str:
     if not path.is_file():
         return "no results either"
     try:
-        used = json.loads(path.read_text())["params"]
+        summary = json.loads(path.read_text())
+        used, seeds = summary["params"], summary.get("seeds")
     except (ValueError, KeyError, TypeError):
         return f"{path.relative_to(root)} is unreadable"
-    block = yaml.safe_load((root / "params.yaml").read_text())["envs"][env]
+    raw = yaml.safe_load((root / "params.yaml").read_text())
+    block = raw["envs"][env]
     for ppo in (used.get("ppo") or {}, block.get("ppo") or {}):  # where runs execute is not recorded
         for key in PpoConfig.EXECUTION:
             ppo.pop(key, None)
-    changed = sorted(_changed_keys(used, block))
+    changed = sorted(_changed_keys(used, block)) + ([] if seeds is None or seeds == raw.get("seeds") else ["seeds"])
     if not changed:
         return "its summary.json was made with HEAD's params for this env; the code it ran is not known"
     return f"its summary.json was made with other params: {_few(changed, 6)}"
