@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, shipped
+
+from pcrl.config import TemporalConfig
 
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
@@ -220,7 +222,7 @@ def test_train_cpc_fits_a_temporal_head_that_embed_then_applies(tmp_path):
     from pcrl.representation.cpc import embed, load_cpc
 
     _, parquet = pendulum_data(tmp_path)
-    temporal = {"method": "temporal", "dimensions": 3, "fit_steps": 40, "batch_size": 32}
+    temporal = shipped(TemporalConfig, dimensions=3, fit_steps=40, batch_size=32).model_dump()
     cpc = dict(envs__pendulum__cpc__context_length=4, envs__pendulum__cpc__predict_length=4,
                envs__pendulum__cpc__min_accuracy_ratio=0.001, envs__pendulum__cpc__geodesic=temporal)  # fmt: skip
     params = params_with(tmp_path, env="pendulum", envs__pendulum__collect__trajectories=4,
