@@ -20,6 +20,7 @@ ppo_presets:
     ent_coef: 0.01
     clip_range: 0.2
     clip_range_vf: 0.2  # cliprange_vf None: the value is clipped at cliprange
+    value_loss: ppo2  # half the larger of the clipped and unclipped squared errors
     max_grad_norm: 0.5
     learning_rate_decay: false
 
@@ -61,6 +62,7 @@ envs:
         neighbours: 0
         dimensions: 8
         fit_steps: 3000
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -87,8 +89,8 @@ envs:
       normalize_reward: false
       learning_rate_decay: false
       schemes: [sparse, cluster]
-      timesteps: 150000
-      eval_every: 10000
+      timesteps: 153600
+      eval_every: 10240
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
@@ -102,6 +104,7 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -145,6 +148,7 @@ envs:
         neighbours: 0
         dimensions: 8
         fit_steps: 3000
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -171,8 +175,8 @@ envs:
       normalize_reward: false
       learning_rate_decay: false
       schemes: [sparse, cluster]
-      timesteps: 150000
-      eval_every: 10000
+      timesteps: 153600
+      eval_every: 10240
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
@@ -186,6 +190,7 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -229,6 +234,7 @@ envs:
         neighbours: 0
         dimensions: 8
         fit_steps: 3000
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -255,8 +261,8 @@ envs:
       normalize_reward: false
       learning_rate_decay: false
       schemes: [sparse, cluster]
-      timesteps: 150000
-      eval_every: 10000
+      timesteps: 153600
+      eval_every: 10240
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
@@ -270,6 +276,7 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -313,6 +320,7 @@ envs:
         neighbours: 0
         dimensions: 8
         fit_steps: 3000
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
       standardize: false
       encoder: mlp
@@ -339,8 +347,8 @@ envs:
       normalize_reward: false
       learning_rate_decay: false
       schemes: [sparse, cluster]
-      timesteps: 150000
-      eval_every: 10000
+      timesteps: 153600
+      eval_every: 10240
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
@@ -354,6 +362,7 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 128
@@ -389,6 +398,7 @@ envs:
       learning_rate: 0.001
       window_stride: 5
       geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -402,8 +412,8 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 200000
-      eval_every: 10000
+      timesteps: 204800
+      eval_every: 10240
       eval_episodes: 50
       eval_deterministic: true
       n_envs: 8
@@ -416,6 +426,7 @@ envs:
       learning_rate_decay: true  # docs/design.md, the control envs
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -447,6 +458,7 @@ envs:
         learning_rate: 0.001
         window_stride: 10
         geodesic: null
+        held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
         min_accuracy_ratio: 3.0
       negatives: [batch, walk]  # one CPC each: negatives from the batch (the paper's), or from the window's walk
       probe:
@@ -483,6 +495,7 @@ envs:
       learning_rate: 0.001
       window_stride: 10
       geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -496,8 +509,8 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 1000000  # the paper: near-perfect embedding performance by 750k
-      eval_every: 25000
+      timesteps: 1003520  # the paper: near-perfect embedding performance by 750k
+      eval_every: 20480
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
@@ -510,6 +523,7 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -546,6 +560,7 @@ envs:
       learning_rate: 0.001
       window_stride: 10
       geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -559,8 +574,8 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, features, embedding]
-      timesteps: 1000000  # reacher's: its sparse and embedding runs, to the bit
-      eval_every: 25000
+      timesteps: 1003520  # reacher's: its sparse and embedding runs, to the bit
+      eval_every: 20480
       eval_episodes: 100
       eval_deterministic: true
       n_envs: 8
@@ -573,6 +588,7 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -609,6 +625,7 @@ envs:
       learning_rate: 0.001
       window_stride: 20
       geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -622,8 +639,8 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 400000
-      eval_every: 20000
+      timesteps: 409600
+      eval_every: 20480
       eval_episodes: 10
       eval_deterministic: true
       n_envs: 8
@@ -636,6 +653,7 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256
@@ -725,6 +743,7 @@ envs:
         expectile: 0.9
         future_goals: 0.625
         target_rate: 0.005
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
       k: 4
@@ -738,8 +757,8 @@ envs:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding]
-      timesteps: 50000  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (docs/design.md, AntMaze)
-      eval_every: 5000
+      timesteps: 49152  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (docs/design.md, AntMaze)
+      eval_every: 4096
       eval_episodes: 10
       eval_deterministic: true
       n_envs: 8
@@ -752,6 +771,7 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
       n_steps: 256

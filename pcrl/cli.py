@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -21,10 +22,30 @@ def parser(doc: str | None) -> argparse.ArgumentParser:
 
 
 def run(stage: Callable[[argparse.Namespace, Params], None], args: argparse.Namespace) -> None:
-    """Validates params, runs the stage; an expected failure prints one line and exits 1."""
+    """Validates params, runs the stage; an expected failure prints one line and exits 1, an
+    interrupt (Ctrl-C, SIGTERM) one line and exits 130."""
     name = Path(sys.argv[0]).stem  # under `python -m stages.collect`, argv[0] is that module's file
+    params = None
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
-        stage(args, traced(load_params(args.params), name))  # traced: only under the deps test
+        params = load_params(args.params)
+        stage(args, traced(params, name))  # traced: only under the deps test
     except PipelineError as err:
-        print(f"{name}: error: {err}", file=sys.stderr)
+        print(f"{name}: error: {qualified(str(err), params)}", file=sys.stderr)
         sys.exit(1)
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted (outputs are written whole or not at all: run it again to go on)", file=sys.stderr)
+        sys.exit(130)
+
+
+def qualified(message: str, params: Params | None) -> str:
+    """A message that starts with a key of the env's block (``cpc.held_out: ...``), written by
+    code that knows the block, not the env, with the key's whole path (``envs.umaze.cpc.held_out``)."""
+    key = message.partition(":")[0]
+    if params is not None and key.partition(".")[0] in type(params.active).model_fields and " " not in key:
+        return f"envs.{params.env}.{message}"
+    return message
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt

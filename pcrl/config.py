@@ -172,10 +172,14 @@ class CpcConfig(Block):
     L2 distance follows the steps between states over the whole env, from shortest paths through
     the graph of the walks (``method: graph``) or learnt by TD (``method: temporal``)
     (docs/latent-geometry.md)."""
+    held_out: Annotated[float, Field(gt=0, lt=1)]
+    """Share of the trajectories (whole ones, drawn with the env's seed) CPC never trains on: the
+    quality gate reads the accuracy on their windows (``held_out_*`` in ``cpc.json``)."""
     min_accuracy_ratio: PositiveFloat
-    """Quality gate: ``train_cpc`` fails, writing nothing, unless the final top-1 accuracy (mean
-    over k) is at least this many times chance (1 / ``batch_size``). A collapsed encoder sits at
-    chance; what the shipped envs reach: docs/reproducibility.md, quality gates."""
+    """Quality gate: training fails, writing nothing, unless the final top-1 accuracy (mean over k)
+    on the held-out trajectories' windows is at least this many times chance (1 / batch). A
+    collapsed encoder sits at chance; what the shipped envs reach: docs/reproducibility.md,
+    quality gates."""
 
 
 class ClusterConfig(Block):
@@ -235,9 +239,9 @@ class TexturesConfig(Block):
 
     @model_validator(mode="after")
     def _known_families(self) -> TexturesConfig:
-        for name in [*self.train, self.held_out]:
+        for key, name in [*(("train", name) for name in self.train), ("held_out", self.held_out)]:
             if name not in TEXTURE_FAMILIES:
-                raise ValueError(f"{name!r} is not a texture family ({', '.join(TEXTURE_FAMILIES)})")
+                raise ValueError(f"{key}: {name!r} is not a texture family ({', '.join(TEXTURE_FAMILIES)})")
         if self.held_out in self.train:
             raise ValueError(f"held_out: {self.held_out!r} is also a training family")
         if self.cpc.encoder != "conv":
@@ -262,15 +266,11 @@ class PpoConfig(Block):
     ``sparse``, ``cluster``; control envs: ``sparse``, ``hand``, ``raw``, ``embedding``), checked
     by the stages that read them (``pcrl.rl.rewards.check_schemes``)."""
     timesteps: PositiveInt
-    """Environment steps per run (the ``cluster`` scheme splits them between its two policies)."""
+    """Environment steps per run, a whole number of rollouts (``n_steps * n_envs``): exactly what
+    every scheme trains (the ``cluster`` scheme splits them between its two policies)."""
     eval_every: PositiveInt
-    """Environment steps between evaluations on the sparse task (the learning curve); a value above
-    ``timesteps`` (e.g. a smoke run that only lowers ``timesteps``) evaluates at the start and the end."""
-
-    @property
-    def n_evals(self) -> int:
-        """Evaluations after the one at step 0."""
-        return max(1, self.timesteps // self.eval_every)
+    """Environment steps between evaluations on the sparse task (the learning curve), a whole number
+    of rollouts; the run is also evaluated at step 0 and at its end (:attr:`eval_steps`)."""
 
     eval_episodes: PositiveInt
     """Episodes per evaluation, from a fixed set of random spawns."""
@@ -303,6 +303,10 @@ class PpoConfig(Block):
     cluster_bonus: Annotated[float, Field(ge=0)]
     """What the ``cluster_bonus`` scheme adds to the reward when an episode first enters the goal's
     cluster: as much as reaching the goal."""
+    value_loss: Literal["sb3", "ppo2"]
+    """The value term of the loss (:mod:`pcrl.rl.ppo2`): ``sb3``, SB3's squared error of the
+    (clipped) prediction; ``ppo2``, stable-baselines' PPO2: half the larger of the clipped and
+    unclipped squared errors."""
     # Table A.4; the rest are stable-baselines3's PPO defaults.
     gamma: Probability
     ent_coef: Annotated[float, Field(ge=0)]
@@ -329,12 +333,29 @@ class PpoConfig(Block):
     log_std_init: float
     """Initial log std of a continuous action's Gaussian (SB3's default 0)."""
 
+    @property
+    def rollout(self) -> int:
+        """Environment steps of one rollout of a learner, what each PPO update learns from."""
+        return self.n_steps * self.n_envs
+
+    @property
+    def eval_steps(self) -> list[int]:
+        """The run's steps at each evaluation after the one at step 0: every ``eval_every``, and
+        ``timesteps`` last."""
+        return [*range(self.eval_every, self.timesteps, self.eval_every), self.timesteps]
+
     @model_validator(mode="after")
-    def _eval_fits_budget(self) -> PpoConfig:
-        if (self.n_steps * self.n_envs) % self.batch_size:
-            raise ValueError(
-                f"n_steps * n_envs ({self.n_steps * self.n_envs}) must be a multiple of batch_size ({self.batch_size})"
-            )
+    def _budgets_are_whole_rollouts(self) -> PpoConfig:
+        if self.rollout % self.batch_size:
+            raise ValueError(f"batch_size: {self.batch_size} does not divide n_steps * n_envs ({self.rollout})")
+        for key in ("timesteps", "eval_every"):
+            steps = getattr(self, key)
+            if steps % self.rollout:
+                below = steps // self.rollout * self.rollout
+                near = f"{below} or {below + self.rollout}" if below else str(self.rollout)
+                raise ValueError(
+                    f"{key}: {steps} is not a whole number of rollouts (n_steps * n_envs = {self.rollout}); try {near}"
+                )
         return self
 
 

@@ -14,7 +14,12 @@ class ConfigError(PipelineError, ValueError):
 
 
 class MazeError(ConfigError):
-    """A maze layout that cannot be used: says what is wrong and where."""
+    """A maze layout that cannot be used: says what is wrong and where; ``key`` is the task key it
+    is about (``maze``, ``thin_walls``)."""
+
+    def __init__(self, message: str, key: str = "maze") -> None:
+        super().__init__(message)
+        self.key = key
 
 
 class DataError(PipelineError, ValueError):

@@ -93,6 +93,11 @@ def _first_problem(err: ValidationError, raw: dict[str, Any]) -> str:
         if not ((i == 2 and p in KINDS) or (i > 0 and path[i - 1] == "geodesic" and p in GEODESIC_METHODS))
     ]
     msg = problem["msg"].removeprefix("Value error, ")
+    if problem["type"] == "value_error" and isinstance(problem.get("input"), dict):
+        # A block's own check names the key it is about first ("batch_size: ..."): part of the path.
+        key, sep, rest = msg.partition(": ")
+        if sep and key.split(".")[0] in problem["input"]:
+            loc, msg = [*loc, *key.split(".")], rest
     if problem["type"] == "union_tag_invalid":
         msg = f"{problem['ctx']['tag']!r} is not one of {problem['ctx']['expected_tags']}"
     if not loc:  # a top-level check: its message starts with the key

@@ -4,8 +4,9 @@
         --model models/umaze/cpc.pt --metrics metrics/umaze/cpc.json --curve metrics/umaze/cpc_curve.tsv
 
 Writes the weights (with the config that built them), the final InfoNCE loss and per-k top-1
-accuracy of the positive among the batch's candidates, and the training curve (a DVC plot). An
-encoder whose accuracy is not ``cpc.min_accuracy_ratio`` × chance fails the stage, nothing written.
+accuracy of the positive among the batch's candidates, on training windows and on the windows of
+the ``cpc.held_out`` trajectories CPC never saw, and the training curve (a DVC plot). An encoder
+whose held-out accuracy is not ``cpc.min_accuracy_ratio`` × chance fails the stage, nothing written.
 """
 
 from __future__ import annotations
@@ -18,9 +19,8 @@ import torch
 from pcrl import cli
 from pcrl.atomic import atomic_path, write_json, write_tsv
 from pcrl.data.trajectories import read_parquet
-from pcrl.errors import TrainingError
 from pcrl.params import Params
-from pcrl.representation.cpc import embed, save_cpc, train_cpc
+from pcrl.representation.cpc import check_quality, embed, save_cpc, train_cpc
 from pcrl.representation.geodesic import fit_geodesic, fit_temporal, state_graph, subsample
 
 
@@ -29,13 +29,7 @@ def train(args: argparse.Namespace, params: Params) -> None:
     torch.set_num_threads(1)  # small model: one thread is as fast, and bit-for-bit repeatable
     data = read_parquet(args.data)
     result = train_cpc(data.obs, data.episode, cfg.cpc, cfg.seed, progress=not args.no_progress)
-    accuracy, chance = sum(result.accuracy) / len(result.accuracy), 1 / cfg.cpc.batch_size
-    if accuracy < cfg.cpc.min_accuracy_ratio * chance:
-        raise TrainingError(
-            f"cpc.min_accuracy_ratio: top-1 accuracy {accuracy:.3f} is {accuracy / chance:.1f}× chance ({chance:.3f}),"
-            f" below {cfg.cpc.min_accuracy_ratio:g}×: the encoder has not learned (collapsed?); try a lower"
-            " cpc.learning_rate or more cpc.epochs"
-        )
+    check_quality(result, cfg.cpc, data.obs)
     settings, geodesic = cfg.cpc.geodesic, None
     if settings is not None and settings.method == "graph":  # shortest paths over the collected states
         rows, gap = subsample(data.episode, settings.states)
@@ -53,14 +47,23 @@ def train(args: argparse.Namespace, params: Params) -> None:
         args.metrics,
         {
             "loss": result.loss,
-            "accuracy_mean": accuracy,
-            "accuracy_per_k": {f"k{k + 1:02d}": a for k, a in enumerate(result.accuracy)},
-            "chance_accuracy": chance,
+            "accuracy_mean": result.mean_accuracy(held_out=False),
+            "accuracy_per_k": per_k(result.accuracy),
+            "held_out_loss": result.held_out_loss,
+            "held_out_accuracy_mean": result.mean_accuracy(),
+            "held_out_accuracy_per_k": per_k(result.held_out_accuracy),
+            "chance_accuracy": result.chance,
             "windows": result.windows,
+            "held_out_windows": result.held_out_windows,
+            "held_out_trajectories": result.held_out_trajectories,
             "steps": result.curve[-1]["step"],
             "geodesic": geodesic,
         },
     )
+
+
+def per_k(accuracy: list[float]) -> dict[str, float]:
+    return {f"k{k + 1:02d}": a for k, a in enumerate(accuracy)}
 
 
 def main() -> None:

@@ -8,8 +8,9 @@ context; negatives from the whole batch, or from the window's own walk) and :mod
 (the same encoder, a decoder, pixel reconstruction) train on ``<data>/frames.parquet`` with the same
 budget and seed. Writes ``<out>/cpc_<negatives>.pt``, ``<out>/autoencoder.pt`` and
 ``<out>/train.json`` (each CPC's InfoNCE and top-1 accuracy, the autoencoder's reconstruction error,
-steps; the wall times go to the log only, so equal inputs give equal bytes). A CPC that does not
-reach ``textures.cpc.min_accuracy_ratio`` × chance fails the stage, nothing written.
+steps; the wall times go to the log only, so equal inputs give equal bytes). A CPC whose accuracy on
+the held-out walks (``textures.cpc.held_out``) does not reach ``textures.cpc.min_accuracy_ratio`` ×
+chance fails the stage, nothing written.
 
 For an env without a ``textures`` block it writes ``<out>/none.json`` only.
 """
@@ -25,10 +26,10 @@ import torch
 from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json
 from pcrl.data.trajectories import read_parquet
-from pcrl.errors import DataError, TrainingError
+from pcrl.errors import DataError
 from pcrl.params import Params
 from pcrl.representation.autoencoder import save_autoencoder, train_autoencoder
-from pcrl.representation.cpc import save_cpc, train_cpc
+from pcrl.representation.cpc import check_quality, save_cpc, train_cpc
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -42,19 +43,17 @@ def train(args: argparse.Namespace, params: Params) -> None:
     data = read_frames(Path(args.data))
     progress = not args.no_progress
     models, report, minutes = {}, {"frames": len(data)}, {}
-    chance = 1 / textures.cpc.batch_size
     for name, settings in textures.cpc_configs().items():
         start = time.perf_counter()
-        cpc = train_cpc(data.obs, data.episode, settings, cfg.seed, progress=progress)
-        accuracy = sum(cpc.accuracy) / len(cpc.accuracy)
-        if accuracy < settings.min_accuracy_ratio * chance:
-            raise TrainingError(
-                f"textures.cpc.min_accuracy_ratio: {name}'s top-1 accuracy {accuracy:.3f} is"
-                f" {accuracy / chance:.1f}× chance, below {settings.min_accuracy_ratio:g}×: it has not learned;"
-                " try more textures.cpc.epochs"
-            )
+        cpc = train_cpc(data.obs, data.episode, settings, cfg.seed, progress=progress, block="textures.cpc")
+        check_quality(cpc, settings, data.obs, block="textures.cpc")
         models[name] = (cpc.model, settings)
-        report[name] = {"loss": cpc.loss, "accuracy_mean": accuracy, "chance_accuracy": chance}
+        report[name] = {
+            "loss": cpc.loss,
+            "accuracy_mean": cpc.mean_accuracy(held_out=False),
+            "held_out_accuracy_mean": cpc.mean_accuracy(),
+            "chance_accuracy": cpc.chance,
+        }
         report["steps"] = cpc.curve[-1]["step"]
         minutes[name] = (time.perf_counter() - start) / 60
     start = time.perf_counter()

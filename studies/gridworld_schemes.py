@@ -2,7 +2,8 @@
 ``cluster_bonus`` under each PPO preset (the block's own, SB3's defaults with Table A.4; and
 ``ppo2``, stable-baselines' PPO2 defaults), over ``--seeds``, with the pipeline's own stage CLIs.
 
-    python studies/gridworld_schemes.py --envs umaze four_rooms --seeds 0 1 2 3 4 --out metrics/gridworld_schemes
+    python studies/gridworld_schemes.py --envs umaze four_rooms --seeds 0 1 2 3 4 --out metrics/gridworld_schemes \
+        [--presets ppo2]
 
 Per maze: collect, train_cpc and cluster once (the env's own seed), then per preset train_ppo for
 every seed and aggregate, in ``--out/<preset>/<maze>/`` (summary.json, headline.json, curves); then
@@ -35,10 +36,11 @@ def stage(name: str, params: Path, *args: str) -> None:
         raise SystemExit(f"{params}: {name} failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
 
 
-def run_env(env: str, seeds: list[int], out: Path) -> None:
+def run_env(env: str, seeds: list[int], out: Path, presets: list[str]) -> None:
     shared = out / "shared" / env
     shared.mkdir(parents=True, exist_ok=True)
-    for preset_name, preset in PRESETS.items():
+    for preset_name in presets:
+        preset = PRESETS[preset_name]
         raw = yaml.safe_load((ROOT / "params.yaml").read_text())
         raw["env"], raw["seeds"] = env, seeds
         raw["envs"][env]["ppo"] |= {"schemes": SCHEMES, "preset": preset}
@@ -78,14 +80,15 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", nargs="+", required=True, help="GridWorld env blocks of params.yaml")
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    p.add_argument("--presets", nargs="+", choices=list(PRESETS), default=list(PRESETS), help="default: all")
     p.add_argument("--out", required=True, help="output folder (kept: reruns resume)")
     p.add_argument("--print-only", action="store_true", help="print the tables of an existing --out, run nothing")
     args = p.parse_args()
     out = Path(args.out)
     if not args.print_only:
         for env in args.envs:
-            run_env(env, args.seeds, out)
-    for preset_name in PRESETS:
+            run_env(env, args.seeds, out, args.presets)
+    for preset_name in args.presets:
         print(f"\n### PPO preset: {preset_name}\n")
         print(results_table(out / preset_name), matched_budget_table(out / preset_name), sep="\n\n")
 

@@ -52,9 +52,14 @@ TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_s
         ("envs.umaze.cpc.encoder", "transformer", "envs.umaze.cpc.encoder"),
         ("envs.umaze.cpc.leraning_rate", 0.1, "envs.umaze.cpc.leraning_rate: Extra inputs"),
         ("envs.umaze.ppo.timesteps", KeyError, "envs.umaze.ppo.timesteps: Field required"),
-        ("envs.umaze.ppo.batch_size", 1000, "n_steps \\* n_envs .* must be a multiple of batch_size"),
-        ("envs.umaze.task.maze", "#####\n#...#\n#####", "envs.umaze.task: .*exactly one goal"),
-        ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", "envs.umaze.task: .*disconnected"),
+        ("envs.umaze.ppo.batch_size", 1000, r"envs.umaze.ppo.batch_size: 1000 does not divide n_steps \* n_envs \(1024\)"),
+        ("envs.umaze.ppo.timesteps", 150000, "envs.umaze.ppo.timesteps: 150000 is not a whole number of rollouts .* try 149504 or 150528"),
+        ("envs.umaze.ppo.eval_every", 100, "envs.umaze.ppo.eval_every: 100 is not a whole number of rollouts .* try 1024$"),
+        ("envs.umaze.task.maze", "#####\n#...#\n#####", "envs.umaze.task.maze: .*exactly one goal"),
+        ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", r"envs.umaze.task.maze: .*disconnected regions: cell \(row, col\) \(1, 1\) "),
+        ("envs.antmaze.task.thin_walls", [[[1.0, 1.0], [1.0, 1.0]]], "envs.antmaze.task.thin_walls: antmaze thin wall"),
+        ("envs.pendulum.textures.held_out", "sand", "envs.pendulum.textures.held_out: 'sand' is also a training family"),
+        ("envs.pendulum.textures.held_out", "stripes", "envs.pendulum.textures.held_out: 'stripes' is not a texture family"),
         ("seeds", [], "seeds: .*at least 1"),
         ("envs.umaze.ppo.schemes", [], "envs.umaze.ppo.schemes: .*at least 1"),
         ("envs.pendulum.kind", "cartpole", "envs.pendulum: 'cartpole' is not one of 'antmaze', 'gridworld', "),
@@ -128,12 +133,24 @@ def test_any_params_validate_or_fail_on_one_line_naming_the_key(tmp_path, key, v
         assert "\n" not in text
         # the reported key is the changed one, or lies on its path
         reported = text.split(": ")[1]
+        if {key.rpartition(".")[2], reported.rpartition(".")[2]} <= ROLLOUT_KEYS:  # keys checked together
+            reported = reported.rpartition(".")[0]
         assert key.startswith(reported) or reported.startswith(key), (key, text)
 
 
+ROLLOUT_KEYS = {"timesteps", "eval_every", "batch_size", "n_steps", "n_envs"}
+"""The ppo keys checked against one another (budgets in whole rollouts of ``n_steps * n_envs``)."""
+
+
 def test_a_smoke_run_may_lower_timesteps_alone(tmp_path):
-    ppo = load_params(write(tmp_path, with_change("envs.umaze.ppo.timesteps", 5000))).envs["umaze"].ppo
-    assert ppo.eval_every > ppo.timesteps and ppo.n_evals == 1
+    ppo = load_params(write(tmp_path, with_change("envs.umaze.ppo.timesteps", 5120))).envs["umaze"].ppo
+    assert ppo.eval_every > ppo.timesteps and ppo.eval_steps == [5120]
+
+
+def test_evaluations_fall_every_eval_every_and_at_the_end(tmp_path):
+    raw = with_change("envs.umaze.ppo.timesteps", 5 * 1024)
+    raw["envs"]["umaze"]["ppo"]["eval_every"] = 2 * 1024
+    assert load_params(write(tmp_path, raw)).envs["umaze"].ppo.eval_steps == [2048, 4096, 5120]
 
 
 def test_a_ppo_preset_replaces_the_blocks_settings_and_runs_record_them(tmp_path):

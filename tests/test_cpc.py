@@ -236,3 +236,59 @@ def test_batch_negatives_are_slices_of_one_shuffle_of_every_start():
     drawn = list(batches(starts, episode, 6, 5, np.random.default_rng(1), "batch"))
     assert np.array_equal(np.concatenate(drawn), np.random.default_rng(1).permutation(starts)[:30])
     assert len({int(np.unique(episode[rows]).size) for rows in drawn} - {1}) > 0  # batches mix walks
+
+
+def test_cpc_never_trains_on_the_held_out_walks_and_the_gate_reads_them(tiny_cfg, tiny_data):
+    """Noise in place of the held-out walks leaves the trained weights and the training accuracy
+    as they were; only the held-out accuracy falls, and the gate fails on it."""
+    from pcrl.representation.cpc import check_quality, held_out_split
+
+    data = read_parquet(tiny_data[0])
+    cfg = tiny_cfg.cpc.model_copy(update={"epochs": 3, "held_out": 0.25, "min_accuracy_ratio": 1.5})
+    clean = train_cpc(data.obs, data.episode, cfg, seed=0, progress=False)
+    _, held = held_out_split(data.episode, window_starts(data.episode, cfg.context_length), cfg.held_out, 0)
+    walks = np.unique(data.episode[held])
+    assert len(walks) == 3 and clean.held_out_trajectories == 3  # a quarter of 12 walks
+    check_quality(clean, cfg, data.obs)  # learnt: passes on held-out walks like the training ones
+    assert clean.held_out_windows == len(held)
+    noisy = data.obs.copy()
+    inside = np.isin(data.episode, walks)
+    noisy[inside] = np.random.default_rng(1).permutation(noisy[inside].reshape(-1)).reshape(noisy[inside].shape)
+    blind = train_cpc(noisy, data.episode, cfg, seed=0, progress=False)
+    for (name, p), q in zip(clean.model.state_dict().items(), blind.model.state_dict().values()):
+        assert torch.equal(p, q), name  # the input statistics included
+    assert blind.accuracy == clean.accuracy and blind.held_out_accuracy != clean.held_out_accuracy
+    with pytest.raises(TrainingError, match="cpc.min_accuracy_ratio: held-out top-1 accuracy"):
+        check_quality(blind, cfg, noisy)
+
+
+def test_the_held_out_share_leaves_walks_on_both_sides(tiny_data):
+    from pcrl.representation.cpc import held_out_split
+
+    episode = read_parquet(tiny_data[0]).episode
+    starts = window_starts(episode, 4)
+    for share in (0.01, 0.5, 0.99):
+        train, held = held_out_split(episode, starts, share, seed=0)
+        assert len(np.unique(episode[held])) == min(11, max(1, round(share * 12)))
+        assert not set(episode[train]) & set(episode[held]) and len(train) + len(held) == len(starts)
+    assert not np.array_equal(held_out_split(episode, starts, 0.5, 0)[1], held_out_split(episode, starts, 0.5, 1)[1])
+    with pytest.raises(ValueError, match="cpc.held_out: only one trajectory"):
+        held_out_split(np.zeros(30, int), np.arange(20), 0.5, seed=0)
+
+
+def test_the_gate_on_a_maze_of_three_cells_says_why_no_encoder_can_learn(tiny_cfg):
+    """Walks over 3 cells: every window looks like a third of the batch, the gate cannot be met by
+    training longer, and the advice says so."""
+    from pcrl.envs.maze import Maze
+    from pcrl.representation.cpc import check_quality
+
+    maze = Maze.parse("#####\n#..G#\n#####")
+    rng = np.random.default_rng(0)
+    cells = np.clip(np.cumsum(rng.choice([-1, 1], size=(20, 30)), axis=1) % 4, 0, 2)  # 20 walks along the row
+    obs = np.eye(3, dtype=np.float32)[cells.reshape(-1)]
+    episode = np.repeat(np.arange(20), 30)
+    assert maze.n_free == 3
+    cfg = tiny_cfg.cpc.model_copy(update={"min_accuracy_ratio": 5.0, "held_out": 0.25})
+    result = train_cpc(obs, episode, cfg, seed=0, progress=False)
+    with pytest.raises(TrainingError, match=r"cpc.min_accuracy_ratio: held-out .* visit only 3 distinct states"):
+        check_quality(result, cfg, obs)

@@ -22,25 +22,6 @@ def scheme_run(spec: RunSpec):
     return rewards.build(spec.scheme, RunTrainer(spec))
 
 
-def test_decay_callback_sets_the_schedule_from_the_learners_steps(tiny_cfg, tmp_path):
-    from pcrl.envs import make_env
-    from pcrl.rl.ppo import DecayCallback, build_ppo
-
-    model = build_ppo(lambda: make_env(tiny_cfg), tiny_cfg.ppo, seed=0)
-    schedule = LinearDecay(1e-3, budget=512)
-    model.lr_schedule = schedule
-    rates = []
-
-    class Spy(DecayCallback):
-        def _on_rollout_end(self) -> None:
-            super()._on_rollout_end()
-            rates.append(schedule(1.0))
-
-    for _ in range(3):  # chunked like train_run: the decay runs on across learn calls
-        model.learn(128, callback=Spy(schedule), reset_num_timesteps=False)
-    assert rates == pytest.approx([1e-3 * (1 - n / 512) for n in (128, 256, 384)])
-
-
 def test_linear_decay_follows_the_learners_steps_not_the_learn_call():
     schedule = LinearDecay(1e-3, budget=1000)
     assert schedule(0.0) == 1e-3  # SB3's progress argument is ignored
@@ -51,14 +32,44 @@ def test_linear_decay_follows_the_learners_steps_not_the_learn_call():
 
 
 @pytest.mark.parametrize("decay", [False, True])
-def test_run_trains_with_the_scheduled_learning_rate_and_saves(tiny_cfg, tmp_path, decay):
+def test_each_update_runs_at_the_scheduled_learning_rate_over_the_steps_trained(tiny_cfg, tmp_path, decay):
+    """4 rollouts in 4 learn calls: the updates run at lr × 1, 3/4, 1/2, 1/4 (decay) or lr: the first
+    at the full rate, none at 0, whatever the chunking."""
     ppo = tiny_cfg.ppo.model_copy(update={"learning_rate_decay": decay, "timesteps": 512, "eval_every": 128})
+    assert ppo.rollout == 128
     result = train_run(RunSpec(tiny_cfg, ppo, "sparse", 0, progress=False))
+    rates = [row["learning_rate"] for row in result.diagnostics]
+    expected = [ppo.learning_rate * (1 - k / 4 if decay else 1) for k in range(4)]
+    assert rates == pytest.approx(expected, rel=1e-6)
     model = PPO.load(io.BytesIO(result.policies["sparse"]), device="cpu")
-    lr = model.policy.optimizer.param_groups[0]["lr"]
-    # like SB3's own schedules, the last update (after the rollout that completes the budget) has reached 0
-    assert lr == (0.0 if decay else pytest.approx(ppo.learning_rate))
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(expected[-1])
     assert [row["timesteps"] for row in result.curve] == [0, 128, 256, 384, 512]
+
+
+def test_every_scheme_trains_exactly_the_budget_and_is_evaluated_at_the_same_steps(tiny_cfg, tmp_path):
+    """10 rollouts of 128, evaluated every 3 and at the end; the cluster scheme's two policies split
+    each chunk by a share (0.37) that is no whole number of rollouts."""
+    ppo = tiny_cfg.ppo.model_copy(update={"timesteps": 1280, "eval_every": 384, "cluster_first_fraction": 0.37})
+    curves, steps = {}, {}
+    for scheme in ("sparse", "cluster", "cluster_bonus"):
+        result = train_run(RunSpec(tiny_cfg, ppo, scheme, 0, clusters=tiny_clusters(), progress=False))
+        curves[scheme] = [row["timesteps"] for row in result.curve]
+        steps[scheme] = result.learner_steps
+    assert all(curve == [0, 384, 768, 1152, 1280] for curve in curves.values()), curves
+    assert steps["sparse"] == {"sparse": 1280} and steps["cluster_bonus"] == {"cluster_bonus": 1280}
+    assert steps["cluster"] == {"cluster_to_cluster": 512, "cluster_to_goal": 768}  # 0.37 × 10 → 4 rollouts
+
+
+def test_learner_steps_split_whole_rollouts_and_sum_to_the_run():
+    from pcrl.rl.ppo import learner_steps
+
+    assert learner_steps(384, [1.0], 128) == [384]
+    assert learner_steps(1280, [0.37, 0.63], 128) == [512, 768]
+    for run in range(0, 20 * 64, 64):
+        for share in (0.1, 0.37, 0.5, 0.9):
+            first, second = learner_steps(run, [share, 1 - share], 64)
+            assert first + second == run and first % 64 == second % 64 == 0
+            assert abs(first - share * run) <= 32  # the nearest whole rollout
 
 
 @pytest.mark.parametrize("scheme", ["sparse", "hand", "raw", "embedding"])
@@ -187,12 +198,8 @@ def test_cluster_scheme_spawns_each_policy_in_its_part_and_splits_the_budget(tin
 def test_cluster_run_trains_each_policy_for_its_share(tiny_cfg, tmp_path):
     ppo = tiny_cfg.ppo.model_copy(update={"cluster_first_fraction": None, "timesteps": 1280, "eval_every": 1280})
     result = train_run(RunSpec(tiny_cfg, ppo, "cluster", 0, clusters=tiny_clusters(), progress=False))
-    rollout = ppo.n_steps * ppo.n_envs  # SB3 learns in whole rollouts
-    steps = result.learner_steps
-    assert set(steps) == {"cluster_to_cluster", "cluster_to_goal"}
-    assert abs(steps["cluster_to_cluster"] - 0.4 * 1280) < rollout
-    assert abs(steps["cluster_to_goal"] - 0.6 * 1280) < rollout
-    assert result.curve[-1]["timesteps"] == sum(steps.values())
+    assert result.learner_steps == {"cluster_to_cluster": 0.4 * 1280, "cluster_to_goal": 0.6 * 1280}
+    assert result.curve[-1]["timesteps"] == 1280
 
 
 def test_cluster_bonus_scheme_is_one_policy_from_anywhere_paid_once_for_the_goals_cluster(tiny_cfg, tmp_path):

@@ -69,8 +69,12 @@ def test_collect_refuses_bad_params_before_work(tmp_path, changes, fragments):
     assert not out.exists() or not any(out.iterdir())
 
 
+SMALL = {"envs__umaze__collect__trajectories": 6, "envs__umaze__collect__steps": 30, "envs__umaze__cpc__held_out": 0.5}
+"""6 walks of 30 steps; CPC holds out 3 (the shipped share, 1 walk, holds fewer windows than a batch)."""
+
+
 def small_data(tmp_path: Path) -> tuple[Path, Path]:
-    params = params_with(tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=30)
+    params = params_with(tmp_path, **SMALL)
     out = tmp_path / "data"
     result = run(*collect_args(params, out), "--no-progress", cwd=ROOT)
     assert result.returncode == 0, result.stderr
@@ -193,7 +197,7 @@ def train_cpc_args(params: Path, data: Path, tmp_path: Path) -> list[str]:
 )
 def test_an_encoder_that_did_not_learn_fails_train_cpc_and_writes_nothing(tmp_path, changes, fragments):
     _, data = small_data(tmp_path)
-    params = params_with(tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=30, **changes)
+    params = params_with(tmp_path, **SMALL, **changes)
     result = run(*train_cpc_args(params, data, tmp_path), cwd=ROOT)
     assert_one_line_error(result, "train_cpc: error:", *fragments)
     assert not list(tmp_path.glob("cpc.*")) and not (tmp_path / "models" / "cpc.pt").exists()
@@ -224,7 +228,8 @@ def test_train_cpc_fits_a_temporal_head_that_embed_then_applies(tmp_path):
     _, parquet = pendulum_data(tmp_path)
     temporal = shipped(TemporalConfig, dimensions=3, fit_steps=40, batch_size=32).model_dump()
     cpc = dict(envs__pendulum__cpc__context_length=4, envs__pendulum__cpc__predict_length=4,
-               envs__pendulum__cpc__min_accuracy_ratio=0.001, envs__pendulum__cpc__geodesic=temporal)  # fmt: skip
+               envs__pendulum__cpc__min_accuracy_ratio=0.001, envs__pendulum__cpc__geodesic=temporal,
+               envs__pendulum__cpc__held_out=0.5)  # fmt: skip
     params = params_with(tmp_path, env="pendulum", envs__pendulum__collect__trajectories=4,
                          envs__pendulum__collect__steps=40, **cpc)  # fmt: skip
     result = run(*train_cpc_args(params, parquet.parent, tmp_path), cwd=ROOT)
@@ -245,8 +250,7 @@ def loose_encoder(tmp_path_factory) -> tuple[Path, Path, Path]:
     _, data = small_data(tmp_path)
     loose = params_with(
         tmp_path,
-        envs__umaze__collect__trajectories=6,
-        envs__umaze__collect__steps=30,
+        **SMALL,
         envs__umaze__cpc__epochs=1,
         envs__umaze__cpc__geodesic__neighbours=3,  # 6 short walks need not meet: latent neighbours join them
     )

@@ -258,16 +258,16 @@ class AntMazeTask(Block):
     thin_wall_thickness: PositiveFloat
     goal_size: PositiveFloat
     """Side of the goal square around (0, 0) (Appendix A.1: 2)."""
-    ant_radius: Annotated[float, Field(ge=0)] = 0.5
+    ant_radius: Annotated[float, Field(ge=0)]
     """How far the torso's centre keeps from walls in the path-distance grid."""
-    keep_clear: Annotated[float, Field(ge=0)] = 1.5
+    keep_clear: Annotated[float, Field(ge=0)]
     """The hand-shaped reward's direction field prefers paths this far from walls (metres): a walker
     that brushes a wall tends to flip."""
-    clear_cost: Annotated[float, Field(ge=0)] = 4.0
+    clear_cost: Annotated[float, Field(ge=0)]
     """How much dearer a metre right at a wall is for that field (1 + clear_cost times)."""
     resolution: PositiveFloat
     """Spacing of the grid over free space for path distances and the direction field, metres."""
-    start_noise: Annotated[float, Field(ge=0)] = 0.75
+    start_noise: Annotated[float, Field(ge=0)]
     """Half-width of the uniform xy noise around a start cell's centre, metres."""
     low_level_steps: PositiveInt
     """K: walker steps (0.05 s each) per high-level direction."""
@@ -303,11 +303,8 @@ class AntMazeTask(Block):
         try:
             self.geometry()
         except MazeError as err:
-            raise ValueError(str(err)) from None
+            raise ValueError(f"{err.key}: {err}") from None
         return self
-
-
-_GEOMETRIES: dict[str, Any] = {}
 
 
 _GEOMETRIES: dict[str, MazeGeometry] = {}

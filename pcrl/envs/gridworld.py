@@ -144,7 +144,7 @@ class GridWorldTask(Block):
         try:
             parse_maze(self.maze)
         except MazeError as err:
-            raise ValueError(str(err)) from None
+            raise ValueError(f"{err.key}: {err}") from None
         return self
 
 

@@ -77,7 +77,7 @@ class Maze:
         if n_parts > 1:
             cut_off = free_cells[labels != labels[index[maze.goal]]]
             raise MazeError(
-                f"maze has {n_parts} disconnected regions: cell (row, col) {tuple(cut_off[0])} "
+                f"maze has {n_parts} disconnected regions: cell (row, col) {tuple(int(v) for v in cut_off[0])} "
                 "cannot reach the goal"
             )
         return maze

@@ -81,7 +81,7 @@ class MazeGeometry:
         object.__setattr__(self, "starts", np.array(starts, dtype=int))
         for (x0, y0), (x1, y1) in self.thin_walls:
             if math.hypot(x1 - x0, y1 - y0) <= 0:
-                raise MazeError(f"antmaze thin wall {((x0, y0), (x1, y1))} has zero length")
+                raise MazeError(f"antmaze thin wall {((x0, y0), (x1, y1))} has zero length", key="thin_walls")
         reach = self.goal_distance(self.cell_center(self.starts))
         if not np.isfinite(self.goal_distance(np.zeros((1, 2))))[0]:
             raise MazeError("antmaze goal square has no free space for the ant")

@@ -197,11 +197,41 @@ class CpcResult:
     curve: list[dict[str, float]]
     """One row every few steps: step, epoch, loss, accuracy (mean over k)."""
     loss: float
-    """InfoNCE after training, over as many random windows as an epoch has (all with stride 1)."""
+    """InfoNCE after training, over as many random training windows as an epoch has."""
     accuracy: list[float]
     """Top-1 accuracy per k = 1..K after training, over the same windows."""
+    held_out_loss: float
+    """InfoNCE after training over every window of the held-out trajectories."""
+    held_out_accuracy: list[float]
+    """Top-1 accuracy per k over the same windows: what the quality gate reads."""
     windows: int
-    """Number of window starts in the data set (one epoch visits each once)."""
+    """Number of window starts CPC trains on (one epoch visits each once)."""
+    held_out_windows: int
+    held_out_trajectories: int
+    batch: int
+    """Windows per batch, so 1 / ``batch`` is chance accuracy."""
+
+    @property
+    def chance(self) -> float:
+        return 1 / self.batch
+
+    def mean_accuracy(self, held_out: bool = True) -> float:
+        values = self.held_out_accuracy if held_out else self.accuracy
+        return sum(values) / len(values)
+
+
+def held_out_split(
+    episode: np.ndarray, starts: np.ndarray, share: float, seed: int, block: str = "cpc"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The window starts of the trajectories CPC trains on and of those it holds out: ``share`` of
+    the trajectories (at least one, and one left to train on), drawn with ``seed``."""
+    walks = np.unique(episode[starts])
+    if len(walks) < 2:
+        raise ConfigError(f"{block}.held_out: only one trajectory holds a window, none is left to hold out; collect more")
+    n_held = min(len(walks) - 1, max(1, round(share * len(walks))))
+    held = np.random.default_rng([seed, 1]).choice(walks, size=n_held, replace=False)
+    out = np.isin(episode[starts], held)
+    return starts[~out], starts[out]
 
 
 def train_cpc(
@@ -211,26 +241,39 @@ def train_cpc(
     seed: int,
     progress: bool = True,
     on_step: Callable[[int, float], None] | None = None,
+    block: str = "cpc",
 ) -> CpcResult:
-    """Trains CPC on trajectories (``obs`` ``(N, *shape)``, ``episode`` ``(N,)``) for ``cfg.epochs``;
-    an epoch takes ``1 / cfg.window_stride`` of the window starts, a fresh random share each time.
+    """Trains CPC on trajectories (``obs`` ``(N, *shape)``, ``episode`` ``(N,)``) for ``cfg.epochs``,
+    all but the ``cfg.held_out`` share of trajectories (:func:`held_out_split`; nothing of those, not
+    even the input statistics, reaches training); an epoch takes
+    ``1 / cfg.window_stride`` of the training window starts, a fresh random share each time. The
+    result is evaluated on training windows and on every held-out window. Errors name ``block``'s
+    keys (``cpc``, or the texture study's ``textures.cpc``).
 
     Raises:
         TrainingError: the loss is not finite (names the step and the learning rate).
-        ConfigError: no episode is long enough for one context.
+        ConfigError: no episode is long enough for one context, or the held-out trajectories hold
+            fewer windows than a batch.
     """
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    starts = window_starts(episode, cfg.context_length)
-    if len(starts) < 2:
+    every = window_starts(episode, cfg.context_length)
+    if len(every) < 2:
         raise ConfigError(
-            f"cpc.context_length: no trajectory holds {cfg.context_length} steps; collect longer ones"
+            f"{block}.context_length: no trajectory holds {cfg.context_length} steps; collect longer ones"
+        )
+    starts, held_starts = held_out_split(episode, every, cfg.held_out, seed, block)
+    batch = min(cfg.batch_size, len(starts))
+    if len(held_starts) < batch:
+        raise ConfigError(
+            f"{block}.held_out: the held-out trajectories hold {len(held_starts)} windows, fewer than a batch"
+            f" ({batch}); raise {block}.held_out or collect more or longer trajectories"
         )
     length = cfg.context_length + cfg.predict_length
     data = torch.from_numpy(np.array(obs, dtype=np.float32))
-    model = fit_input_statistics(CPC(obs.shape[1:], cfg), data, cfg.standardize)
+    seen = torch.from_numpy(~np.isin(episode, episode[held_starts]))  # the training walks' rows
+    model = fit_input_statistics(CPC(obs.shape[1:], cfg), data[seen], cfg.standardize)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
-    batch = min(cfg.batch_size, len(starts))
     per_epoch = max(1, len(starts) // cfg.window_stride // batch)
     curve: list[dict[str, float]] = []
     bar = tqdm(total=cfg.epochs * per_epoch, desc="train_cpc", unit="batch", disable=not progress)
@@ -242,7 +285,7 @@ def train_cpc(
             if not torch.isfinite(loss):
                 raise TrainingError(
                     f"CPC loss became {loss.item()} at step {step} (epoch {epoch}); "
-                    f"lower cpc.learning_rate (now {cfg.learning_rate})"
+                    f"lower {block}.learning_rate (now {cfg.learning_rate})"
                 )
             optimizer.zero_grad()
             loss.backward()
@@ -257,12 +300,41 @@ def train_cpc(
                 )
                 bar.set_postfix(loss=f"{loss.item():.3f}")
     bar.close()
-    if cfg.negatives == "batch":  # one epoch's worth of windows
-        held = rng.permutation(starts)[: max(batch, len(starts) // cfg.window_stride)]
-    else:  # batches as training draws them: evaluate_cpc takes them in order
-        held = np.concatenate(list(batches(starts, episode, batch, per_epoch, rng, cfg.negatives)))
-    final_loss, final_accuracy = evaluate_cpc(model, data, episode, held, batch)
-    return CpcResult(model, curve, final_loss, final_accuracy, len(starts))
+    train_loss, train_accuracy = evaluate_cpc(model, data, episode, eval_starts(starts, episode, batch, cfg, rng), batch)
+    held_cfg = cfg.model_copy(update={"window_stride": 1})  # every held-out window
+    held = eval_starts(held_starts, episode, batch, held_cfg, rng)
+    held_loss, held_accuracy = evaluate_cpc(model, data, episode, held, batch)
+    n_held = len(np.unique(episode[held_starts]))
+    return CpcResult(model, curve, train_loss, train_accuracy, held_loss, held_accuracy, len(starts),
+                     len(held_starts), n_held, batch)  # fmt: skip
+
+
+def eval_starts(starts: np.ndarray, episode: np.ndarray, batch: int, cfg: CpcConfig, rng: np.random.Generator) -> np.ndarray:
+    """An epoch's worth of ``starts``, batched as training draws them (:func:`evaluate_cpc` takes
+    them in order)."""
+    if cfg.negatives == "batch":
+        return rng.permutation(starts)[: max(batch, len(starts) // cfg.window_stride)]
+    n = max(1, len(starts) // cfg.window_stride // batch)
+    return np.concatenate(list(batches(starts, episode, batch, n, rng, cfg.negatives)))
+
+
+def check_quality(result: CpcResult, cfg: CpcConfig, obs: np.ndarray, block: str = "cpc") -> None:
+    """The quality gate (``<block>.min_accuracy_ratio``): raises a TrainingError unless the held-out
+    accuracy is that many times chance. The advice depends on the data: walks over few distinct
+    states cannot be told apart by any encoder."""
+    accuracy, chance = result.mean_accuracy(), result.chance
+    if accuracy >= cfg.min_accuracy_ratio * chance:
+        return
+    distinct = len(np.unique(obs.reshape(len(obs), -1), axis=0))
+    if distinct <= result.batch:
+        advice = (f"the walks visit only {distinct} distinct states, so windows look alike and accuracy cannot"
+                  f" rise far above chance; collect in a larger env or lower {block}.min_accuracy_ratio")  # fmt: skip
+    else:
+        advice = f"the encoder has not learned (collapsed?); try a lower {block}.learning_rate or more {block}.epochs"
+    raise TrainingError(
+        f"{block}.min_accuracy_ratio: held-out top-1 accuracy {accuracy:.3f} is {accuracy / chance:.1f}× chance ({chance:.3f}),"
+        f" below {cfg.min_accuracy_ratio:g}×: {advice}"
+    )
 
 
 def batches(

@@ -25,10 +25,13 @@ import signal
 import socket
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
+
+from tqdm.auto import tqdm
 
 from pcrl.errors import ConfigError, PipelineError, TrainingError, first_line
 from pcrl.rl.ppo import RunResult, RunSpec, train_run
@@ -72,7 +75,12 @@ def local_runs(specs: Sequence[RunSpec], workers: int) -> Iterator[RunResult]:
 
 
 def _die_with_parent(parent: int) -> None:
-    """Linux: a worker gets SIGKILL when the stage process dies (e.g. killed), instead of running on."""
+    """Linux: a worker gets SIGKILL when the stage process dies (e.g. killed), instead of running on.
+    A worker ignores Ctrl-C, which the terminal sends to the stage and its workers alike: the stage
+    stops them itself (:func:`local_runs`). Its progress bars lock with a thread lock: tqdm's
+    default, a process-shared semaphore, would outlive a killed worker (and Python warn of it)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tqdm.set_lock(threading.RLock())
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     if os.getppid() != parent:  # the stage died while this worker was still starting

@@ -2,8 +2,9 @@
 
 A run's reward scheme (``pcrl.rl.rewards``) decides its learners and the policy evaluated. A run
 trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in alternating
-chunks of ``eval_every`` environment steps, and evaluates the scheme's acting policy after each
-chunk: that is the learning curve. A run returns everything it made, the policies as bytes
+chunks of ``eval_every`` environment steps, whole rollouts split between the learners by their
+shares (:func:`learner_steps`), so every scheme trains exactly ``timesteps``; it evaluates the
+scheme's acting policy at step 0 and after each chunk: that is the learning curve. A run returns everything it made, the policies as bytes
 included, and writes nothing: where it ran (``pcrl.rl.backends``: worker processes here, or Ray tasks
 on a cluster) cannot change what the stage writes.
 """
@@ -12,12 +13,14 @@ from __future__ import annotations
 
 import functools
 import io
+import itertools
+import math
 import os
 import re
 import signal
 import time
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +41,7 @@ from pcrl.envs.walker import Policy
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import LEARN_KWARGS, record_diagnostics
 from pcrl.rl.evaluation import evaluate, step_each
+from pcrl.rl.ppo2 import PPO2
 
 EVAL_SEED = 10_000
 """Evaluation episode i starts from ``reset(seed=EVAL_SEED + i)``: apart from training seeds."""
@@ -45,6 +49,9 @@ KILL_RUN = "PCRL_TEST_KILL_RUN"
 """Test hook: when this environment variable names a file that does not exist yet, the first run
 to finish its first evaluation creates it and SIGKILLs its own process (a worker dying mid-run,
 at a moment the code chooses). Never set it outside tests."""
+INTERRUPT_RUN = "PCRL_TEST_INTERRUPT_RUN"
+"""Test hook like :data:`KILL_RUN`, but the run sends SIGINT to its whole process group: Ctrl-C
+in the terminal, as the stage and its workers get it."""
 
 
 @dataclass(frozen=True)
@@ -110,9 +117,12 @@ class ProgressCallback(BaseCallback):
 
 
 class LinearDecay:
-    """A learning rate falling linearly from ``initial`` to 0 over ``budget`` environment steps of
-    one learner. SB3's own schedules run on the progress of the current ``learn`` call, and a run
-    calls ``learn`` once per evaluation interval; :class:`DecayCallback` keeps ``steps`` current."""
+    """A learning rate falling linearly from ``initial`` over the ``budget`` environment steps one
+    learner trains: the update after the rollout that starts at step ``s`` runs at
+    ``initial * (1 - s / budget)``, so the first at ``initial`` and the last at ``initial / N`` of
+    ``N`` rollouts. SB3's own schedules run on the progress of the current ``learn`` call (and reach
+    0 at its last update), and a run calls ``learn`` once per evaluation interval;
+    :class:`DecayCallback` keeps ``steps`` current."""
 
     def __init__(self, initial: float, budget: int) -> None:
         self.initial, self.budget, self.steps = initial, max(1, budget), 0
@@ -122,17 +132,30 @@ class LinearDecay:
 
 
 class DecayCallback(BaseCallback):
-    """Tells a :class:`LinearDecay` how many steps its learner has taken, before each update."""
+    """Tells a :class:`LinearDecay` the step its learner's rollout starts at."""
 
     def __init__(self, schedule: LinearDecay) -> None:
         super().__init__()
         self.schedule = schedule
 
-    def _on_rollout_end(self) -> None:
+    def _on_rollout_start(self) -> None:
         self.schedule.steps = self.model.num_timesteps
 
     def _on_step(self) -> bool:
         return True
+
+
+def learner_steps(run_steps: int, shares: Sequence[float], rollout: int) -> list[int]:
+    """Each learner's steps once the run has trained ``run_steps`` (whole rollouts): the rollouts
+    split by ``shares``, each learner's cumulative share rounded to whole rollouts, so that
+    together they train exactly ``run_steps``.
+
+    >>> learner_steps(10 * 128, [0.37, 0.63], 128)
+    [512, 768]
+    """
+    rollouts = run_steps // rollout
+    bounds = [0, *(math.floor(c * rollouts + 0.5) for c in itertools.accumulate(shares[:-1])), rollouts]
+    return [(b - a) * rollout for a, b in itertools.pairwise(bounds)]
 
 
 def dummy_vec_env(make: Callable[[], gym.Env], n_envs: int, seed: int) -> VecEnv:
@@ -160,13 +183,14 @@ def build_ppo(
 ) -> PPO:
     """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()`` (stepped
     together by ``vec_env``), the batch passed through ``wrap`` (e.g. a reward-shaping wrapper)
-    and, if asked, reward normalisation."""
+    and, if asked, reward normalisation; with PPO2's value loss under ``value_loss: ppo2``."""
     venv: VecEnv = vec_env(make, cfg.n_envs, seed)
     if wrap is not None:
         venv = wrap(venv)
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
-    return PPO(
+    algorithm = PPO2 if cfg.value_loss == "ppo2" else PPO
+    return algorithm(
         "MlpPolicy",
         venv,
         learning_rate=cfg.learning_rate,
@@ -215,16 +239,18 @@ def train_run(spec: RunSpec) -> RunResult:
     run = rewards.build(spec.scheme, trainer)
     learners, act, make_eval_env = run.learners, run.act, run.make_eval_env
     cfg = spec.ppo
-    n_evals = cfg.n_evals
+    shares = [learner.share for learner in learners]
     result = RunResult(spec.scheme, spec.seed)
 
     walker = trainer.walker
     step_many = functools.partial(step_batch, walker=walker) if walker is not None else step_each
 
+    def run_steps() -> int:
+        return sum(int(learner.model.num_timesteps) for learner in learners)
+
     def record() -> None:
         ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many, tracked_fields(spec.env))
-        steps = sum(int(learner.model.num_timesteps) for learner in learners)
-        result.curve.append({"timesteps": steps, **ev.as_dict()})
+        result.curve.append({"timesteps": run_steps(), **ev.as_dict()})
         bar.set_postfix(success=f"{ev.success_rate:.2f}")
 
     bar = tqdm(
@@ -236,24 +262,20 @@ def train_run(spec: RunSpec) -> RunResult:
         leave=True,
     )
     callbacks: dict[str, BaseCallback] = {learner.name: ProgressCallback(bar) for learner in learners}
-
-    def run_steps() -> int:
-        return sum(int(learner.model.num_timesteps) for learner in learners)
-
     for learner in learners:  # SB3's logger, one row per update into result.diagnostics
         dump = record_diagnostics(learner.model, learner.name, result.diagnostics, run_steps)
         callbacks[learner.name] = CallbackList([callbacks[learner.name], dump])
     if cfg.learning_rate_decay:
-        for learner in learners:
-            schedule = LinearDecay(cfg.learning_rate, round(learner.share * cfg.timesteps))
+        budgets = learner_steps(cfg.timesteps, shares, cfg.rollout)
+        for learner, budget in zip(learners, budgets, strict=True):
+            schedule = LinearDecay(cfg.learning_rate, budget)
             learner.model.lr_schedule = schedule
             callbacks[learner.name] = CallbackList([callbacks[learner.name], DecayCallback(schedule)])
     record()
     _die_once_if_asked()
-    for i in range(1, n_evals + 1):
-        for learner in learners:
-            target = round(learner.share * cfg.timesteps * i / n_evals)
-            if target > learner.model.num_timesteps:
+    for steps in cfg.eval_steps:
+        for learner, target in zip(learners, learner_steps(steps, shares, cfg.rollout), strict=True):
+            if target > learner.model.num_timesteps:  # whole rollouts: learn() trains exactly these
                 learner.model.learn(
                     target - learner.model.num_timesteps,
                     callback=callbacks[learner.name],
@@ -269,14 +291,16 @@ def train_run(spec: RunSpec) -> RunResult:
 
 
 def _die_once_if_asked() -> None:
-    marker = os.environ.get(KILL_RUN)
-    if marker:
-        try:
-            with open(marker, "x"):
-                pass
-        except FileExistsError:
-            return
-        os.kill(os.getpid(), signal.SIGKILL)
+    for hook, kill in ((KILL_RUN, lambda: os.kill(os.getpid(), signal.SIGKILL)),
+                       (INTERRUPT_RUN, lambda: os.killpg(os.getpgid(0), signal.SIGINT))):  # fmt: skip
+        marker = os.environ.get(hook)
+        if marker:
+            try:
+                with open(marker, "x"):
+                    pass
+            except FileExistsError:
+                continue
+            kill()
 
 
 WALL_CLOCK_FIELDS = ("start_time", "ep_info_buffer", "ep_success_buffer")
