@@ -1,6 +1,29 @@
 # The pipeline, templated on ${env} (params.yaml): `dvc repro` runs the default env,
 # `dvc exp run -S env=four_rooms` another one. Each stage is a short CLI in stages/.
 stages:
+  # Every stage descends from this one: an env that is no block of `envs` (`-S env=nope`) is one
+  # line naming the known envs, before DVC looks for that env's keys.
+  check_params:
+    cmd: >-
+      python -m stages.check_params --out models/${env}/params.ok
+    deps:
+      - pcrl/__init__.py
+      - pcrl/atomic.py
+      - pcrl/cli.py
+      - pcrl/config.py
+      - pcrl/data/__init__.py
+      - pcrl/data/trajectories.py
+      - pcrl/envs
+      - pcrl/errors.py
+      - pcrl/params.py
+      - pcrl/params_trace.py
+      - stages/__init__.py
+      - stages/check_params.py
+    params:
+      - env
+    outs:
+      - models/${env}/params.ok
+
   # AntMaze's frozen walker. Every other env has `walker: null`: the stage then only writes that
   # (DVC stages cannot be conditional), so `dvc repro` on them trains nothing.
   train_walker:
@@ -19,6 +42,7 @@ stages:
       - pcrl/params_trace.py
       - stages/__init__.py
       - stages/train_walker.py
+      - models/${env}/params.ok
     params:
       - envs.${env}.kind
       - envs.${env}.walker
@@ -187,6 +211,7 @@ stages:
       - pcrl/params_trace.py
       - stages/__init__.py
       - stages/collect_frames.py
+      - models/${env}/params.ok
     params:
       - env
       - envs.${env}.kind

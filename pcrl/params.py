@@ -52,6 +52,9 @@ class Params(Block):
     def _env_is_known(self) -> Params:
         if self.env not in self.envs:
             raise ValueError(f"env: unknown environment {self.env!r}; known: {', '.join(self.envs)}")
+        twice = sorted({seed for seed in self.seeds if self.seeds.count(seed) > 1})
+        if twice:
+            raise ValueError(f"seeds: {', '.join(map(str, twice))} listed more than once; each seed is one run per scheme")
         return self
 
     @property

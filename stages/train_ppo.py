@@ -26,12 +26,11 @@ every run).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from pcrl import cli
-from pcrl.envs import walker_for
-from pcrl.errors import DataError
+from pcrl.envs import KINDS, walker_for
+from pcrl.errors import ConfigError
 from pcrl.params import Params
 from pcrl.representation.cpc import load_cpc
 from pcrl.rl import rewards
@@ -43,22 +42,18 @@ def train(args: argparse.Namespace, params: Params) -> None:
     cfg = params.active
     rewards.check_schemes(params.env, cfg)
     schemes = set(cfg.ppo.schemes)
-    clusters = read_clusters(args.clusters) if rewards.NEEDS_CLUSTERS & schemes else None
+    clusters = None
+    if rewards.NEEDS_CLUSTERS & schemes:
+        maze = KINDS[cfg.kind].cells(cfg)
+        if maze is None:
+            raise ConfigError(f"ppo.schemes: {', '.join(sorted(rewards.NEEDS_CLUSTERS & schemes))} need a grid of cells; kind {cfg.kind!r} has none")
+        clusters = Clusters.read(args.clusters, maze)
     cpc = Path(args.cpc) if rewards.NEEDS_CPC & schemes else None
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training
     walker = Path(args.walker) if walker_for(cfg, args.walker) is not None else None  # fails early too
     inputs = Inputs(clusters, cpc, walker)
     sweep(params.env, cfg, params.seeds, inputs, Path(args.models), Path(args.metrics), progress=not args.no_progress)
-
-
-def read_clusters(path: str) -> Clusters:
-    try:
-        return Clusters.from_json(json.loads(Path(path).read_text()))
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found (run the cluster stage)") from None
-    except (ValueError, KeyError, TypeError) as err:
-        raise DataError(f"{path}: not a cluster table ({err})") from None
 
 
 def main() -> None:

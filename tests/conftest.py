@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import pytest
+import yaml
 from pydantic import BaseModel
 
 from pcrl.config import (
@@ -27,6 +28,14 @@ from pcrl.envs.reacher import ReacherEnv, ReacherTask
 from pcrl.params import load_params
 
 ROOT = Path(__file__).resolve().parents[1]
+TEST_ENV = "umaze"
+"""The env the tests' params are on, whatever env the workspace's params.yaml was switched to
+(``dvc exp run -S env=four_rooms`` writes it there)."""
+
+
+def shipped_params() -> dict[str, Any]:
+    """The workspace's params.yaml as a dict, on :data:`TEST_ENV`."""
+    return {**yaml.safe_load((ROOT / "params.yaml").read_text()), "env": TEST_ENV}
 
 Model = TypeVar("Model", bound=BaseModel)
 

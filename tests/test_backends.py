@@ -240,3 +240,31 @@ def test_an_env_with_the_same_runs_copies_them_instead_of_training(reference, tm
         first = json.loads((tmp_path / "first" / "metrics" / f"seed{seed}" / "sparse.json").read_text())
         assert record["env"] == "twin" and {**record, "env": "umaze"} == {**first, "config": record["config"]}
     assert trained(ok(train_ppo(tmp_path, "second", [0, 1], **twin))) == 0  # its own receipts now stand
+
+
+@pytest.mark.parametrize(
+    ("table", "problem"),
+    [
+        ({"cells": [[1, 1, 0], [1, 2, 1]], "goal_cluster": 0}, "no cluster for cell (row, col) (1, 3) of this maze"),
+        ({"cells": [[0, 0, 1]], "goal_cluster": 1}, "cell (row, col) (0, 0) is no free cell of this maze"),
+        ({"cells": None, "goal_cluster": 0}, "not a cluster table"),
+        ("quadrants, goal 9", "goal_cluster 9 is not the goal cell's cluster"),
+    ],
+)
+def test_a_cluster_table_that_does_not_fit_the_maze_is_one_line_naming_the_file(tmp_path, table, problem):
+    clusters = quadrant_clusters(tmp_path)
+    if isinstance(table, str):
+        table = {**json.loads(clusters.read_text()), "goal_cluster": 9}
+    clusters.write_text(json.dumps(table))
+    result = train_ppo(tmp_path, "bad", [0])
+    assert_one_line_error(result, "train_ppo: error:", f"{clusters}: {problem}")
+    assert not (tmp_path / "bad" / "models").exists() and not (tmp_path / "bad" / "metrics").exists()
+
+
+def test_a_seed_listed_twice_is_refused_and_no_seed_folder_goes(tmp_path):
+    kept = [tmp_path / "twice" / folder / "seed1" for folder in ("models", "metrics")]
+    for folder in kept:
+        folder.mkdir(parents=True)
+    result = train_ppo(tmp_path, "twice", [0, 0])
+    assert_one_line_error(result, "train_ppo: error:", "seeds: 0 listed more than once")
+    assert all(folder.is_dir() for folder in kept)

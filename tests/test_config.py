@@ -2,14 +2,14 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, shipped_params
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pcrl.errors import ConfigError
 from pcrl.params import load_params
 
-PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+PARAMS = shipped_params()
 
 
 def write(tmp_path: Path, params: dict) -> Path:
@@ -61,6 +61,8 @@ TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_s
         ("envs.pendulum.textures.held_out", "sand", "envs.pendulum.textures.held_out: 'sand' is also a training family"),
         ("envs.pendulum.textures.held_out", "stripes", "envs.pendulum.textures.held_out: 'stripes' is not a texture family"),
         ("seeds", [], "seeds: .*at least 1"),
+        ("seeds", [0, 0], "seeds: 0 listed more than once"),
+        ("seeds", [3, 1, 3, 1, 2], "seeds: 1, 3 listed more than once"),
         ("envs.umaze.ppo.schemes", [], "envs.umaze.ppo.schemes: .*at least 1"),
         ("envs.pendulum.kind", "cartpole", "envs.pendulum: 'cartpole' is not one of 'antmaze', 'gridworld', "),
         ("envs.antmaze.cpc.geodesic", {"method": "tsne"}, "envs.antmaze.cpc.geodesic: 'tsne' is not one of 'graph'"),
@@ -164,3 +166,54 @@ def test_a_ppo_preset_replaces_the_blocks_settings_and_runs_record_them(tmp_path
     raw["ppo_presets"]["ppo2"]["n_epochs"] = 0  # a bad preset value is refused where a block takes it
     with pytest.raises(ConfigError, match=r"envs\.umaze\.ppo\.n_epochs: .*greater than 0"):
         load_params(write(tmp_path, raw))
+
+
+def test_no_key_of_any_block_has_a_default():
+    """A key deleted from a user's block is an error naming it, never a value the schema picks."""
+    import typing
+
+    from pydantic import BaseModel
+
+    from pcrl.params import Params
+
+    seen, defaults = set(), []
+
+    def walk(model: type[BaseModel], path: str) -> None:
+        if model in seen:
+            return
+        seen.add(model)
+        for name, field in model.model_fields.items():
+            if not field.is_required():
+                defaults.append(f"{path}{model.__name__}.{name}")
+            for inner in [field.annotation, *typing.get_args(field.annotation)]:
+                for leaf in [inner, *typing.get_args(inner)]:
+                    if isinstance(leaf, type) and issubclass(leaf, BaseModel):
+                        walk(leaf, path)
+
+    walk(Params, "")
+    from pcrl.envs import KINDS
+
+    for kind in KINDS.values():
+        walk(kind.config, "")
+    assert len(seen) > 15 and defaults == []
+
+
+@pytest.mark.parametrize(
+    ("message", "reported"),
+    [
+        ("cpc.held_out: too few windows", "envs.four_rooms.cpc.held_out: too few windows"),
+        ("ppo.backend: ray needs Ray installed", "envs.four_rooms.ppo.backend: ray needs Ray installed"),
+        ("textures.cpc.min_accuracy_ratio: low", "envs.four_rooms.textures.cpc.min_accuracy_ratio: low"),
+        ("RAY_ADDRESS=1.2.3.4:5: no Ray cluster answers", None),
+        ("models/four_rooms/clusters.json: not a cluster table", None),
+        ("params.yaml: envs.umaze.cpc.epochs: must be", None),
+        ("cell (row, col) (1, 2): no cluster", None),
+        ("seeds: 0 listed more than once", None),
+    ],
+)
+def test_a_stage_error_naming_a_key_of_the_env_block_gets_its_whole_path(tmp_path, message, reported):
+    from pcrl.cli import qualified
+
+    params = load_params(write(tmp_path, with_change("env", "four_rooms")))
+    assert qualified(message, params) == (reported or message)
+    assert qualified(message, None) == message

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, shipped_params
 from stable_baselines3.common.logger import Logger
 
 from pcrl.envs.maze import Maze
@@ -30,7 +30,7 @@ from pcrl.rl.diagnostics import (
 
 pytestmark = pytest.mark.xdist_group("diagnostics")  # a module fixture: one worker runs the file
 
-PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+PARAMS = shipped_params()
 
 
 def test_logger_writes_one_row_per_update_over_chunked_learn_calls(tiny_cfg):

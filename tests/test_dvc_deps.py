@@ -3,6 +3,7 @@ every value that changes results is spelled out in params.yaml. (What each stage
 params is checked against its ``params:`` by ``test_pipeline``, from a traced run.)"""
 
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -109,4 +110,24 @@ def test_every_value_is_spelled_out_in_params_yaml():
     raw = yaml.safe_load((ROOT / "params.yaml").read_text())
     params = load_params(ROOT / "params.yaml")
     missing = [key for env, block in params.envs.items() for key in _missing(block, raw["envs"][env], f"envs.{env}")]
+    assert missing == []
+
+
+def test_every_uncached_output_of_an_env_with_committed_results_is_committed():
+    """``dvc exp run -S env=<env>`` on a clone leaves no untracked file: DVC keeps a ``cache: false``
+    output in git's hands, so it is committed for every env whose results are."""
+    tracked = set(subprocess.run(["git", "ls-files", "metrics"], cwd=ROOT, capture_output=True, text=True,
+                                 check=True).stdout.split())  # fmt: skip
+    envs = sorted(path.split("/")[1] for path in tracked if path.endswith("/summary.json") and path.count("/") == 2)
+    assert "umaze" in envs and "antmaze" in envs
+    missing = []
+    for name, stage in yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].items():
+        for kind in ("outs", "metrics", "plots"):
+            for out in stage.get(kind) or []:
+                path, options = next(iter(out.items())) if isinstance(out, dict) else (out, {})
+                if (options or {}).get("cache", True) is False:
+                    for env in envs:
+                        target = path.replace("${env}", env)
+                        if not any(t == target or t.startswith(f"{target}/") for t in tracked):
+                            missing.append(f"{name}: {target}")
     assert missing == []

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, TEST_ENV
 from test_dvc_deps import declared_params, uncovered_reads, unused_params
 
 from pcrl.envs.maze import Maze
@@ -75,7 +76,7 @@ def repo(tmp_path_factory) -> Path:
         if (ROOT / name).is_file() and not name.startswith(("metrics/", "dvc.lock")):
             (dest / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / name, dest / name)
-    params = yaml.safe_load((dest / "params.yaml").read_text())
+    params = {**yaml.safe_load((dest / "params.yaml").read_text()), "env": TEST_ENV}
     params["seeds"] = [0, 1]
     for env in params["envs"].values():
         for block, values in TINY.items():
@@ -283,9 +284,10 @@ def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:
 
 
 def test_unknown_env_fails_before_any_work(repo):
-    """``dvc repro`` stops while resolving ``dvc.yaml`` (its own message: no ``envs.nosuch`` block),
-    before any stage runs; and every stage, run as ``dvc.yaml`` would run it, refuses the env itself
-    in our one line (pcrl.config's check), so no stage can ever work on an unknown env."""
+    """``dvc repro`` stops at its first stage, check_params, with our one line naming the known envs
+    (before DVC would look for the ``envs.nosuch`` keys of the next stage); and every stage, run as
+    ``dvc.yaml`` would run it, refuses the env itself in that line too, so no stage can ever work
+    on an unknown env."""
     params = repo / "params.yaml"
     original = params.read_text()
     known = ", ".join(yaml.safe_load(original)["envs"])
@@ -293,7 +295,8 @@ def test_unknown_env_fails_before_any_work(repo):
         params.write_text(original.replace("env: umaze", "env: nosuch", 1))
         env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
         result = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True, timeout=120)
-        assert result.returncode != 0 and "Running stage" not in result.stdout
+        assert result.returncode != 0 and re.findall(r"Running stage '(\w+)'", result.stdout) == ["check_params"]
+        assert f"check_params: error: params.yaml: env: unknown environment 'nosuch'; known: {known}" in result.stderr
         for stage, cmd in stage_commands(repo, "nosuch").items():
             result = subprocess.run(cmd, cwd=repo, capture_output=True, text=True, timeout=300)
             lines = [line for line in result.stderr.splitlines() if line.strip()]

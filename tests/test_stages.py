@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, shipped
+from conftest import ROOT, shipped, shipped_params
 
 from pcrl.config import TemporalConfig
 
-PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+PARAMS = shipped_params()
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -191,7 +191,7 @@ def train_cpc_args(params: Path, data: Path, tmp_path: Path) -> list[str]:
 @pytest.mark.parametrize(
     ("changes", "fragments"),
     [
-        ({"envs__umaze__cpc__min_accuracy_ratio": 1000.0}, ("cpc.min_accuracy_ratio", "× chance")),
+        ({"envs__umaze__cpc__min_accuracy_ratio": 1000.0}, ("envs.umaze.cpc.min_accuracy_ratio: held-out", "× chance")),
         ({"envs__umaze__cpc__learning_rate": 50.0}, ("cpc.",)),  # collapses: at chance, or NaN
     ],
 )
@@ -294,7 +294,7 @@ def aggregate_args(tmp_path: Path, runs: Path) -> tuple[list[str], list[Path]]:
         inputs += [f"--{name}-metrics", str(tmp_path / f"{name}.json")]
     outputs = [tmp_path / "out" / n for n in ("headline.json", "summary.json", "summary.md", "curves", "diagnostics")]
     flags = ["--headline", "--summary", "--table", "--curves", "--diagnostics"]
-    args = ["stages.aggregate", "--params", str(ROOT / "params.yaml"), "--runs", str(runs), *inputs]
+    args = ["stages.aggregate", "--params", str(params_with(tmp_path)), "--runs", str(runs), *inputs]
     return args + [a for pair in zip(flags, map(str, outputs)) for a in pair], outputs
 
 

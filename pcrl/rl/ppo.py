@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import io
 import itertools
+import json
 import math
 import os
 import re
@@ -35,8 +36,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, Ve
 from tqdm.auto import tqdm
 
 from pcrl.config import PpoConfig
+from pcrl.errors import DataError, first_line
 from pcrl.envs import EnvConfig, load_walker, tracked_fields
 from pcrl.envs.antmaze import batched_vec_env, step_batch
+from pcrl.envs.maze import Maze
 from pcrl.envs.walker import Policy
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import LEARN_KWARGS, record_diagnostics
@@ -62,8 +65,43 @@ class Clusters:
     goal_cluster: int
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> Clusters:
-        return cls({(r, c): k for r, c, k in data["cells"]}, int(data["goal_cluster"]))
+    def read(cls, path: str | Path, maze: Maze) -> Clusters:
+        """The cluster stage's ``clusters.json`` for ``maze``: a cluster for each of its free cells
+        and no other, and the goal cell's cluster as ``goal_cluster``.
+
+        Raises:
+            DataError: one line naming the file and what does not fit.
+        """
+        try:
+            data = json.loads(Path(path).read_text())
+        except FileNotFoundError:
+            raise DataError(f"{path}: file not found (run the cluster stage)") from None
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as err:  # RecursionError: nested too deep
+            raise DataError(f"{path}: not a cluster table ({first_line(err)})") from None
+        rows = data.get("cells") if isinstance(data, dict) else None
+        goal = data.get("goal_cluster") if isinstance(data, dict) else None
+        if not isinstance(rows, list) or not _is_int(goal):
+            raise DataError(f'{path}: not a cluster table (expected {{"cells": [[row, col, cluster], ...], "goal_cluster": k}})')
+        table: dict[tuple[int, int], int] = {}
+        for row in rows:
+            if not (isinstance(row, list) and len(row) == 3 and all(map(_is_int, row))):
+                raise DataError(f"{path}: a cell's entry {str(row)[:40]} is not [row, col, cluster] (whole numbers)")
+            cell = (row[0], row[1])
+            if cell in table:
+                raise DataError(f"{path}: cell (row, col) {cell} is listed twice")
+            if cell not in maze.index:
+                raise DataError(f"{path}: cell (row, col) {cell} is no free cell of this maze (re-run the cluster stage)")
+            table[cell] = row[2]
+        missing = [cell for cell in maze.index if cell not in table]
+        if missing:
+            raise DataError(f"{path}: no cluster for cell (row, col) {missing[0]} of this maze (re-run the cluster stage)")
+        if table[maze.goal] != goal:
+            raise DataError(f"{path}: goal_cluster {goal} is not the goal cell's cluster ({table[maze.goal]})")
+        return cls(table, goal)
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
