@@ -691,7 +691,7 @@ envs:
       recover_fallen: true
     walker:
       seed: 0
-      timesteps: 800000
+      timesteps: 802816  # 196 rollouts of 8 × 512
       n_envs: 8
       learning_rate: 0.0003
       n_steps: 512

@@ -22,12 +22,26 @@ class Block(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
+def check_whole_rollouts(rollout: int, batch_size: int, **budgets: int) -> None:
+    """Raises a ValueError naming the key unless ``batch_size`` divides a rollout (``n_steps *
+    n_envs`` steps, what one PPO update learns from) and each budget is whole rollouts: SB3 trains
+    whole rollouts, so a budget between two would train the next one up."""
+    if rollout % batch_size:
+        raise ValueError(f"batch_size: {batch_size} does not divide n_steps * n_envs ({rollout})")
+    for key, steps in budgets.items():
+        if steps % rollout:
+            below = steps // rollout * rollout
+            near = f"{below} or {below + rollout}" if below else str(rollout)
+            raise ValueError(f"{key}: {steps} is not a whole number of rollouts (n_steps * n_envs = {rollout}); try {near}")
+
+
 class WalkerSettings(Block):
     """Pre-training of AntMaze's direction-conditioned walker (Appendix A.1; :mod:`pcrl.envs.walker`)."""
 
     seed: Annotated[int, Field(ge=0)]
     timesteps: PositiveInt
-    """Environment steps of the walker's PPO (the budgets tried: docs/design.md, AntMaze)."""
+    """Environment steps of the walker's PPO, a whole number of rollouts (``n_steps * n_envs``; the
+    budgets tried: docs/design.md, AntMaze)."""
     n_envs: PositiveInt
     learning_rate: PositiveFloat
     n_steps: PositiveInt
@@ -59,6 +73,11 @@ class WalkerSettings(Block):
     """Steps per direction of the quality check (8 fixed directions)."""
     quality_switch_every: PositiveInt
     """The quality check also counts falls when the command changes this often (AntMaze's K)."""
+
+    @model_validator(mode="after")
+    def _whole_rollouts(self) -> WalkerSettings:
+        check_whole_rollouts(self.n_steps * self.n_envs, self.batch_size, timesteps=self.timesteps)
+        return self
 
 
 class CollectConfig(Block):
@@ -346,16 +365,7 @@ class PpoConfig(Block):
 
     @model_validator(mode="after")
     def _budgets_are_whole_rollouts(self) -> PpoConfig:
-        if self.rollout % self.batch_size:
-            raise ValueError(f"batch_size: {self.batch_size} does not divide n_steps * n_envs ({self.rollout})")
-        for key in ("timesteps", "eval_every"):
-            steps = getattr(self, key)
-            if steps % self.rollout:
-                below = steps // self.rollout * self.rollout
-                near = f"{below} or {below + self.rollout}" if below else str(self.rollout)
-                raise ValueError(
-                    f"{key}: {steps} is not a whole number of rollouts (n_steps * n_envs = {self.rollout}); try {near}"
-                )
+        check_whole_rollouts(self.rollout, self.batch_size, timesteps=self.timesteps, eval_every=self.eval_every)
         return self
 
 

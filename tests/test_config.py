@@ -54,6 +54,7 @@ TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_s
         ("envs.umaze.ppo.timesteps", KeyError, "envs.umaze.ppo.timesteps: Field required"),
         ("envs.umaze.ppo.batch_size", 1000, r"envs.umaze.ppo.batch_size: 1000 does not divide n_steps \* n_envs \(1024\)"),
         ("envs.umaze.ppo.timesteps", 150000, "envs.umaze.ppo.timesteps: 150000 is not a whole number of rollouts .* try 149504 or 150528"),
+        ("envs.antmaze.walker.timesteps", 800000, "envs.antmaze.walker.timesteps: 800000 is not a whole number of rollouts .* try 798720 or 802816"),
         ("envs.umaze.ppo.eval_every", 100, "envs.umaze.ppo.eval_every: 100 is not a whole number of rollouts .* try 1024$"),
         ("envs.umaze.task.maze", "#####\n#...#\n#####", "envs.umaze.task.maze: .*exactly one goal"),
         ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", r"envs.umaze.task.maze: .*disconnected regions: cell \(row, col\) \(1, 1\) "),

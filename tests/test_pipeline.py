@@ -62,7 +62,7 @@ def sh(*cmd: str, cwd: Path) -> subprocess.CompletedProcess:
 
 TINY_TEXTURES = {"size": 16, "collect": {"trajectories": 6, "steps": 30, "hold_steps": 1}, "probe": {"states": 40}}
 TINY_TEXTURE_CPC = {"epochs": 1, "context_length": 4, "predict_length": 3, "window_stride": 1,
-                    "min_accuracy_ratio": 0.01}  # fmt: skip
+                    "min_accuracy_ratio": 0.01, "held_out": 0.5}  # fmt: skip
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ TINY = {
     "envs__pendulum__textures__size": 16,
     "envs__pendulum__textures__collect": {"trajectories": 6, "steps": 30, "hold_steps": 1},
     "envs__pendulum__textures__cpc__epochs": 1,
+    "envs__pendulum__textures__cpc__held_out": 0.5,  # 3 of 6 walks: a batch of held-out windows
     "envs__pendulum__textures__cpc__window_stride": 1,
     "envs__pendulum__textures__cpc__context_length": 4,
     "envs__pendulum__textures__cpc__predict_length": 3,

@@ -14,22 +14,39 @@ import numpy as np
 
 from pcrl.analysis.statistics import improvement, interval, mean, score_intervals
 from pcrl.config import StatisticsConfig
-from pcrl.errors import DataError
+from pcrl.errors import DataError, first_line
+
+CURVE_COLUMNS = ("timesteps", "success_rate")
+"""The columns of every learning curve (train_ppo's of a seed, the aggregate's mean)."""
 
 
 def read_curve(path: Path) -> dict[str, np.ndarray]:
-    """A learning-curve TSV as columns (empty cells become NaN)."""
+    """A learning-curve TSV as columns (empty cells become NaN).
+
+    Raises:
+        DataError: the file is missing, or not a whole table of numbers with :data:`CURVE_COLUMNS`.
+    """
     try:
         with open(path, newline="") as f:
-            rows = list(csv.DictReader(f, delimiter="\t"))
+            reader = csv.DictReader(f, delimiter="\t")
+            rows, header = list(reader), reader.fieldnames or []
     except FileNotFoundError:
         raise DataError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise DataError(f"{path}: not a learning curve ({first_line(err)})") from None
     if not rows:
         raise DataError(f"{path}: empty learning curve")
+    if missing := [c for c in CURVE_COLUMNS if c not in header]:
+        raise DataError(f"{path}: not a learning curve (no {missing[0]} column)")
+    if len(set(header)) != len(header) or any(None in r or None in r.values() for r in rows):
+        raise DataError(f"{path}: malformed learning curve (a column named twice, or a row of more or fewer cells)")
     try:
-        return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
-    except (TypeError, ValueError) as err:
-        raise DataError(f"{path}: malformed learning curve ({err})") from None
+        curve = {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+    except ValueError as err:
+        raise DataError(f"{path}: malformed learning curve ({first_line(err)})") from None
+    if not np.isfinite(curve["timesteps"]).all():
+        raise DataError(f"{path}: malformed learning curve (a timesteps cell is empty or not finite)")
+    return curve
 
 
 def mean_std(values: list[float]) -> dict[str, float]:
@@ -44,19 +61,54 @@ def area_under_curve(curve: dict[str, np.ndarray], key: str = "success_rate") ->
     return float(np.trapezoid(y, x) / (x[-1] - x[0])) if x[-1] > x[0] else float(y[-1])
 
 
+FINAL = ("success_rate", "sparse_return", "mean_steps")
+"""The numbers of a run's final evaluation that :func:`summarize` reads, besides ``steps_to_goal``
+(a number, or None without a success)."""
+
+
+def _is_number(value: Any, whole: bool = False) -> bool:
+    return isinstance(value, int if whole else (int, float)) and not isinstance(value, bool)
+
+
+def run_problem(run: Any, scheme: str) -> str | None:
+    """What keeps ``run`` (the record ``<scheme>.json``) from being summarised; None if nothing."""
+    if not isinstance(run, dict) or run.get("scheme") != scheme:
+        return f"no scheme {scheme!r}"
+    if not _is_number(run.get("seed"), whole=True):
+        return "no whole-number seed"
+    final = run.get("final")
+    if not isinstance(final, dict) or not all(_is_number(final.get(k)) for k in FINAL) or not (
+        "steps_to_goal" in final and (final["steps_to_goal"] is None or _is_number(final["steps_to_goal"]))
+    ):
+        return f"no final {', '.join(FINAL)} and steps_to_goal numbers"
+    return None
+
+
 def collect_runs(folder: Path) -> dict[str, list[tuple[Path, dict[str, Any], dict[str, np.ndarray]]]]:
-    """Every ``seed*/<scheme>.json`` with its curve, grouped by scheme, sorted by seed."""
+    """Every ``seed*/<scheme>.json`` with its curve, grouped by scheme, sorted by seed.
+
+    Raises:
+        DataError: no runs, or a damaged record or curve (names it), or the curves of a scheme
+            with different columns (names two).
+    """
     runs: dict[str, list] = defaultdict(list)
     for path in sorted(folder.glob("seed*/*.json")):
         try:
             run = json.loads(path.read_text())
-            scheme = run["scheme"]
-        except (ValueError, KeyError) as err:
-            raise DataError(f"{path}: not a run metrics file ({err})") from None
-        runs[scheme].append((path, run, read_curve(path.with_name(f"{scheme}_curve.tsv"))))
+        except (OSError, ValueError, RecursionError) as err:  # RecursionError: nested too deep
+            raise DataError(f"{path}: not a run metrics file ({first_line(err)})") from None
+        if problem := run_problem(run, path.stem):
+            raise DataError(f"{path}: not a run metrics file ({problem})")
+        runs[path.stem].append((path, run, read_curve(path.with_name(f"{path.stem}_curve.tsv"))))
     if not runs:
         raise DataError(f"{folder}: no PPO runs found (run train_ppo)")
-    return {s: sorted(r, key=lambda item: item[1]["seed"]) for s, r in runs.items()}
+    out = {s: sorted(r, key=lambda item: item[1]["seed"]) for s, r in runs.items()}
+    for scheme, items in out.items():  # summarised column by column over the seeds
+        first, *others = (p.with_name(f"{scheme}_curve.tsv") for p, _, _ in items)
+        for path, (_, _, curve) in zip(others, items[1:]):
+            if set(curve) != set(items[0][2]):
+                raise DataError(f"{path}: not the columns of {first} (re-run train_ppo)")
+    return out
 
 
 BASELINE = "sparse"
@@ -139,8 +191,8 @@ def read_json(path: Path) -> dict[str, Any]:
         data = json.loads(path.read_text())
     except FileNotFoundError:
         raise DataError(f"{path}: file not found") from None
-    except (ValueError, UnicodeDecodeError) as err:
-        raise DataError(f"{path}: not valid JSON ({err})") from None
+    except (OSError, ValueError, RecursionError) as err:  # RecursionError: nested too deep
+        raise DataError(f"{path}: not valid JSON ({first_line(err)})") from None
     if not isinstance(data, dict):
         raise DataError(f"{path}: expected a JSON object")
     return data
@@ -182,6 +234,8 @@ def headline(
         name: _round(distance["order"][name]["fraction_right"]) for name in ("latent", "euclidean")
     }
     out["cpc_accuracy"] = _round(cpc["accuracy_mean"])
+    if "held_out_accuracy_mean" in cpc:
+        out["cpc_held_out_accuracy"] = _round(cpc["held_out_accuracy_mean"])
     if walker is not None:
         out["walker"] = {key: _round(walker[key]) for key in ("speed", "heading_error_deg", "falls_per_1000")}
     return out

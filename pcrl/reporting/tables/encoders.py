@@ -74,13 +74,17 @@ def texture_table(folder: Path, env: str = "pendulum") -> str:
 
 
 def cpc_table(folder: Path) -> str:
-    """CPC per env: its gradient steps, its final top-1 accuracy against chance and the ``train_cpc``
-    quality gate (``cpc.min_accuracy_ratio``)."""
+    """CPC per env: its gradient steps, its final top-1 accuracy on training windows and on the
+    held-out walks against chance, and the ``train_cpc`` quality gate (``cpc.min_accuracy_ratio``,
+    on the held-out walks). Results made before CPC held walks out show — there."""
     rows = []
     for env in (e for e in ENVS if (folder / e / "cpc.json").exists()):
         cpc, params = read_json(folder / env / "cpc.json"), read_json(folder / env / "summary.json")["params"]["cpc"]
-        accuracy, chance = cpc["accuracy_mean"], cpc["chance_accuracy"]
+        chance, held = cpc["chance_accuracy"], cpc.get("held_out_accuracy_mean")
         gate = f"{params['min_accuracy_ratio']:g}×"
-        rows.append([env, f"{cpc['steps']:,}", f"{accuracy:.2f}", f"{chance:.3f}", f"{accuracy / chance:.1f}×", gate])
-    header = ["env", "gradient steps", "top-1 accuracy (mean over k)", "chance", "accuracy / chance", "gate"]
+        held_cells = ["—", "—"] if held is None else [f"{held:.2f}", f"{held / chance:.1f}×"]
+        rows.append([env, f"{cpc['steps']:,}", f"{cpc['accuracy_mean']:.2f}", held_cells[0], f"{chance:.3f}",
+                     held_cells[1], gate])  # fmt: skip
+    header = ["env", "gradient steps", "top-1 accuracy, training windows (mean over k)", "held-out walks", "chance",
+              "held-out / chance", "gate"]  # fmt: skip
     return table(header, rows)
