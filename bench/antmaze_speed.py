@@ -32,7 +32,7 @@ from pcrl.params import load_params
 
 
 def untrained_walker(settings: WalkerSettings) -> FrozenWalker:
-    quick = {"timesteps": 1, "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
+    quick = {"timesteps": 64, "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}  # one rollout
     model, vecnorm = train_walker(WalkerSettings.model_validate({**settings.model_dump(), **quick}))
     path = Path(tempfile.mkdtemp(prefix="pcrl-bench-")) / "walker.pt"
     save_walker(path, model, vecnorm)

@@ -15,7 +15,7 @@ from test_stages import PARAMS, collect_args, params_with
 
 from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.envs.maze import Maze
-from pcrl.rl.ppo import INTERRUPT_RUN
+from pcrl.rl.ppo import MARK_RUN
 
 
 def start(args: list[str]) -> subprocess.Popen:
@@ -205,9 +205,10 @@ def cmdline(pid: int) -> str:
         return ""
 
 
-def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_path):
-    """The first run to finish its first evaluation sends SIGINT to the stage's process group
-    (``pcrl.rl.ppo.INTERRUPT_RUN``), as Ctrl-C in a terminal does: the stage says so on one line,
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_path, backend):
+    """Once the first run has finished its first evaluation (``pcrl.rl.ppo.MARK_RUN``), SIGINT goes
+    to the stage's process group, as Ctrl-C in a terminal sends it: the stage says so on one line,
     exits 130, leaves no seed folder and no worker behind."""
     maze = Maze.parse(PARAMS["envs"]["umaze"]["task"]["maze"])
     quadrants = [[int(r), int(c), int(r > 8) * 2 + int(c > 8)] for r, c in maze.free_cells]
@@ -216,21 +217,29 @@ def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_pa
     clusters.write_text(json.dumps({"goal_cluster": goal_cluster, "cells": quadrants}))
     params = params_with(tmp_path, seeds=[0], envs__umaze__ppo__workers=2, envs__umaze__ppo__eval_episodes=5,
                          envs__umaze__ppo__n_envs=2, envs__umaze__ppo__n_steps=64, envs__umaze__ppo__timesteps=409_600,
-                         envs__umaze__ppo__eval_every=204_800)  # fmt: skip
+                         envs__umaze__ppo__eval_every=204_800, envs__umaze__ppo__backend=backend)  # fmt: skip
     models, metrics, marker = tmp_path / "models", tmp_path / "metrics", tmp_path / "interrupted"
     args = ["stages.train_ppo", "--params", str(params), "--clusters", str(clusters), "--cpc", str(tmp_path / "x.pt"),
             "--models", str(models), "--metrics", str(metrics), "--no-progress"]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, env={**os.environ, INTERRUPT_RUN: str(marker)})  # fmt: skip
+                            text=True, start_new_session=True, env={**os.environ, MARK_RUN: str(marker)})  # fmt: skip
     workers: list[int] = []
-    while proc.poll() is None:
+    deadline = time.monotonic() + 300
+    while not marker.exists():
         workers = sorted({*workers, *(p for p in children(proc.pid) if "multiprocessing.spawn" in cmdline(p))})
+        assert proc.poll() is None and time.monotonic() < deadline, f"no run reached the hook: {proc.stderr.read()}"
         time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:  # it did not stop: the assertion below says so
+            os.killpg(proc.pid, signal.SIGKILL)
     stderr = proc.stderr.read()
-    assert marker.exists(), "no run reached the hook"
     assert proc.returncode == 130, stderr
     assert stderr.strip().splitlines() == [
         "train_ppo: interrupted (outputs are written whole or not at all: run it again to go on)"
     ], stderr
     assert not (models / "seed0").exists() and not (metrics / "seed0").exists()
-    assert workers and not any(alive(p) for p in workers), "workers outlived the interrupted stage"
+    assert not any(alive(p) for p in workers), "workers outlived the interrupted stage"
+    assert backend == "ray" or workers, "no worker process was seen"

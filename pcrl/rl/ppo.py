@@ -52,9 +52,9 @@ KILL_RUN = "PCRL_TEST_KILL_RUN"
 """Test hook: when this environment variable names a file that does not exist yet, the first run
 to finish its first evaluation creates it and SIGKILLs its own process (a worker dying mid-run,
 at a moment the code chooses). Never set it outside tests."""
-INTERRUPT_RUN = "PCRL_TEST_INTERRUPT_RUN"
-"""Test hook like :data:`KILL_RUN`, but the run sends SIGINT to its whole process group: Ctrl-C
-in the terminal, as the stage and its workers get it."""
+MARK_RUN = "PCRL_TEST_MARK_RUN"
+"""Test hook like :data:`KILL_RUN`, but the run only creates the file and runs on: a moment a test
+can act on (e.g. press Ctrl-C), whichever backend runs it."""
 
 
 @dataclass(frozen=True)
@@ -329,8 +329,7 @@ def train_run(spec: RunSpec) -> RunResult:
 
 
 def _die_once_if_asked() -> None:
-    for hook, kill in ((KILL_RUN, lambda: os.kill(os.getpid(), signal.SIGKILL)),
-                       (INTERRUPT_RUN, lambda: os.killpg(os.getpgid(0), signal.SIGINT))):  # fmt: skip
+    for hook in (KILL_RUN, MARK_RUN):
         marker = os.environ.get(hook)
         if marker:
             try:
@@ -338,7 +337,8 @@ def _die_once_if_asked() -> None:
                     pass
             except FileExistsError:
                 continue
-            kill()
+            if hook == KILL_RUN:
+                os.kill(os.getpid(), signal.SIGKILL)
 
 
 WALL_CLOCK_FIELDS = ("start_time", "ep_info_buffer", "ep_success_buffer")
