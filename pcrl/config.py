@@ -32,7 +32,9 @@ def check_whole_rollouts(rollout: int, batch_size: int, **budgets: int) -> None:
         if steps % rollout:
             below = steps // rollout * rollout
             near = f"{below} or {below + rollout}" if below else str(rollout)
-            raise ValueError(f"{key}: {steps} is not a whole number of rollouts (n_steps * n_envs = {rollout}); try {near}")
+            raise ValueError(
+                f"{key}: {steps} is not a whole number of rollouts (n_steps * n_envs = {rollout}); try {near}"
+            )
 
 
 class WalkerSettings(Block):

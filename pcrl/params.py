@@ -54,7 +54,8 @@ class Params(Block):
             raise ValueError(f"env: unknown environment {self.env!r}; known: {', '.join(self.envs)}")
         twice = sorted({seed for seed in self.seeds if self.seeds.count(seed) > 1})
         if twice:
-            raise ValueError(f"seeds: {', '.join(map(str, twice))} listed more than once; each seed is one run per scheme")
+            listed = ", ".join(map(str, twice))
+            raise ValueError(f"seeds: {listed} listed more than once; each seed is one run per scheme")
         return self
 
     @property

@@ -46,7 +46,8 @@ def train(args: argparse.Namespace, params: Params) -> None:
     if rewards.NEEDS_CLUSTERS & schemes:
         maze = KINDS[cfg.kind].cells(cfg)
         if maze is None:
-            raise ConfigError(f"ppo.schemes: {', '.join(sorted(rewards.NEEDS_CLUSTERS & schemes))} need a grid of cells; kind {cfg.kind!r} has none")
+            names = ", ".join(sorted(rewards.NEEDS_CLUSTERS & schemes))
+            raise ConfigError(f"ppo.schemes: {names} need a grid of cells; kind {cfg.kind!r} has none")
         clusters = Clusters.read(args.clusters, maze)
     cpc = Path(args.cpc) if rewards.NEEDS_CPC & schemes else None
     if cpc is not None:

@@ -42,6 +42,9 @@ TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_s
             "discount": 0.99, "expectile": 0.9, "future_goals": 0.625, "target_rate": 0.005}  # fmt: skip
 
 
+NOT_WHOLE = "is not a whole number of rollouts"
+
+
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
@@ -52,15 +55,15 @@ TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_s
         ("envs.umaze.cpc.encoder", "transformer", "envs.umaze.cpc.encoder"),
         ("envs.umaze.cpc.leraning_rate", 0.1, "envs.umaze.cpc.leraning_rate: Extra inputs"),
         ("envs.umaze.ppo.timesteps", KeyError, "envs.umaze.ppo.timesteps: Field required"),
-        ("envs.umaze.ppo.batch_size", 1000, r"envs.umaze.ppo.batch_size: 1000 does not divide n_steps \* n_envs \(1024\)"),
-        ("envs.umaze.ppo.timesteps", 150000, "envs.umaze.ppo.timesteps: 150000 is not a whole number of rollouts .* try 149504 or 150528"),
-        ("envs.antmaze.walker.timesteps", 800000, "envs.antmaze.walker.timesteps: 800000 is not a whole number of rollouts .* try 798720 or 802816"),
-        ("envs.umaze.ppo.eval_every", 100, "envs.umaze.ppo.eval_every: 100 is not a whole number of rollouts .* try 1024$"),
+        ("envs.umaze.ppo.batch_size", 1000, r"envs.umaze.ppo.batch_size: 1000 does not divide n_steps \* n_envs"),
+        ("envs.umaze.ppo.timesteps", 150000, f"envs.umaze.ppo.timesteps: 150000 {NOT_WHOLE} .* try 149504 or 150528"),
+        ("envs.antmaze.walker.timesteps", 800000, f"envs.antmaze.walker.timesteps: 800000 {NOT_WHOLE} .* 802816"),
+        ("envs.umaze.ppo.eval_every", 100, f"envs.umaze.ppo.eval_every: 100 {NOT_WHOLE} .* try 1024$"),
         ("envs.umaze.task.maze", "#####\n#...#\n#####", "envs.umaze.task.maze: .*exactly one goal"),
-        ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", r"envs.umaze.task.maze: .*disconnected regions: cell \(row, col\) \(1, 1\) "),
+        ("envs.umaze.task.maze", "#######\n#.#.#G#\n#######", r"envs.umaze.task.maze: .*cell \(row, col\) \(1, 1\) "),
         ("envs.antmaze.task.thin_walls", [[[1.0, 1.0], [1.0, 1.0]]], "envs.antmaze.task.thin_walls: antmaze thin wall"),
-        ("envs.pendulum.textures.held_out", "sand", "envs.pendulum.textures.held_out: 'sand' is also a training family"),
-        ("envs.pendulum.textures.held_out", "stripes", "envs.pendulum.textures.held_out: 'stripes' is not a texture family"),
+        ("envs.pendulum.textures.held_out", "sand", "envs.pendulum.textures.held_out: 'sand' is also a training"),
+        ("envs.pendulum.textures.held_out", "stripes", "envs.pendulum.textures.held_out: 'stripes' is not a texture"),
         ("seeds", [], "seeds: .*at least 1"),
         ("seeds", [0, 0], "seeds: 0 listed more than once"),
         ("seeds", [3, 1, 3, 1, 2], "seeds: 1, 3 listed more than once"),

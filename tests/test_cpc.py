@@ -162,7 +162,7 @@ def test_nan_loss_stops_with_clear_message(tiny_cfg, tiny_data):
     data = read_parquet(tiny_data[0])
     obs = data.obs.copy()
     obs[3] = np.nan
-    with pytest.raises(TrainingError, match="CPC loss became nan at step 0 .*learning_rate"):
+    with pytest.raises(TrainingError, match=r"^cpc.learning_rate: the CPC loss became nan at step 0 \(epoch 0\)"):
         train_cpc(obs, data.episode, tiny_cfg.cpc, seed=0, progress=False)
 
 
@@ -272,7 +272,7 @@ def test_the_held_out_share_leaves_walks_on_both_sides(tiny_data):
         assert len(np.unique(episode[held])) == min(11, max(1, round(share * 12)))
         assert not set(episode[train]) & set(episode[held]) and len(train) + len(held) == len(starts)
     assert not np.array_equal(held_out_split(episode, starts, 0.5, 0)[1], held_out_split(episode, starts, 0.5, 1)[1])
-    with pytest.raises(ValueError, match="cpc.held_out: only one trajectory"):
+    with pytest.raises(ValueError, match="cpc.held_out: one trajectory holds every window"):
         held_out_split(np.zeros(30, int), np.arange(20), 0.5, seed=0)
 
 

@@ -227,7 +227,7 @@ def held_out_split(
     the trajectories (at least one, and one left to train on), drawn with ``seed``."""
     walks = np.unique(episode[starts])
     if len(walks) < 2:
-        raise ConfigError(f"{block}.held_out: only one trajectory holds a window, none is left to hold out; collect more")
+        raise ConfigError(f"{block}.held_out: one trajectory holds every window, none is left to hold out")
     n_held = min(len(walks) - 1, max(1, round(share * len(walks))))
     held = np.random.default_rng([seed, 1]).choice(walks, size=n_held, replace=False)
     out = np.isin(episode[starts], held)
@@ -284,8 +284,8 @@ def train_cpc(
             loss, accuracy = info_nce(*model(windows), valid)
             if not torch.isfinite(loss):
                 raise TrainingError(
-                    f"CPC loss became {loss.item()} at step {step} (epoch {epoch}); "
-                    f"lower {block}.learning_rate (now {cfg.learning_rate})"
+                    f"{block}.learning_rate: the CPC loss became {loss.item()} at step {step} (epoch {epoch}); "
+                    f"lower it (now {cfg.learning_rate})"
                 )
             optimizer.zero_grad()
             loss.backward()
@@ -300,7 +300,8 @@ def train_cpc(
                 )
                 bar.set_postfix(loss=f"{loss.item():.3f}")
     bar.close()
-    train_loss, train_accuracy = evaluate_cpc(model, data, episode, eval_starts(starts, episode, batch, cfg, rng), batch)
+    seen_windows = eval_starts(starts, episode, batch, cfg, rng)
+    train_loss, train_accuracy = evaluate_cpc(model, data, episode, seen_windows, batch)
     held_cfg = cfg.model_copy(update={"window_stride": 1})  # every held-out window
     held = eval_starts(held_starts, episode, batch, held_cfg, rng)
     held_loss, held_accuracy = evaluate_cpc(model, data, episode, held, batch)
@@ -309,7 +310,9 @@ def train_cpc(
                      len(held_starts), n_held, batch)  # fmt: skip
 
 
-def eval_starts(starts: np.ndarray, episode: np.ndarray, batch: int, cfg: CpcConfig, rng: np.random.Generator) -> np.ndarray:
+def eval_starts(
+    starts: np.ndarray, episode: np.ndarray, batch: int, cfg: CpcConfig, rng: np.random.Generator
+) -> np.ndarray:
     """An epoch's worth of ``starts``, batched as training draws them (:func:`evaluate_cpc` takes
     them in order)."""
     if cfg.negatives == "batch":
@@ -332,8 +335,8 @@ def check_quality(result: CpcResult, cfg: CpcConfig, obs: np.ndarray, block: str
     else:
         advice = f"the encoder has not learned (collapsed?); try a lower {block}.learning_rate or more {block}.epochs"
     raise TrainingError(
-        f"{block}.min_accuracy_ratio: held-out top-1 accuracy {accuracy:.3f} is {accuracy / chance:.1f}× chance ({chance:.3f}),"
-        f" below {cfg.min_accuracy_ratio:g}×: {advice}"
+        f"{block}.min_accuracy_ratio: held-out top-1 accuracy {accuracy:.3f} is {accuracy / chance:.1f}× chance"
+        f" ({chance:.3f}), below {cfg.min_accuracy_ratio:g}×: {advice}"
     )
 
 
@@ -423,8 +426,8 @@ def load_checkpoint(path: str | Path, build: Callable[[tuple[int, ...], CpcConfi
     """The ``build(obs_shape, config)`` model of a file written by :func:`save_cpc`, in eval mode.
 
     Raises:
-        DataError: the file is missing, truncated or not such a checkpoint (names ``what`` and the
-            ``stage`` that writes it).
+        DataError: the file is missing, truncated or not such a checkpoint, or its weights are not
+            finite (names ``what`` and the ``stage`` that writes it).
     """
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
@@ -434,6 +437,8 @@ def load_checkpoint(path: str | Path, build: Callable[[tuple[int, ...], CpcConfi
         raise DataError(f"{path}: file not found (run the {stage} stage)") from None
     except Exception as err:
         raise DataError(f"{path}: unreadable {what} checkpoint ({first_line(err)})") from None
+    if not all(torch.isfinite(t).all() for t in model.state_dict().values()):
+        raise DataError(f"{path}: {what} weights are not finite (NaN or inf); retrain it ({stage})")
     return model.eval()
 
 
@@ -443,8 +448,4 @@ def load_cpc(path: str | Path) -> CPC:
     Raises:
         DataError: the file is missing, truncated or not such a checkpoint, or its weights are not finite.
     """
-    model = load_checkpoint(path, CPC, "CPC", "train_cpc")
-    if not all(torch.isfinite(t).all() for t in model.state_dict().values()):
-        raise DataError(f"{path}: CPC weights are not finite (NaN or inf); retrain it (train_cpc)")
-    model.eval()
-    return model
+    return load_checkpoint(path, CPC, "CPC", "train_cpc")

@@ -4,7 +4,8 @@ A run's reward scheme (``pcrl.rl.rewards``) decides its learners and the policy 
 trains one or more stable-baselines3 PPO learners (the ``cluster`` scheme has two) in alternating
 chunks of ``eval_every`` environment steps, whole rollouts split between the learners by their
 shares (:func:`learner_steps`), so every scheme trains exactly ``timesteps``; it evaluates the
-scheme's acting policy at step 0 and after each chunk: that is the learning curve. A run returns everything it made, the policies as bytes
+scheme's acting policy at step 0 and after each chunk: that is the learning curve. A run returns
+everything it made, the policies as bytes
 included, and writes nothing: where it ran (``pcrl.rl.backends``: worker processes here, or Ray tasks
 on a cluster) cannot change what the stage writes.
 """
@@ -36,16 +37,18 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, Ve
 from tqdm.auto import tqdm
 
 from pcrl.config import PpoConfig
-from pcrl.errors import DataError, first_line
 from pcrl.envs import EnvConfig, load_walker, tracked_fields
 from pcrl.envs.antmaze import batched_vec_env, step_batch
 from pcrl.envs.maze import Maze
 from pcrl.envs.walker import Policy
+from pcrl.errors import DataError, first_line
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import LEARN_KWARGS, record_diagnostics
 from pcrl.rl.evaluation import evaluate, step_each
 from pcrl.rl.ppo2 import PPO2
 
+RERUN = "re-run the cluster stage"
+"""What a cluster table that does not fit the maze asks for."""
 EVAL_SEED = 10_000
 """Evaluation episode i starts from ``reset(seed=EVAL_SEED + i)``: apart from training seeds."""
 KILL_RUN = "PCRL_TEST_KILL_RUN"
@@ -81,7 +84,8 @@ class Clusters:
         rows = data.get("cells") if isinstance(data, dict) else None
         goal = data.get("goal_cluster") if isinstance(data, dict) else None
         if not isinstance(rows, list) or not _is_int(goal):
-            raise DataError(f'{path}: not a cluster table (expected {{"cells": [[row, col, cluster], ...], "goal_cluster": k}})')
+            expected = '{"cells": [[row, col, cluster], ...], "goal_cluster": k}'
+            raise DataError(f"{path}: not a cluster table (expected {expected})")
         table: dict[tuple[int, int], int] = {}
         for row in rows:
             if not (isinstance(row, list) and len(row) == 3 and all(map(_is_int, row))):
@@ -90,11 +94,11 @@ class Clusters:
             if cell in table:
                 raise DataError(f"{path}: cell (row, col) {cell} is listed twice")
             if cell not in maze.index:
-                raise DataError(f"{path}: cell (row, col) {cell} is no free cell of this maze (re-run the cluster stage)")
+                raise DataError(f"{path}: cell (row, col) {cell} is no free cell of this maze ({RERUN})")
             table[cell] = row[2]
         missing = [cell for cell in maze.index if cell not in table]
         if missing:
-            raise DataError(f"{path}: no cluster for cell (row, col) {missing[0]} of this maze (re-run the cluster stage)")
+            raise DataError(f"{path}: no cluster for cell (row, col) {missing[0]} of this maze ({RERUN})")
         if table[maze.goal] != goal:
             raise DataError(f"{path}: goal_cluster {goal} is not the goal cell's cluster ({table[maze.goal]})")
         return cls(table, goal)

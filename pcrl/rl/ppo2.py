@@ -22,7 +22,9 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.utils import explained_variance
 
 
-def value_loss(values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor, clip: float | None) -> torch.Tensor:
+def value_loss(
+    values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor, clip: float | None
+) -> torch.Tensor:
     """PPO2's value loss of a minibatch (module doc); ``clip`` None: no clipping."""
     unclipped = (values - returns) ** 2
     if clip is None:
@@ -52,7 +54,8 @@ class PPO2(PPO):
                 if self.normalize_advantage and len(advantages) > 1:
                     advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
                 ratio = torch.exp(log_prob - batch.old_log_prob)
-                surrogate = torch.min(advantages * ratio, advantages * torch.clamp(ratio, 1 - clip_range, 1 + clip_range))
+                clipped_ratio = torch.clamp(ratio, 1 - clip_range, 1 + clip_range)
+                surrogate = torch.min(advantages * ratio, advantages * clipped_ratio)
                 policy_loss = -surrogate.mean()
                 vf_loss = value_loss(values, batch.old_values, batch.returns, clip_vf)
                 entropy_loss = torch.mean(log_prob) if entropy is None else -torch.mean(entropy)
@@ -79,7 +82,8 @@ class PPO2(PPO):
         self.logger.record("train/approx_kl", np.mean(approx_kl_divs))
         self.logger.record("train/clip_fraction", np.mean(clip_fractions))
         self.logger.record("train/loss", loss.item())
-        self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
+        explained = explained_variance(buffer.values.flatten(), buffer.returns.flatten())
+        self.logger.record("train/explained_variance", explained)
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", torch.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
