@@ -252,13 +252,22 @@ def test_an_env_with_the_same_runs_copies_them_instead_of_training(reference, tm
     ],
 )
 def test_a_cluster_table_that_does_not_fit_the_maze_is_one_line_naming_the_file(tmp_path, table, problem):
+    from pcrl.errors import DataError
+    from pcrl.rl.ppo import Clusters
+
     clusters = quadrant_clusters(tmp_path)
+    maze = Maze.parse(PARAMS["envs"]["umaze"]["task"]["maze"])
+    assert Clusters.read(clusters, maze).cell_cluster.keys() == maze.index.keys()
     if isinstance(table, str):
         table = {**json.loads(clusters.read_text()), "goal_cluster": 9}
     clusters.write_text(json.dumps(table))
-    result = train_ppo(tmp_path, "bad", [0])
-    assert_one_line_error(result, "train_ppo: error:", f"{clusters}: {problem}")
-    assert not (tmp_path / "bad" / "models").exists() and not (tmp_path / "bad" / "metrics").exists()
+    with pytest.raises(DataError) as err:
+        Clusters.read(clusters, maze)
+    assert str(err.value).startswith(f"{clusters}: {problem}")
+    if "(1, 3)" in problem:  # the case, through the stage: one line, nothing written
+        result = train_ppo(tmp_path, "bad", [0])
+        assert_one_line_error(result, "train_ppo: error:", f"{clusters}: {problem}")
+        assert not (tmp_path / "bad" / "models").exists() and not (tmp_path / "bad" / "metrics").exists()
 
 
 def test_a_seed_listed_twice_is_refused_and_no_seed_folder_goes(tmp_path):
