@@ -37,7 +37,7 @@ from pcrl.analysis.summary import (
 )
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import PpoConfig
-from pcrl.errors import DataError
+from pcrl.errors import DataError, first_line
 from pcrl.params import Params
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import seed_means
@@ -67,9 +67,10 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
     walker = read_json(Path(args.walker_metrics))
     try:
         numbers = headline(summary, cpc, distance, None if walker == {"walker": None} else walker)
-    except (KeyError, TypeError) as err:
+    except (KeyError, TypeError, ValueError) as err:  # ValueError: a field that is no number
         raise DataError(
-            f"{args.cpc_metrics}, {args.distance_metrics} or {args.walker_metrics}: missing field {err}"
+            f"{args.cpc_metrics}, {args.distance_metrics} or {args.walker_metrics}: missing or malformed field "
+            f"({first_line(err)})"
         ) from None
     write_json(args.headline, numbers, sort_keys=False)  # in the order a reader compares them
     write_text(args.table, markdown_table(params.env, summary))

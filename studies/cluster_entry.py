@@ -10,7 +10,8 @@ with, which holds ``<preset>/<maze>/models/seed<k>/`` and the clusters in
 evaluation's start states (deterministic actions, as evaluation does) and splits the episodes by
 where they start: inside the goal's cluster, or outside it; for those outside, how many entered the
 goal's cluster and how many reached the goal. ``cluster`` is the two-step policy (the first policy
-until the cluster is entered, the second from then on), ``cluster_bonus`` the one policy.
+until the cluster is entered, the second from then on), ``cluster_bonus`` the one policy. An
+existing ``--out`` keeps the presets ``--models`` does not hold (a study re-run for one preset).
 """
 
 from __future__ import annotations
@@ -83,7 +84,8 @@ def main() -> None:
     p.add_argument("--seeds", type=int, nargs="+", required=True)
     p.add_argument("--out", required=True, help="output JSON")
     args = p.parse_args()
-    write_json(args.out, study(args))
+    kept = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {}
+    write_json(args.out, {**kept, **study(args)})
 
 
 if __name__ == "__main__":

@@ -77,10 +77,10 @@ def run_problem(run: Any, scheme: str) -> str | None:
     if not _is_number(run.get("seed"), whole=True):
         return "no whole-number seed"
     final = run.get("final")
-    if not isinstance(final, dict) or not all(_is_number(final.get(k)) for k in FINAL) or not (
-        "steps_to_goal" in final and (final["steps_to_goal"] is None or _is_number(final["steps_to_goal"]))
-    ):
-        return f"no final {', '.join(FINAL)} and steps_to_goal numbers"
+    if not isinstance(final, dict) or not all(_is_number(final.get(k)) for k in FINAL):
+        return f"no final {', '.join(FINAL)} numbers"
+    if "steps_to_goal" not in final or not (final["steps_to_goal"] is None or _is_number(final["steps_to_goal"])):
+        return "no final steps_to_goal (a number, or null)"
     return None
 
 

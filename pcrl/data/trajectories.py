@@ -277,22 +277,26 @@ def read_mcap(path: str | Path) -> Trajectories:
     if len(set(lengths.values())) != 1:
         raise DataError(f"{path}: corrupt MCAP file (channel message counts differ: {lengths})")
     obs, act, rew, truth = (streams[c] for c in CHANNELS)
-    truth_keys = [k for k in (truth[0] if truth else {}) if k not in ("episode", "t")]
     try:
         states = [_decoded_image(m) if "encoding" in m else m["obs"] for m in obs]
     except Exception as err:
         raise DataError(f"{path}: corrupt MCAP file (an image does not decode: {first_line(err)})") from None
-    columns = {
-        "episode": [m["episode"] for m in obs],
-        "t": [m["t"] for m in obs],
-        "obs": states,
-        "action": [m["action"] for m in act],
-        **{k: [m[k] for m in rew] for k in ("reward", "terminated", "truncated")},
-        **{k: [m[k] for m in truth] for k in truth_keys},
-    }
-    for stream in (act, rew, truth):
-        if any(m["episode"] != e or m["t"] != t for m, e, t in zip(stream, columns["episode"], columns["t"])):
-            raise DataError(f"{path}: corrupt MCAP file (streams out of step)")
+    try:  # messages of any shape: each a JSON object with its stream's fields
+        truth_keys = [k for k in (truth[0] if truth else {}) if k not in ("episode", "t")]
+        columns = {
+            "episode": [m["episode"] for m in obs],
+            "t": [m["t"] for m in obs],
+            "obs": states,
+            "action": [m["action"] for m in act],
+            **{k: [m[k] for m in rew] for k in ("reward", "terminated", "truncated")},
+            **{k: [m[k] for m in truth] for k in truth_keys},
+        }
+        steps = list(zip(columns["episode"], columns["t"]))
+        in_step = all([(m["episode"], m["t"]) for m in stream] == steps for stream in (act, rew, truth))
+    except (KeyError, TypeError, IndexError) as err:
+        raise DataError(f"{path}: corrupt MCAP file (a message without its fields: {first_line(err)})") from None
+    if not in_step:
+        raise DataError(f"{path}: corrupt MCAP file (streams out of step)")
     try:
         schema = _schema_from_meta(meta)
         table = pa.Table.from_pydict(columns, schema=schema)
@@ -302,13 +306,35 @@ def read_mcap(path: str | Path) -> Trajectories:
 
 
 def _schema_from_meta(meta: dict[str, Any]) -> pa.Schema:
+    """The columns a ``pcrl`` metadata record describes.
+
+    Raises:
+        ValueError: not such a record (or KeyError, TypeError, AttributeError for one of another shape).
+    """
+    shape, action_dim, truth = meta["obs_shape"], meta["action_dim"], meta["truth"]
     dtype = meta.get("obs_dtype", "float32")
-    return StepSchema(tuple(meta["obs_shape"]), meta["action_dim"], meta["truth"], dtype).arrow(
-        {k: v for k, v in meta.items() if k != "rows"}
-    )
+    if not (isinstance(shape, list) and shape and all(map(_is_positive, shape))) or dtype not in ("float32", "uint8"):
+        raise ValueError(f"obs_shape {str(shape)[:40]} of {str(dtype)[:20]}: not a shape of float32 or uint8")
+    if not (action_dim is None or _is_positive(action_dim)) or not set(truth.values()) <= {"int32", "float32"}:
+        raise ValueError(f"action_dim {str(action_dim)[:20]} or truth types {str(truth)[:60]} of no step")
+    return StepSchema(tuple(shape), action_dim, truth, dtype).arrow({k: v for k, v in meta.items() if k != "rows"})
+
+
+def _is_positive(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value > 0
 
 
 def _checked(path: Path, table: pa.Table, meta: dict[str, Any]) -> Trajectories:
+    try:
+        wanted = {f.name: f.type for f in _schema_from_meta(meta)}
+    except Exception as err:  # a record of any shape
+        raise DataError(f"{path}: corrupt file (its '{META_KEY}' metadata: {first_line(err)})") from None
+    found = {f.name: f.type for f in table.schema}
+    if found != wanted or len(table.schema) != len(wanted):  # a name twice, too
+        name = next((n for n in [*wanted, *found] if found.get(n) != wanted.get(n)), table.column_names[0])
+        raise DataError(f"{path}: not a trajectory table (column {name!r}: {found.get(name)}, not {wanted.get(name)})")
+    if nulls := [c for c in table.column_names if table[c].null_count]:
+        raise DataError(f"{path}: corrupt file (empty cells in column {nulls[0]!r})")
     expected = meta.get("rows")
     if expected != table.num_rows:
         raise DataError(f"{path}: truncated file ({table.num_rows} steps, metadata says {expected})")

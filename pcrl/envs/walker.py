@@ -62,7 +62,7 @@ import mujoco
 import numpy as np
 
 from pcrl.config import WalkerSettings
-from pcrl.errors import DataError
+from pcrl.errors import DataError, first_line
 
 ANT_XML = Path(gym.__file__).parent / "envs" / "mujoco" / "assets" / "ant.xml"
 """Gymnasium's Ant model, the one ``Ant-v5`` loads."""
@@ -380,10 +380,17 @@ class FrozenWalker:
             self.obs_std = np.sqrt(torch.as_tensor(blob["obs_var"]).double().numpy() + blob["epsilon"])
             self.clip_obs = float(blob["clip_obs"])
             self.meta: dict[str, Any] = dict(blob.get("meta", {}))
-            if self.weights[0].shape[0] != FEATURE_DIM or self.weights[-1].shape[1] != N_ACT:
-                raise ValueError(f"layer shapes {[tuple(w.shape) for w in self.weights]}")
+            shapes, bias_shapes = [w.shape for w in self.weights], [b.shape for b in self.biases]
+            sizes = [FEATURE_DIM, *(s[-1] for s in shapes[:-1]), N_ACT]  # each layer's inputs, then the actions
+            if shapes != list(zip(sizes, sizes[1:])) or bias_shapes != [(n,) for n in sizes[1:]]:
+                raise ValueError(f"layer shapes {shapes}, bias shapes {bias_shapes}")
+            if self.obs_mean.shape != (FEATURE_DIM,) or self.obs_std.shape != (FEATURE_DIM,):
+                raise ValueError(f"obs statistics of shapes {self.obs_mean.shape}, {self.obs_std.shape}")
+            numbers = [*self.weights, *self.biases, self.obs_mean, self.obs_std]
+            if not all(np.isfinite(a).all() for a in numbers) or not (self.obs_std > 0).all() or not self.clip_obs > 0:
+                raise ValueError("weights or obs statistics not finite, or a std or clip_obs not above 0")
         except Exception as err:  # torch raises many types for a damaged zip/pickle
-            raise DataError(f"{path}: damaged walker file ({type(err).__name__}: {str(err)[:120]})") from err
+            raise DataError(f"{path}: damaged walker file ({type(err).__name__}: {first_line(err, 120)})") from err
 
     def act(self, obs_batch: np.ndarray, command_batch: np.ndarray) -> np.ndarray:
         """One forward pass for a batch of ants.

@@ -28,6 +28,7 @@ records (e.g. ``std`` of a Gaussian policy), sorted.
 from __future__ import annotations
 
 import csv
+import re
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -38,7 +39,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger
 
-from pcrl.errors import DataError
+from pcrl.errors import DataError, first_line
 
 DIAGNOSTICS = (
     "approx_kl",
@@ -134,21 +135,30 @@ def record_diagnostics(
 
 
 def read_diagnostics(path: Path) -> list[dict[str, Any]]:
-    """A ``<scheme>_diagnostics.tsv`` as rows (numbers parsed; empty cells become NaN)."""
+    """A ``<scheme>_diagnostics.tsv`` as rows (numbers parsed; empty cells become NaN).
+
+    Raises:
+        DataError: the file is missing, or not a whole table of numbers with the :data:`INDEX` columns.
+    """
     try:
         with open(path, newline="") as f:
-            rows = list(csv.DictReader(f, delimiter="\t"))
+            reader = csv.DictReader(f, delimiter="\t")
+            rows, header = list(reader), reader.fieldnames or []
     except FileNotFoundError:
         raise DataError(f"{path}: file not found (re-run train_ppo)") from None
-    if not rows or "learner" not in rows[0] or "timesteps" not in rows[0]:
-        raise DataError(f"{path}: not a diagnostics table (no rows, or no timesteps/learner column)")
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise DataError(f"{path}: not a diagnostics table ({first_line(err)})") from None
+    if not rows or not set(INDEX) <= set(header):
+        raise DataError(f"{path}: not a diagnostics table (no rows, or not all of the columns {', '.join(INDEX)})")
+    if len(set(header)) != len(header) or any(None in r or None in r.values() for r in rows):
+        raise DataError(f"{path}: malformed diagnostics table (a column named twice, or a row of more or fewer cells)")
     try:
         return [
             {k: v if k == "learner" else (int(v) if k in INDEX else float(v) if v else np.nan) for k, v in r.items()}
             for r in rows
         ]
-    except (TypeError, ValueError) as err:
-        raise DataError(f"{path}: malformed diagnostics table ({err})") from None
+    except ValueError as err:
+        raise DataError(f"{path}: malformed diagnostics table ({first_line(err)})") from None
 
 
 def mean_diagnostics(runs: Sequence[list[dict[str, Any]]]) -> dict[str, list[dict[str, Any]]]:
@@ -173,12 +183,30 @@ def learner_files(folder: Path, scheme: str) -> list[Path]:
     return [one] if one.is_file() else sorted(folder.glob(f"{scheme}_*.tsv"))
 
 
+def is_learner(name: str, scheme: str) -> bool:
+    """Whether ``name`` can be a learner of ``scheme``: the scheme, or ``<scheme>_<word>`` (the
+    aggregate names a file after it)."""
+    return re.fullmatch(rf"{re.escape(scheme)}(_\w{{1,64}})?", name, re.ASCII) is not None
+
+
 def seed_means(folder: Path, schemes: Sequence[str], seeds: Sequence[int]) -> dict[str, list[dict[str, Any]]]:
     """Per learner of every scheme, :func:`mean_diagnostics` of ``seed<N>/<scheme>_diagnostics.tsv``
-    under ``folder`` (train_ppo's outputs) over ``seeds``."""
+    under ``folder`` (train_ppo's outputs) over ``seeds``.
+
+    Raises:
+        DataError: a damaged file (:func:`read_diagnostics`), one whose columns are not the first
+            seed's, or a learner that is none of the scheme's.
+    """
     out: dict[str, list[dict[str, Any]]] = {}
     for scheme in schemes:
-        out |= mean_diagnostics([read_diagnostics(folder / f"seed{s}" / f"{scheme}_diagnostics.tsv") for s in seeds])
+        paths = [folder / f"seed{s}" / f"{scheme}_diagnostics.tsv" for s in seeds]
+        runs = [read_diagnostics(path) for path in paths]
+        for path, rows in zip(paths, runs):
+            if set(rows[0]) != set(runs[0][0]):  # the mean is over the same diagnostics in every seed
+                raise DataError(f"{path}: not the columns of {paths[0]} (re-run train_ppo)")
+            if (wrong := next((r["learner"] for r in rows if not is_learner(r["learner"], scheme)), None)) is not None:
+                raise DataError(f"{path}: learner {wrong[:40]!r} is not {scheme} or {scheme}_<name> (re-run train_ppo)")
+        out |= mean_diagnostics(runs)
     return out
 
 

@@ -109,18 +109,24 @@ def read_receipt(models: Path) -> dict[str, Entry]:
     try:
         data = json.loads((models / RECEIPT).read_text())
         return {s: Entry(str(e["key"]), {str(k): str(v) for k, v in e["files"].items()}) for s, e in data.items()}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):  # Recursion: nested too deep
         return {}
 
 
 def still_stands(entry: Entry | None, key: str, folders: dict[str, Path]) -> bool:
     """Whether the run ``entry`` records has key ``key`` and all its files as it wrote them
-    (``folders``: ``{"models": …, "metrics": …}``, the seed's two folders)."""
+    (``folders``: ``{"models": …, "metrics": …}``, the seed's two folders; a name of any other
+    file, e.g. ``models/../x``, does not stand)."""
     if entry is None or entry.key != key or not entry.files:
         return False
     for name, expected in entry.files.items():
         folder, _, file = name.partition("/")
-        path = folders.get(folder, Path("/nonexistent")) / file
-        if not path.is_file() or digest(path.read_bytes()) != expected:
+        if folder not in folders or file in ("", ".", "..") or Path(file).name != file:
+            return False
+        path = folders[folder] / file
+        try:
+            if not path.is_file() or digest(path.read_bytes()) != expected:
+                return False
+        except OSError:  # e.g. a name too long for the file system
             return False
     return True
