@@ -31,6 +31,11 @@ class TrainingError(PipelineError, RuntimeError):
 
 
 def first_line(err: BaseException, limit: int = 200) -> str:
-    """The first line of an exception's message (its type name if it has none), for one-line errors."""
-    lines = str(err).strip().splitlines()
-    return lines[0][:limit] if lines else type(err).__name__
+    """The first line of an exception's message (its type name if it has none), for one-line errors;
+    a first line that ends in a colon gets the next one too (``Error(s) in loading state_dict for
+    CPC: Missing key(s) ...``), and a cut one ends in an ellipsis."""
+    lines = [line.strip() for line in str(err).strip().splitlines() if line.strip()]
+    if not lines:
+        return type(err).__name__
+    text = f"{lines[0]} {lines[1]}" if lines[0].endswith(":") and len(lines) > 1 else lines[0]
+    return text if len(text) <= limit else text[: limit - 1] + "…"

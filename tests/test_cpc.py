@@ -292,3 +292,29 @@ def test_the_gate_on_a_maze_of_three_cells_says_why_no_encoder_can_learn(tiny_cf
     result = train_cpc(obs, episode, cfg, seed=0, progress=False)
     with pytest.raises(TrainingError, match=r"cpc.min_accuracy_ratio: held-out .* visit only 3 distinct states"):
         check_quality(result, cfg, obs)
+
+
+def test_a_checkpoint_of_other_settings_or_weights_says_what_does_not_fit(tiny_cfg, tmp_path):
+    """Not cut mid-sentence: the key the settings lack, the weights the model misses."""
+    path = tmp_path / "cpc.pt"
+    save_cpc(CPC((5, 7, 3), tiny_cfg.cpc), tiny_cfg.cpc, str(path))
+    blob = torch.load(path, weights_only=True)
+    del blob["config"]["held_out"]  # a checkpoint of a code version without the key
+    torch.save(blob, path)
+    with pytest.raises(DataError, match=r"checkpoint of other settings \(held_out: Field required\); retrain it"):
+        load_cpc(path)
+    save_cpc(CPC((5, 7, 3), tiny_cfg.cpc), tiny_cfg.cpc, str(path))
+    blob = torch.load(path, weights_only=True)
+    blob["state_dict"].pop(next(iter(blob["state_dict"])))
+    torch.save(blob, path)
+    with pytest.raises(DataError, match=r"for CPC: Missing key\(s\) in state_dict: "):
+        load_cpc(path)
+
+
+def test_first_line_keeps_the_line_a_colon_announces_and_marks_a_cut():
+    from pcrl.errors import first_line
+
+    announced = ValueError("Error(s) in loading:\n\tMissing key(s): w.\n\tmore")
+    assert first_line(announced) == "Error(s) in loading: Missing key(s): w."
+    assert first_line(ValueError("x" * 300)) == "x" * 199 + "…"
+    assert first_line(ValueError("")) == "ValueError"

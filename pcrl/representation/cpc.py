@@ -20,6 +20,7 @@ from typing import TypeVar
 
 import numpy as np
 import torch
+from pydantic import ValidationError
 from torch import nn
 from tqdm.auto import tqdm
 
@@ -435,6 +436,10 @@ def load_checkpoint(path: str | Path, build: Callable[[tuple[int, ...], CpcConfi
         model.load_state_dict(blob["state_dict"])
     except FileNotFoundError:
         raise DataError(f"{path}: file not found (run the {stage} stage)") from None
+    except ValidationError as err:  # written with other settings than this code's (e.g. a key since added)
+        where = ".".join(map(str, err.errors()[0]["loc"]))
+        problem = f"{where}: {err.errors()[0]['msg']}"
+        raise DataError(f"{path}: a {what} checkpoint of other settings ({problem}); retrain it ({stage})") from None
     except Exception as err:
         raise DataError(f"{path}: unreadable {what} checkpoint ({first_line(err)})") from None
     if not all(torch.isfinite(t).all() for t in model.state_dict().values()):
