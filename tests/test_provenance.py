@@ -30,7 +30,12 @@ def project(tmp_path) -> Path:
 def test_without_a_record_the_env_is_unknown_and_its_summary_params_are_compared(project):
     (finding,) = check("umaze", project)
     assert finding.state == "unknown" and "no results either" in finding.why
+    from pcrl.config import PpoConfig
+    from pcrl.params import load_params
+
     summary = json.loads((ROOT / "metrics" / "umaze" / "summary.json").read_text())
+    umaze = load_params(project / "params.yaml").envs["umaze"]  # as aggregate records them, from these params
+    summary["params"] = umaze.model_dump(exclude={"ppo": set(PpoConfig.EXECUTION)})
     summary["params"]["cluster"]["k"] = 9
     (project / "metrics" / "umaze" / "summary.json").write_text(json.dumps(summary))
     (finding,) = check("umaze", project)
