@@ -205,6 +205,12 @@ def cmdline(pid: int) -> str:
         return ""
 
 
+def as_from_a_terminal() -> None:
+    """In the child before it starts: SIGINT handled by default, as a command typed in a terminal
+    gets it (a test runner started in the background has it ignored, and a child inherits that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("backend", ["local", "ray"])
 def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_path, backend):
     """Once the first run has finished its first evaluation (``pcrl.rl.ppo.MARK_RUN``), SIGINT goes
@@ -222,7 +228,8 @@ def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_pa
     args = ["stages.train_ppo", "--params", str(params), "--clusters", str(clusters), "--cpc", str(tmp_path / "x.pt"),
             "--models", str(models), "--metrics", str(metrics), "--no-progress"]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, env={**os.environ, MARK_RUN: str(marker)})  # fmt: skip
+                            text=True, start_new_session=True, env={**os.environ, MARK_RUN: str(marker)},
+                            preexec_fn=as_from_a_terminal)  # fmt: skip
     workers: list[int] = []
     deadline = time.monotonic() + 300
     while not marker.exists():

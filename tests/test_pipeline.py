@@ -81,8 +81,9 @@ def repo(tmp_path_factory) -> Path:
     for env in params["envs"].values():
         for block, values in TINY.items():
             env[block].update(values)
-        if env["kind"] == "gridworld":  # 16 walks of 30 steps need not meet: latent neighbours join them
+        if env["kind"] == "gridworld":  # 16 walks need not meet: latent neighbours join them
             env["cpc"]["geodesic"]["neighbours"] = 3
+            env["collect"]["steps"] = 60  # walks of 30 steps: a 1-epoch CPC hardly generalises to the held-out ones
         if env["kind"] != "gridworld":  # trajectories of 30 steps: shorter windows
             env["cpc"].update(context_length=4, predict_length=4, window_stride=2)
             env["cluster"]["states"] = 200
