@@ -32,6 +32,7 @@ envs:
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
+      spawn: all  # or far: episodes start only in the far third of the path distance to the goal
       maze: |
         #################
         #...............#
@@ -104,6 +105,8 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -118,6 +121,7 @@ envs:
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
+      spawn: all  # or far: episodes start only in the far third of the path distance to the goal
       maze: |
         #################
         #.......#.......#
@@ -190,6 +194,8 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -204,6 +210,7 @@ envs:
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
+      spawn: all  # or far: episodes start only in the far third of the path distance to the goal
       maze: |
         #################
         #.............G.#
@@ -276,6 +283,8 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -290,6 +299,7 @@ envs:
     walker: null  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 300  # the far end is ~127 moves from the goal
+      spawn: all  # or far: episodes start only in the far third of the path distance to the goal
       maze: |
         #################
         #...............#
@@ -346,7 +356,7 @@ envs:
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster]
+      schemes: [sparse, cluster, embedding, potential, oracle]
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -362,6 +372,186 @@ envs:
       learning_rate: 0.00025
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: centred  # minus its mean over the free cells (the raw map, `observation`, is the paper's: docs/results.md)
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
+      max_grad_norm: 0.5
+      batch_size: 128
+      n_steps: 128
+      n_epochs: 10
+      gae_lambda: 0.95
+      net_arch: [64, 64]
+  umaze_far:  # U-Maze, every episode starting in the far third of the path distance to the goal
+    kind: gridworld
+    seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
+    walker: null  # only antmaze drives its agent with a pre-trained walker
+    task:
+      max_steps: 100
+      spawn: far  # episodes start only in the far third of the path distance to the goal
+      maze: |
+        #################
+        #...............#
+        #...............#
+        #...............#
+        #...#.......#...#
+        #...#.......#...#
+        #...#.......#...#
+        #...#...G...#...#
+        #...#.......#...#
+        #...#.......#...#
+        #...#########...#
+        #...............#
+        #...............#
+        #...............#
+        #...............#
+        #...............#
+        #################
+    collect:
+      hold_steps: 1
+      trajectories: 200
+      steps: 100
+    cpc:
+      window_stride: 1
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
+        method: graph
+        states: 20000
+        neighbours: 0
+        dimensions: 8
+        fit_steps: 3000
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
+      min_accuracy_ratio: 3.0
+      standardize: false
+      encoder: mlp
+      hidden_dim: 64
+      embedding_dim: 64
+      normalize_embedding: true
+      context_dim: 256
+      context_length: 10
+      predict_length: 10
+      epochs: 2
+      batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
+      learning_rate: 0.001
+    cluster:
+      states: 3000
+      k: 4
+      tsne_perplexity: 30.0
+    distance:
+      bands: 10
+      pairs: 2000
+    ppo:
+      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      log_std_init: 0.0
+      normalize_reward: false
+      learning_rate_decay: false
+      schemes: [sparse, cluster, embedding, potential, oracle]
+      timesteps: 153600
+      eval_every: 10240
+      eval_episodes: 100
+      eval_deterministic: true
+      n_envs: 8
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
+      cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
+      gamma: 0.99
+      ent_coef: 0.01
+      learning_rate: 0.00025
+      clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: centred  # minus its mean over the free cells (the raw map, `observation`, is the paper's: docs/results.md)
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
+      value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
+      max_grad_norm: 0.5
+      batch_size: 128
+      n_steps: 128
+      n_epochs: 10
+      gae_lambda: 0.95
+      net_arch: [64, 64]
+  four_rooms_far:  # Four-Rooms, every episode starting in the far third of the path distance to the goal
+    kind: gridworld
+    seed: 0
+    textures: null  # only pendulum has the texture study (§6.2)
+    walker: null  # only antmaze drives its agent with a pre-trained walker
+    task:
+      max_steps: 100
+      spawn: far  # episodes start only in the far third of the path distance to the goal
+      maze: |
+        #################
+        #.......#.......#
+        #.G.....#.......#
+        #.......#.......#
+        #...............#
+        #.......#.......#
+        #.......#.......#
+        #.......#.......#
+        ############.####
+        #.......#.......#
+        #.......#.......#
+        #.......#.......#
+        #...............#
+        #.......#.......#
+        #.......#.......#
+        #.......#.......#
+        #################
+    collect:
+      hold_steps: 1
+      trajectories: 200
+      steps: 100
+    cpc:
+      window_stride: 1
+      geodesic:  # null: the CPC embedding itself (the paper); docs/latent-geometry.md
+        method: graph
+        states: 20000
+        neighbours: 0
+        dimensions: 8
+        fit_steps: 3000
+      held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
+      min_accuracy_ratio: 3.0
+      standardize: false
+      encoder: mlp
+      hidden_dim: 64
+      embedding_dim: 64
+      normalize_embedding: true
+      context_dim: 256
+      context_length: 10
+      predict_length: 10
+      epochs: 2
+      batch_size: 32
+      negatives: batch  # the paper's in-batch InfoNCE
+      learning_rate: 0.001
+    cluster:
+      states: 3000
+      k: 4
+      tsne_perplexity: 30.0
+    distance:
+      bands: 10
+      pairs: 2000
+    ppo:
+      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      log_std_init: 0.0
+      normalize_reward: false
+      learning_rate_decay: false
+      schemes: [sparse, cluster, embedding, potential, oracle]
+      timesteps: 153600
+      eval_every: 10240
+      eval_episodes: 100
+      eval_deterministic: true
+      n_envs: 8
+      workers: 2  # runs at once on this machine (local processes, or the CPUs of a Ray started here)
+      backend: local  # or ray: every (scheme, seed) run a Ray task on $RAY_ADDRESS, else on a Ray started here
+      ray_cpus: 1  # CPUs a Ray task reserves
+      cluster_first_fraction: 0.5  # null: the share of spawn cells outside the goal's cluster
+      cluster_bonus: 1.0  # the cluster_bonus scheme's reward for first entering the goal's cluster
+      gamma: 0.99
+      ent_coef: 0.01
+      learning_rate: 0.00025
+      clip_range: 0.2
+      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: centred  # minus its mean over the free cells (the raw map, `observation`, is the paper's: docs/results.md)
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -411,7 +601,7 @@ envs:
       preset: null
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding]
+      schemes: [sparse, hand, raw, embedding, potential, oracle]
       timesteps: 204800
       eval_every: 10240
       eval_episodes: 50
@@ -426,6 +616,8 @@ envs:
       learning_rate_decay: true  # docs/design.md, the control envs
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -508,7 +700,7 @@ envs:
       preset: null
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding]
+      schemes: [sparse, hand, raw, embedding, potential, oracle]
       timesteps: 1003520  # the paper: near-perfect embedding performance by 750k
       eval_every: 20480
       eval_episodes: 100
@@ -523,6 +715,8 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -588,6 +782,8 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -638,7 +834,7 @@ envs:
       preset: null
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding]
+      schemes: [sparse, hand, raw, embedding, potential, oracle]
       timesteps: 409600
       eval_every: 20480
       eval_episodes: 10
@@ -653,6 +849,8 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128
@@ -756,7 +954,7 @@ envs:
       preset: null
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding]
+      schemes: [sparse, hand, raw, embedding, potential, oracle]
       timesteps: 49152  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (docs/design.md, AntMaze)
       eval_every: 4096
       eval_episodes: 10
@@ -771,6 +969,8 @@ envs:
       learning_rate_decay: false
       clip_range: 0.2
       clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
+      potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
       max_grad_norm: 0.5
       batch_size: 128

@@ -324,6 +324,13 @@ class PpoConfig(Block):
     cluster_bonus: Annotated[float, Field(ge=0)]
     """What the ``cluster_bonus`` scheme adds to the reward when an episode first enters the goal's
     cluster: as much as reaching the goal."""
+    input: Literal["observation", "centred"]
+    """What the policy and value networks see: the env's ``observation`` as it is (the paper), or
+    (maze kinds) the map ``centred``: minus its mean over the free cells, so that the constant wall
+    and goal layers are 0 and the agent's cell is what varies (``pcrl.rl.ppo.policy_input``)."""
+    potential_scale: PositiveFloat
+    """Φ at the goal of the ``potential`` and ``oracle`` schemes: Φ falls linearly with the
+    distance to the goal from this to 0 at the farthest state (``pcrl.rl.rewards.potential``)."""
     value_loss: Literal["sb3", "ppo2"]
     """The value term of the loss (:mod:`pcrl.rl.ppo2`): ``sb3``, SB3's squared error of the
     (clipped) prediction; ``ppo2``, stable-baselines' PPO2: half the larger of the clipped and

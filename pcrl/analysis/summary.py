@@ -152,6 +152,11 @@ def summarize(runs: dict[str, list], cfg: StatisticsConfig) -> dict[str, Any]:
             },
             "runs": [str(p) for p, _, _ in items],
         }
+        if bands := band_columns(items):  # success by the start's third of the distance to the goal
+            out[scheme]["by_start"] = {
+                column.removeprefix("success_"): band_summary(items, runs.get(BASELINE), column, scheme, cfg)
+                for column in bands
+            }
         if tracked := tracked_columns(items):  # where the episodes end, e.g. HalfCheetah's x
             out[scheme]["at_end"] = {
                 column.removeprefix("end_"): {
@@ -161,6 +166,34 @@ def summarize(runs: dict[str, list], cfg: StatisticsConfig) -> dict[str, Any]:
                 }
                 for column in tracked
             }
+    return out
+
+
+BANDS = ("success_near", "success_middle", "success_far")
+"""The curve columns of success by the start's third of the distance to the goal (``pcrl.rl.evaluation``)."""
+
+
+def band_columns(items: list) -> list[str]:
+    """The start bands of a scheme's curves that some episode started in (a band no start falls in,
+    e.g. the near third of a far-start task, is empty in every row)."""
+    return [k for k in BANDS if k in items[0][2] and any(np.isfinite(c[k]).any() for _, _, c in items)]
+
+
+def band_summary(items: list, baseline: list | None, column: str, scheme: str, cfg: StatisticsConfig) -> dict[str, Any]:
+    """Final success and AUC of the episodes that started in one band, with intervals, and the
+    probability of beating ``sparse`` on each."""
+
+    def scores(runs: list) -> dict[str, list[float]]:
+        return {
+            "success_rate": [float(c[column][-1]) for _, _, c in runs],
+            "success_auc": [area_under_curve(c, column) for _, _, c in runs],
+        }
+
+    own = scores(items)
+    out: dict[str, Any] = {key: score_intervals(own[key], cfg) for key in SCORES}
+    out["per_seed_success"] = {str(run["seed"]): v for (_, run, _), v in zip(items, own["success_rate"])}
+    other = scores(baseline) if baseline is not None and scheme != BASELINE and column in baseline[0][2] else None
+    out["improvement"] = None if other is None else {key: improvement(own[key], other[key], cfg) for key in SCORES}
     return out
 
 
@@ -207,7 +240,8 @@ def headline(
     """The numbers a reader compares across schemes and experiments, and nothing else: per scheme
     final success and success AUC (mean and std over seeds; for success also the mean's 95 %
     interval), the
-    probability that a run of the scheme beats a ``sparse`` run, latent vs Euclidean Spearman of the
+    probability that a run of the scheme beats a ``sparse`` run, final success of the starts in the far
+    third of the distance to the goal (mazes) with its interval, latent vs Euclidean Spearman of the
     distance check and their order accuracy, CPC's mean top-1 accuracy, and the walker's speed,
     heading error and falls for an env that has one. Rounded to 4 decimals so that tables stay
     narrow. No wall times: a clock in an output would make every re-run a change."""
@@ -226,6 +260,13 @@ def headline(
         for scheme, s in summary.items()
         if s["improvement"] is not None
     }
+    far = {scheme: s["by_start"]["far"] for scheme, s in summary.items() if "far" in s.get("by_start", {})}
+    if far:  # the starts a sparse reward reaches last: final success of the far third, with its interval
+        out["success_far"] = {scheme: _round(f["success_rate"]["mean"]["estimate"]) for scheme, f in far.items()}
+        out["success_far_ci"] = {
+            scheme: {end: _round(f["success_rate"]["mean"][end]) for end in ("low", "high")}
+            for scheme, f in far.items()
+        }
     out["spearman"] = {
         "latent": _round(distance["latent"]["spearman"]),
         "euclidean": _round(distance["euclidean"]["spearman"]),

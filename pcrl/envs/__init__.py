@@ -22,11 +22,12 @@ from pathlib import Path
 from typing import Annotated, Any, Union
 
 import gymnasium as gym
+import numpy as np
 from pydantic import Field
 
 from pcrl.config import EnvBlock
 from pcrl.data.trajectories import StepSchema
-from pcrl.envs.kind import Kind, check_kind
+from pcrl.envs.kind import THIRDS, Kind, band_of, check_kind
 from pcrl.errors import ConfigError, DataError, first_line
 
 gym.register("pcrl/GridWorld-v0", entry_point="pcrl.envs.gridworld:GridWorld")
@@ -87,6 +88,17 @@ def ground_truth(cfg: EnvBlock) -> Callable[[dict[str, Any]], dict[str, Any]]:
 
 def tracked_fields(cfg: EnvBlock) -> tuple[str, ...]:
     return kind_of(cfg).tracked_fields(cfg)
+
+
+def start_bands(cfg: EnvBlock) -> tuple[tuple[str, ...], Callable[[np.ndarray], np.ndarray]] | None:
+    """The thirds of the largest distance to the goal (:data:`pcrl.envs.kind.THIRDS`) and a map from
+    start observations to the third each lies in, for a kind with a largest distance
+    (:meth:`Kind.largest_goal_distance`); None for the others."""
+    largest = kind_of(cfg).largest_goal_distance(cfg)
+    if largest is None:
+        return None
+    distance = make_env(cfg).goal_distance
+    return THIRDS, lambda obs: band_of(distance(obs), largest)
 
 
 def load_walker(folder: str | Path) -> Any:

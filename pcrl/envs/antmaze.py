@@ -356,6 +356,10 @@ class AntMazeKind(Kind):
     def path_distance(self, cfg: AntMazeEnv) -> Any:
         return cfg.task.geometry().path_distance
 
+    def largest_goal_distance(self, cfg: AntMazeEnv) -> float:
+        field = cfg.task.geometry().goal_field
+        return float(field[np.isfinite(field)].max())
+
     def regions(self, cfg: AntMazeEnv, xy: np.ndarray, labels: np.ndarray, k: int) -> list[int]:
         return cfg.task.geometry().regions(xy, labels, k)
 

@@ -17,7 +17,8 @@ agent where it is.
 1 on the step the agent enters the goal cell, 0 otherwise.
 
 ## Start state
-A free cell other than the goal, uniform at random (or uniform over ``spawn_cells``).
+A free cell other than the goal, uniform at random (or uniform over ``spawn_cells``; the task's
+``spawn: far`` keeps the far third of the path distance to the goal, :func:`far_cells`).
 
 ## Episode end
 Terminated on reaching the goal; truncated after ``max_steps`` steps (100 in the paper). With
@@ -48,7 +49,7 @@ from pydantic import model_validator
 
 from pcrl.config import Block, EnvBlock, PositiveInt
 from pcrl.data.trajectories import StepSchema
-from pcrl.envs.kind import Kind
+from pcrl.envs.kind import Kind, band_of
 from pcrl.envs.maze import Maze
 from pcrl.errors import MazeError
 
@@ -81,6 +82,7 @@ class GridWorld(gym.Env[np.ndarray, np.int64]):
                 raise ValueError("spawn_cells is empty")
         self.spawn_cells: list[tuple[int, int]] = cells
         self._observations = observation_table(maze)
+        self._to_goal = maze.path_lengths()[maze.index[maze.goal]]  # moves from each free cell
         self.observation_space = gym.spaces.Box(0.0, 1.0, (*maze.shape, 3), np.float32)
         self.action_space = gym.spaces.Discrete(4)
         self.cell: tuple[int, int] = cells[0]
@@ -108,6 +110,32 @@ class GridWorld(gym.Env[np.ndarray, np.int64]):
     def _obs(self) -> np.ndarray:
         return self._observations[self.maze.index[self.cell]].copy()
 
+    # What the distance-based reward schemes need (batched, like pcrl.envs.task.SparseGoalTask)
+    def cells_of(self, obs: np.ndarray) -> np.ndarray:
+        """The free-cell index (row of ``maze.free_cells``) of the agent in each observation ``(N, H, W, 3)``."""
+        flat = np.asarray(obs).reshape(len(obs), -1, 3)[:, :, 2].argmax(axis=1)
+        return self.maze.flat_index[flat]
+
+    def every_state(self) -> np.ndarray:
+        """The observation of the agent on each free cell, ``(N, H, W, 3)`` (row of ``maze.free_cells``)."""
+        return self._observations.copy()
+
+    def goal_states(self, obs: np.ndarray) -> np.ndarray:
+        """``(N, 1, H, W, 3)``: the agent standing on the goal."""
+        goal = self._observations[self.maze.index[self.maze.goal]]
+        return np.broadcast_to(goal, (len(obs), 1, *goal.shape)).copy()
+
+    def goal_key(self, obs: np.ndarray) -> np.ndarray:
+        """None of the observation: the goal is the same for every state."""
+        return np.zeros((len(obs), 0), dtype=np.float32)
+
+    def goal_distance(self, obs: np.ndarray) -> np.ndarray:
+        """Shortest-path moves from the agent's cell to the goal, ``(N,)``."""
+        return self._to_goal[self.cells_of(obs)]
+
+    def action_penalty(self, action: np.ndarray) -> np.ndarray:
+        return np.zeros(len(action))
+
     def render(self) -> np.ndarray:
         """An RGB image, one pixel per cell: walls black, goal green, agent blue."""
         img = np.full((*self.maze.shape, 3), 255, np.uint8)
@@ -132,12 +160,29 @@ def observation_table(maze: Maze) -> np.ndarray:
     return table
 
 
+def mean_observation(maze: Maze) -> np.ndarray:
+    """The mean observation over the free cells, ``(H, W, 3)``: the wall and goal layers as they
+    are, the agent layer ``1 / N`` on each free cell (the ``centred`` input subtracts it)."""
+    return observation_table(maze).mean(axis=0)
+
+
+def far_cells(maze: Maze) -> list[tuple[int, int]]:
+    """The free cells in the far third of the path distance to the goal (:func:`band_of`)."""
+    to_goal = maze.path_lengths()[maze.index[maze.goal]]
+    far = band_of(to_goal, float(to_goal.max())) == 2
+    return [tuple(map(int, c)) for c in maze.free_cells[far]]
+
+
 # The kind -------------------------------------------------------------------------------------
 class GridWorldTask(Block):
     maze: str
     """The ASCII layout: ``#`` wall, ``.`` free, ``G`` goal (see ``pcrl.envs.maze``)."""
     max_steps: PositiveInt
     """Task horizon: an episode is truncated after this many steps (paper Table A.1: 100)."""
+    spawn: Literal["all", "far"]
+    """Where an episode starts: ``all`` free cells but the goal (the paper), or only the ``far``
+    third of the path distance to the goal (:func:`far_cells`). Random exploration for CPC starts
+    anywhere either way."""
 
     @model_validator(mode="after")
     def _maze_is_valid(self) -> GridWorldTask:
@@ -167,7 +212,20 @@ class GridWorldKind(Kind):
 
     def make_env(self, cfg: GridWorldEnv, walker: Any = None, **overrides: Any) -> GridWorld:
         task = {**cfg.task.model_dump(), **overrides}
-        return GridWorld(parse_maze(task.pop("maze")), **task)
+        maze = parse_maze(task.pop("maze"))
+        if task.pop("spawn") == "far" and "spawn_cells" not in task:  # a scheme's own starts win
+            task["spawn_cells"] = far_cells(maze)
+        return GridWorld(maze, **task)
+
+    def explore_overrides(self, cfg: GridWorldEnv) -> dict[str, Any]:
+        return {"spawn": "all"}
+
+    def mean_observation(self, cfg: GridWorldEnv) -> np.ndarray:
+        return mean_observation(parse_maze(cfg.task.maze))
+
+    def largest_goal_distance(self, cfg: GridWorldEnv) -> float:
+        maze = parse_maze(cfg.task.maze)
+        return float(maze.path_lengths()[maze.index[maze.goal]].max())
 
     def step_schema(self, cfg: GridWorldEnv) -> StepSchema:
         shape = parse_maze(cfg.task.maze).shape

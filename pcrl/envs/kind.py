@@ -95,6 +95,16 @@ class Kind:
         stage then also compares random pairs of states. None: states against the goal only."""
         return None
 
+    def mean_observation(self, cfg: Any) -> np.ndarray:
+        """A maze kind's mean observation over its states: what ``ppo.input: centred`` subtracts."""
+        raise NotImplementedError(f"kind {self.name!r} has no mean observation (ppo.input: centred)")
+
+    def largest_goal_distance(self, cfg: Any) -> float | None:
+        """A maze's largest task distance to the goal (``goal_distance`` of its farthest state): the
+        evaluation then also counts success by the start's third of it (near, middle, far). None:
+        no such split."""
+        return None
+
     def regions(self, cfg: Any, xy: np.ndarray, labels: np.ndarray, k: int) -> list[int] | None:
         """How many connected pieces of the maze each cluster covers (states at ``xy``), if it has any."""
         return None
@@ -102,6 +112,20 @@ class Kind:
     def view(self, cfg: Any) -> tuple[tuple[Any, ...], tuple[float, float, float, float] | None]:
         """The walls to draw under states seen from above, and the figure's limits (none: ``((), None)``)."""
         return (), None
+
+
+THIRDS = ("near", "middle", "far")
+"""The start bands: the thirds of the largest path distance to the goal."""
+
+
+def band_of(distance: np.ndarray, largest: float) -> np.ndarray:
+    """The third (0 near, 1 middle, 2 far) of ``largest`` each distance falls in: ``d ≤ D/3`` is
+    near, ``d > 2D/3`` far.
+
+    >>> band_of(np.array([1, 3, 4, 6, 7, 9]), 9).tolist()
+    [0, 0, 1, 1, 2, 2]
+    """
+    return np.minimum(2, np.ceil(3 * np.asarray(distance, dtype=float) / largest).astype(int) - 1).clip(0)
 
 
 def check_kind(kind: Any, module: str) -> None:

@@ -82,6 +82,13 @@ class Maze:
             )
         return maze
 
+    @cached_property
+    def flat_index(self) -> np.ndarray:
+        """``(H * W,)``: the free-cell index of each cell in row-major order (-1 for a wall)."""
+        out = np.full(self.walls.size, -1, dtype=np.int64)
+        out[np.ravel_multi_index(tuple(self.free_cells.T), self.shape)] = np.arange(self.n_free)
+        return out
+
     @property
     def shape(self) -> tuple[int, int]:
         return self.walls.shape  # type: ignore[return-value]

@@ -4,7 +4,8 @@ Success is what the environment says on each step as ``info["is_success"]``: the
 reached (GridWorld: the agent stepped on the goal within the horizon). Termination alone is not
 success: an env may end an episode for other reasons (a robot that fell over). Episode ``i``
 starts from ``env.reset(seed=seed + i)``, so every scheme, seed and checkpoint faces the same
-start states.
+start states. Where the env's kind splits starts by their distance to the goal (mazes:
+``Kind.largest_goal_distance``), success is also counted per third of it: near, middle, far.
 """
 
 from __future__ import annotations
@@ -34,12 +35,24 @@ class Evaluation:
     at_end: dict[str, float] = field(default_factory=dict)
     """Mean over episodes of each tracked truth field where the episode ended (``evaluate``'s
     ``tracked``), e.g. HalfCheetah's x."""
+    by_start: dict[str, float | None] = field(default_factory=dict)
+    """Success rate of the episodes that started in each band (``evaluate``'s ``bands``), None
+    for a band no episode started in."""
 
     def as_dict(self) -> dict[str, float | None]:
-        """The numbers as one curve row: the tracked fields as ``end_<field>``."""
+        """The numbers as one curve row: the tracked fields as ``end_<field>``, the bands as
+        ``success_<band>``."""
         numbers = asdict(self)
-        at_end = numbers.pop("at_end")
-        return numbers | {f"end_{name}": value for name, value in at_end.items()}
+        at_end, by_start = numbers.pop("at_end"), numbers.pop("by_start")
+        return (
+            numbers
+            | {f"end_{name}": value for name, value in at_end.items()}
+            | {f"success_{band}": value for band, value in by_start.items()}
+        )
+
+
+Bands = tuple[tuple[str, ...], Callable[[np.ndarray], np.ndarray]]
+"""The bands' names and a map from start observations ``(N, ...)`` to each one's band index."""
 
 
 StepMany = Callable[[Sequence[gym.Env], np.ndarray], list[tuple[Any, float, bool, bool, dict[str, Any]]]]
@@ -58,11 +71,14 @@ def evaluate(
     seed: int,
     step_many: StepMany = step_each,
     tracked: Sequence[str] = (),
+    bands: Bands | None = None,
 ) -> Evaluation:
     """Runs ``episodes`` episodes in lock step, one batched ``act`` and one ``step_many`` call per
-    step; records the ``tracked`` fields of the last step's ``info`` of each episode."""
+    step; records the ``tracked`` fields of the last step's ``info`` of each episode and, with
+    ``bands``, success by the band of each episode's start."""
     envs = [make_env() for _ in range(episodes)]
     obs, infos = map(list, zip(*(env.reset(seed=seed + i) for i, env in enumerate(envs))))
+    band = bands[1](np.stack(obs)) if bands is not None else None
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, dtype=np.int64)
     success = np.zeros(episodes, dtype=bool)
@@ -89,6 +105,9 @@ def evaluate(
         mean_steps=float(lengths.mean()),
         steps_to_goal=float(goal_step[success].mean()) if success.any() else None,
         at_end={name: float(values.mean()) for name, values in zip(tracked, at_end, strict=True)},
+        by_start={}
+        if bands is None
+        else {name: float(success[band == i].mean()) if (band == i).any() else None for i, name in enumerate(bands[0])},
     )
 
 

@@ -33,11 +33,12 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from tqdm.auto import tqdm
 
 from pcrl.config import PpoConfig
-from pcrl.envs import EnvConfig, load_walker, tracked_fields
+from pcrl.envs import EnvConfig, kind_of, load_walker, start_bands, tracked_fields
 from pcrl.envs.antmaze import batched_vec_env, step_batch
 from pcrl.envs.maze import Maze
 from pcrl.envs.walker import Policy
@@ -216,19 +217,56 @@ def walker_vec_env(walker: Policy) -> Callable[[Callable[[], gym.Env], int, int]
     return build
 
 
+Input = Callable[[np.ndarray], np.ndarray]
+"""Maps a batch of the env's observations to what the policy sees (``ppo.input``)."""
+
+
+def policy_input(env: EnvConfig, cfg: PpoConfig) -> Input | None:
+    """``ppo.input``: None for ``observation`` (as they are); for ``centred``, the observation less
+    the kind's mean observation (GridWorld: :func:`pcrl.envs.gridworld.mean_observation`)."""
+    if cfg.input == "observation":
+        return None
+    mean = kind_of(env).mean_observation(env).astype(np.float32)
+    return lambda obs: np.asarray(obs, dtype=np.float32) - mean
+
+
+class PolicyInput(VecEnvWrapper):
+    """Every env's observation (and the final one of an ended episode, from which PPO bootstraps)
+    becomes ``inputs(obs)``, of the same shape; rewards and episode ends unchanged. It sits after the
+    reward wrappers, which see the env's own observations."""
+
+    def __init__(self, venv: VecEnv, inputs: Input) -> None:
+        shape = venv.observation_space.shape
+        super().__init__(venv, observation_space=gym.spaces.Box(-np.inf, np.inf, shape, np.float32))
+        self.inputs = inputs
+
+    def reset(self) -> np.ndarray:
+        return self.inputs(self.venv.reset())
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = self.inputs(infos[i]["terminal_observation"][None])[0]
+        return self.inputs(obs), rewards, dones, infos
+
+
 def build_ppo(
     make: Callable[[], gym.Env],
     cfg: PpoConfig,
     seed: int,
     wrap: Callable[[VecEnv], VecEnv] | None = None,
     vec_env: Callable[[Callable[[], gym.Env], int, int], VecEnv] = dummy_vec_env,
+    inputs: Input | None = None,
 ) -> PPO:
     """PPO with Table A.4's hyper-parameters on ``cfg.n_envs`` copies of ``make()`` (stepped
-    together by ``vec_env``), the batch passed through ``wrap`` (e.g. a reward-shaping wrapper)
-    and, if asked, reward normalisation; with PPO2's value loss under ``value_loss: ppo2``."""
+    together by ``vec_env``), the batch passed through ``wrap`` (e.g. a reward-shaping wrapper),
+    then ``inputs`` (:class:`PolicyInput`) and, if asked, reward normalisation; with PPO2's value
+    loss under ``value_loss: ppo2``."""
     venv: VecEnv = vec_env(make, cfg.n_envs, seed)
     if wrap is not None:
         venv = wrap(venv)
+    if inputs is not None:
+        venv = PolicyInput(venv, inputs)
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
     algorithm = PPO2 if cfg.value_loss == "ppo2" else PPO
@@ -263,14 +301,17 @@ class RunTrainer:
         self.env, self.ppo_config, self.seed = self.spec.env, self.spec.ppo, self.spec.seed
         self.clusters, self.cpc = self.spec.clusters, self.spec.cpc
         self.walker = load_walker(self.spec.walker) if self.spec.walker is not None else None
+        self.inputs = policy_input(self.env, self.ppo_config)
 
     def learner(self, make: Callable[[], gym.Env], seed: int, wrap: Callable[[VecEnv], VecEnv] | None = None) -> PPO:
         vec_env = walker_vec_env(self.walker) if self.walker is not None else dummy_vec_env
-        return build_ppo(make, self.ppo_config, seed, wrap=wrap, vec_env=vec_env)
+        return build_ppo(make, self.ppo_config, seed, wrap=wrap, vec_env=vec_env, inputs=self.inputs)
 
     def greedy(self, model: PPO) -> Callable[[np.ndarray], np.ndarray]:
-        deterministic = self.ppo_config.eval_deterministic
-        return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+        deterministic, inputs = self.ppo_config.eval_deterministic, self.inputs
+        if inputs is None:
+            return lambda obs: model.predict(obs, deterministic=deterministic)[0]
+        return lambda obs: model.predict(inputs(obs), deterministic=deterministic)[0]
 
 
 def train_run(spec: RunSpec) -> RunResult:
@@ -290,8 +331,10 @@ def train_run(spec: RunSpec) -> RunResult:
     def run_steps() -> int:
         return sum(int(learner.model.num_timesteps) for learner in learners)
 
+    tracked, bands = tracked_fields(spec.env), start_bands(spec.env)
+
     def record() -> None:
-        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many, tracked_fields(spec.env))
+        ev = evaluate(act, make_eval_env, cfg.eval_episodes, EVAL_SEED, step_many, tracked, bands)
         result.curve.append({"timesteps": run_steps(), **ev.as_dict()})
         bar.set_postfix(success=f"{ev.success_rate:.2f}")
 

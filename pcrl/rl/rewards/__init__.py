@@ -5,10 +5,13 @@
 | ``sparse`` | every env | the task's own: 1 at the goal, 0 elsewhere |
 | ``cluster`` | GridWorld | §5.1's two-step policy: reach the goal's CPC cluster, then the goal |
 | ``cluster_bonus`` | GridWorld | one policy: the sparse reward + a bonus on first entering the goal's cluster |
+| ``cluster_potential`` | GridWorld | the sparse reward + ``γΦ(s') − Φ(s)``, Φ = the bonus inside the goal's cluster |
 | ``hand`` | control envs | the env's hand-shaped reward (Appendix A.3) |
 | ``raw`` | control envs | ``-‖s - s_g‖²`` (+ the sparse reward for AntMaze) |
 | ``features`` | control envs | the sparse reward, the CPC embedding appended to the policy's input (§6.1) |
-| ``embedding`` | control envs | ``-‖z - z_g‖²`` in the CPC embedding (+ the task's control penalty) |
+| ``embedding`` | every env | ``-‖z - z_g‖²`` in the CPC embedding (+ the task's control penalty) |
+| ``potential`` | every env | the sparse reward + ``γΦ(s') − Φ(s)``, Φ falling with ``‖z - z_g‖`` (shaping) |
+| ``oracle`` | every env | ``potential`` with Φ from the task's true distance to the goal: the ceiling |
 
 A scheme module defines ``SCHEME``, a :class:`Scheme`: its name, the env kinds it applies to, its
 plot colour, and ``build``, which turns a :class:`Trainer` (what a run has: params, seed, the
@@ -111,11 +114,12 @@ def _discover() -> dict[str, Scheme]:
 
 SCHEMES: dict[str, Scheme] = _discover()
 """Every scheme, by name (in module-name order)."""
-ORDER = ("sparse", "cluster", "cluster_bonus", "hand", "raw", "features", "embedding")
+ORDER = ("sparse", "cluster", "cluster_bonus", "cluster_potential", "hand", "raw", "features", "embedding")
+ORDER += ("potential", "oracle")
 """The order of the shipped schemes in tables (others follow in name order)."""
-NEEDS_CPC = frozenset({"features", "embedding"})
+NEEDS_CPC = frozenset({"features", "embedding", "potential"})
 """The schemes that read the CPC encoder."""
-NEEDS_CLUSTERS = frozenset({"cluster", "cluster_bonus"})
+NEEDS_CLUSTERS = frozenset({"cluster", "cluster_bonus", "cluster_potential"})
 """The schemes that read the cluster stage's table."""
 
 
@@ -149,6 +153,8 @@ def check_schemes(env: str, cfg: EnvConfig) -> None:
         )
     if len(set(cfg.ppo.schemes)) != len(cfg.ppo.schemes):
         raise ConfigError(f"{key}: a scheme is listed twice")
+    if cfg.ppo.input == "centred" and KINDS[cfg.kind].family != "maze":
+        raise ConfigError(f"envs.{env}.ppo.input: centred is for maze kinds (their map); kind {cfg.kind!r} has none")
 
 
 def build(name: str, trainer: Trainer) -> SchemeRun:

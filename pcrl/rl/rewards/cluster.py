@@ -130,7 +130,10 @@ def build(trainer: Trainer) -> SchemeRun:
         raise DataError("the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)")
     cfg, ppo = trainer.env, trainer.ppo_config
     cc, goal = trainer.clusters.cell_cluster, trainer.clusters.goal_cluster
-    outside, inside = spawn_partition(cc, goal, tuple(make_env(cfg).maze.goal))
+    task = make_env(cfg)
+    outside, inside = spawn_partition(cc, goal, tuple(task.maze.goal))
+    starts = set(task.spawn_cells)  # the task's starts (``task.spawn``): the first policy starts there
+    outside = [c for c in outside if c in starts] or outside
     to_cluster = trainer.learner(lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), trainer.seed)
     to_goal = trainer.learner(lambda: make_env(cfg, spawn_cells=inside), trainer.seed + SECOND_SEED_OFFSET)
     policy = TwoStepPolicy(trainer.greedy(to_cluster), trainer.greedy(to_goal))

@@ -12,7 +12,7 @@ from pcrl.envs.task import SparseGoalTask
 from pcrl.errors import DataError
 from pcrl.representation.cpc import CPC, embed, load_cpc, usable_embeddings
 from pcrl.representation.frozen import Embed, fastest_embedding
-from pcrl.rl.rewards import CONTROL, Scheme, SchemeRun, Trainer
+from pcrl.rl.rewards import ANY, Scheme, SchemeRun, Trainer
 from pcrl.rl.rewards.shaped import TransitionReward, dense_run
 
 
@@ -71,4 +71,4 @@ def build(trainer: Trainer) -> SchemeRun:
     return dense_run(trainer, "embedding", embedding_distance_reward(task, cpc))
 
 
-SCHEME = Scheme("embedding", families=CONTROL, colour="#9467bd", build=build)
+SCHEME = Scheme("embedding", families=ANY, colour="#ff7f0e", build=build)
