@@ -834,7 +834,7 @@ envs:
       preset: null
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding, potential, oracle]
+      schemes: [sparse, hand, raw, raw_potential, embedding, potential, oracle]
       timesteps: 409600
       eval_every: 20480
       eval_episodes: 10

@@ -1,14 +1,16 @@
-"""The GridWorld schemes side by side, with interval statistics: ``sparse``, ``cluster`` and
-``cluster_bonus`` under each PPO preset (the block's own, SB3's defaults with Table A.4; and
-``ppo2``, stable-baselines' PPO2 defaults), over ``--seeds``, with the pipeline's own stage CLIs.
+"""The GridWorld schemes side by side, with interval statistics: ``--schemes`` (by default
+``sparse``, ``cluster`` and ``cluster_bonus``) under each PPO arm (:data:`ARMS`: the block's own
+settings, SB3's defaults with Table A.4, on the raw map; ``ppo2``, stable-baselines' PPO2 defaults;
+``centred``, the block's settings on the map less its mean, ``ppo.input: centred``), over
+``--seeds``, with the pipeline's own stage CLIs.
 
     python studies/gridworld_schemes.py --envs umaze four_rooms --seeds 0 1 2 3 4 --out metrics/gridworld_schemes \
-        [--presets ppo2]
+        [--presets ppo2] [--schemes sparse cluster]
 
-Per maze: collect, train_cpc and cluster once (the env's own seed), then per preset train_ppo for
-every seed and aggregate, in ``--out/<preset>/<maze>/`` (summary.json, headline.json, curves); then
-prints, per preset, the report's results table and its matched-budget table. Resumable: a seed or
-preset whose outputs exist is not run again.
+Per maze: collect, train_cpc and cluster once (the env's own seed), then per arm train_ppo for
+every seed and aggregate, in ``--out/<arm>/<maze>/`` (summary.json, headline.json, curves); then
+prints, per arm, the report's results table and its matched-budget table. Resumable: a seed or
+arm whose outputs exist is not run again.
 """
 
 from __future__ import annotations
@@ -25,8 +27,12 @@ from pcrl.reporting.tables.gridworld import matched_budget_table, results_table
 ROOT = Path(__file__).resolve().parents[1]
 
 SCHEMES = ["sparse", "cluster", "cluster_bonus"]
-PRESETS = {"sb3": None, "ppo2": "ppo2"}
-"""Study name -> ``ppo.preset``."""
+ARMS = {
+    "sb3": {"preset": None, "input": "observation"},
+    "ppo2": {"preset": "ppo2", "input": "observation"},
+    "centred": {"preset": None, "input": "centred"},
+}
+"""Arm name -> the ``ppo`` settings it sets over the env block's."""
 
 
 def stage(name: str, params: Path, *args: str) -> None:
@@ -36,14 +42,13 @@ def stage(name: str, params: Path, *args: str) -> None:
         raise SystemExit(f"{params}: {name} failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
 
 
-def run_env(env: str, seeds: list[int], out: Path, presets: list[str]) -> None:
+def run_env(env: str, seeds: list[int], out: Path, presets: list[str], schemes: list[str]) -> None:
     shared = out / "shared" / env
     shared.mkdir(parents=True, exist_ok=True)
     for preset_name in presets:
-        preset = PRESETS[preset_name]
         raw = yaml.safe_load((ROOT / "params.yaml").read_text())
         raw["env"], raw["seeds"] = env, seeds
-        raw["envs"][env]["ppo"] |= {"schemes": SCHEMES, "preset": preset}
+        raw["envs"][env]["ppo"] |= {"schemes": schemes, **ARMS[preset_name]}
         folder = out / preset_name / env
         folder.mkdir(parents=True, exist_ok=True)
         params = folder / "params.yaml"
@@ -80,14 +85,15 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", nargs="+", required=True, help="GridWorld env blocks of params.yaml")
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
-    p.add_argument("--presets", nargs="+", choices=list(PRESETS), default=list(PRESETS), help="default: all")
+    p.add_argument("--presets", nargs="+", choices=list(ARMS), default=["sb3", "ppo2"], help="the arms (default: sb3 ppo2)")
+    p.add_argument("--schemes", nargs="+", default=SCHEMES, help=f"default: {' '.join(SCHEMES)}")
     p.add_argument("--out", required=True, help="output folder (kept: reruns resume)")
     p.add_argument("--print-only", action="store_true", help="print the tables of an existing --out, run nothing")
     args = p.parse_args()
     out = Path(args.out)
     if not args.print_only:
         for env in args.envs:
-            run_env(env, args.seeds, out, args.presets)
+            run_env(env, args.seeds, out, args.presets, args.schemes)
     for preset_name in args.presets:
         print(f"\n### PPO preset: {preset_name}\n")
         print(results_table(out / preset_name), matched_budget_table(out / preset_name), sep="\n\n")

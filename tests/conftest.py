@@ -82,7 +82,7 @@ def tiny_cfg() -> EnvConfig:
     return shipped(GridWorldEnv, 
         kind="gridworld",
         seed=3,
-        task=GridWorldTask(maze=TINY_MAZE, max_steps=20),
+        task=GridWorldTask(maze=TINY_MAZE, max_steps=20, spawn="all"),
         collect=shipped(CollectConfig, trajectories=12, steps=25),
         cpc=shipped(CpcConfig, hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
                       epochs=1, batch_size=8),  # fmt: skip

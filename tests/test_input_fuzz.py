@@ -815,7 +815,7 @@ def test_a_missing_walker_or_a_zip_of_other_files_is_named(tmp_path):
 @pytest.fixture
 def trajectories(tmp_path: Path) -> tuple[Path, Path]:
     """A small data set of the tiny maze, as the collect stage writes it: (parquet, mcap)."""
-    cfg = shipped(GridWorldEnv, kind="gridworld", seed=3, task=GridWorldTask(maze=TINY_MAZE, max_steps=20),
+    cfg = shipped(GridWorldEnv, kind="gridworld", seed=3, task=GridWorldTask(maze=TINY_MAZE, max_steps=20, spawn="all"),
                   collect=shipped(CollectConfig, trajectories=3, steps=6))  # fmt: skip
     folder = tmp_path / "base"
     folder.mkdir()

@@ -18,16 +18,19 @@ PARAMS = load_params(ROOT / "params.yaml")
 def test_every_module_with_a_scheme_is_registered_under_its_own_name():
     modules = [m.name for m in pkgutil.iter_modules(pcrl.rl.rewards.__path__)]
     with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rl.rewards.{m}"), "SCHEME")]
-    shipped = ["cluster", "cluster_bonus", "embedding", "features", "hand", "raw", "sparse"]
+    shipped = ["cluster", "cluster_bonus", "cluster_potential", "embedding", "features", "hand", "oracle",
+               "potential", "raw", "raw_potential", "sparse"]  # fmt: skip
     assert sorted(SCHEMES) == sorted(with_scheme) == shipped
     assert all(name == scheme.name for name, scheme in SCHEMES.items())
     assert all(set(scheme.families) <= set(FAMILIES) for scheme in SCHEMES.values())
 
 
 def test_schemes_per_kind_in_table_order():
-    assert schemes_for("gridworld") == ["sparse", "cluster", "cluster_bonus"]
+    assert schemes_for("gridworld") == ["sparse", "cluster", "cluster_bonus", "cluster_potential", "embedding",
+                                        "potential", "oracle"]  # fmt: skip
     for kind in ("pendulum", "reacher", "halfcheetah", "antmaze"):
-        assert schemes_for(kind) == ["sparse", "hand", "raw", "features", "embedding"]
+        assert schemes_for(kind) == ["sparse", "hand", "raw", "features", "embedding", "potential", "oracle",
+                                     "raw_potential"]  # fmt: skip
     assert set(colours()) == set(SCHEMES)
 
 
@@ -36,7 +39,8 @@ def test_schemes_per_kind_in_table_order():
     [
         ("umaze", ["sparse", "magic"], "envs.umaze.ppo.schemes: unknown reward scheme magic"),
         ("pendulum", ["sparse", "cluster"], "envs.pendulum.ppo.schemes: cluster not available for kind 'pendulum'"),
-        ("umaze", ["embedding"], "envs.umaze.ppo.schemes: embedding not available for kind 'gridworld'"),
+        ("umaze", ["features"], "envs.umaze.ppo.schemes: features not available for kind 'gridworld'"),
+        ("pendulum", ["cluster_potential"], "envs.pendulum.ppo.schemes: cluster_potential not available for kind"),
         ("reacher", ["hand", "hand"], "envs.reacher.ppo.schemes: a scheme is listed twice"),
     ],
 )

@@ -22,6 +22,7 @@ from pcrl.reporting.tables.gridworld import (
     results_table,
 )
 from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
+from pcrl.reporting.tables.shaping import shaping_table
 from pcrl.reporting.verdicts import verdict_table
 
 SECTIONS: dict[str, Callable[[Path], str]] = {
@@ -31,6 +32,7 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "gridworld_runs": gridworld_runs,
     "gridworld_schemes": gridworld_schemes,
     "cluster_entry": cluster_entry_table,
+    "shaping": shaping_table,
     "control": control_table,
     "control_runs": control_runs,
     "halfcheetah_end": episode_end_table,

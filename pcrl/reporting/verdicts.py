@@ -128,6 +128,34 @@ def _antmaze_claim() -> Claim:
     return Claim("§5.2", PAPER_CLAIMS["antmaze"], "antmaze", headline, checks)
 
 
+FAR_MAZES = ("serpentine", "umaze_far", "four_rooms_far")
+"""The mazes where every start, or most, lies far from the goal: sparse PPO's hardest case."""
+
+
+def _far_spawn_claim() -> Claim:
+    """§5.1's argument for shaping: from far-away spawns the sparse reward is not enough. Checked
+    for the paper's ``cluster`` and for ``potential`` (shaping by the learned distance) on each maze."""
+
+    def headline(folder: Path) -> str:
+        parts = []
+        for maze in FAR_MAZES:
+            results = read_schemes(folder, maze)
+            shown = [name for name in ("potential", "cluster", BASELINE) if name in results]
+            parts.append(f"{maze}: " + ", ".join(f"{name} {scheme_mean(results[name])}" for name in shown))
+        return "final success: " + "; ".join(parts)
+
+    def on(maze: str, check: Check) -> Check:
+        return Check(f"{maze}: {check.says}", check.holds)
+
+    checks = tuple(
+        on(maze, compare("better", maze, scheme, BASELINE, "success_rate"))
+        for maze in FAR_MAZES
+        for scheme in ("cluster", "potential")
+    )
+    says = "a shaped reward reaches the goal from far-away spawns, where sparse cannot"
+    return Claim("§5.1", says, ", ".join(FAR_MAZES), headline, checks)
+
+
 def _texture_claim() -> Claim:
     """§6.2, with the paper's in-batch negatives: CPC reads the angle on the unseen background better
     than the autoencoder, and its embeddings move less with the background."""
@@ -155,6 +183,7 @@ def _texture_claim() -> Claim:
 CLAIMS: tuple[Claim, ...] = (
     *(_gridworld_claim(maze, paper) for maze, paper in PAPER_SUCCESS.items() if paper is not None),
     _latent_claim(),
+    _far_spawn_claim(),
     _control_claim(
         "§5.2",
         "pendulum",

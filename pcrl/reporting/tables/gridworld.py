@@ -17,8 +17,9 @@ from pcrl.reporting.summaries import REPORT_STATISTICS, Json, present, read_json
 from pcrl.reporting.tables.runs import runs_table
 from pcrl.rl.rewards import in_table_order
 
-GRIDWORLD_PRESETS = ("sb3", "ppo2")
-"""The PPO arms of ``studies/gridworld_schemes.py`` (``metrics/gridworld_schemes/<arm>/``), the pipeline's first."""
+GRIDWORLD_PRESETS = ("sb3", "ppo2", "centred")
+"""The PPO arms of ``studies/gridworld_schemes.py`` (``metrics/gridworld_schemes/<arm>/``), the pipeline's first:
+SB3's PPO and stable-baselines' PPO2 on the raw map, and SB3's PPO on the map less its mean."""
 
 
 def _distance_cells(distance: Json) -> str:
@@ -31,26 +32,28 @@ def _distance_cells(distance: Json) -> str:
 
 
 def results_table(folder: Path) -> str:
-    """One row per maze and scheme: final success and AUC (mean over seeds [95 % interval]), the
+    """One row per maze and scheme: the policy's input (``ppo.input``; ``observation`` for runs that
+    predate the setting), final success and AUC (mean over seeds [95 % interval]), the
     probability that a run of the scheme beats a ``sparse`` run, and (on the maze's first row) how
     well latent and Euclidean distance rank pairs of cells by their path distance."""
     lines = [
-        "| maze | paper: sparse → cluster | scheme | final success | success AUC | P(beats sparse): success / AUC "
-        "| Spearman latent / Euclidean | far third: latent / Euclidean |",
-        "|---|---|---|---|---|---|---|---|",
+        "| maze | PPO's input | paper: sparse → cluster | scheme | final success | success AUC "
+        "| P(beats sparse): success / AUC | Spearman latent / Euclidean | far third: latent / Euclidean |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for env, paper in PAPER_SUCCESS.items():
         claim = "—" if paper is None else f"{paper[0]:.0%} → {paper[1]:.0%}"
         summary_path, distance_path = folder / env / "summary.json", folder / env / "distance.json"
         if not summary_path.exists() or not distance_path.exists():
-            lines.append(f"| {env} | {claim} | not run | | | | | |")
+            lines.append(f"| {env} | | {claim} | not run | | | | | |")
             continue
-        schemes, distance = read_json(summary_path)["schemes"], _distance_cells(read_json(distance_path))
+        summary, distance = read_json(summary_path), _distance_cells(read_json(distance_path))
+        schemes, used = summary["schemes"], summary["params"]["ppo"].get("input", "observation")
         for name in in_table_order(schemes):
             s = schemes[name]
             scores = f"{scheme_mean(s)} | {scheme_mean(s, 'success_auc')} | {beats_sparse(s)}"
-            lines.append(f"| {env} | {claim} | {name} | {scores} | {distance} |")
-            env, claim, distance = "", "", " | "  # the maze's own columns on its first row only
+            lines.append(f"| {env} | {used} | {claim} | {name} | {scores} | {distance} |")
+            env, used, claim, distance = "", "", "", " | "  # the maze's own columns on its first row only
     return "\n".join(lines)
 
 
