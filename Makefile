@@ -33,7 +33,7 @@ test: $(VENV_STAMP)
 # The whole paper: every env one after another in this workspace (each also an experiment in
 # `dvc exp show`), the default env last so that dvc.lock is its own, each recording its provenance;
 # then every results table into metrics/report.md, README.md and docs/. BACKEND=ray sends every env's PPO runs to Ray (RAY_ADDRESS).
-PAPER_ENVS := four_rooms block_maze serpentine pendulum reacher reacher_features halfcheetah antmaze umaze
+PAPER_ENVS := four_rooms block_maze serpentine umaze_far four_rooms_far pendulum reacher reacher_features halfcheetah antmaze umaze
 BACKEND ?= local
 paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
 	. .venv/bin/activate && for env in $(PAPER_ENVS); do start=$$(date +%s); \

@@ -121,4 +121,4 @@ def test_shipped_antmaze_block_has_the_papers_settings():
     assert a["task"]["max_steps"] == 600 and a["task"]["goal_size"] == 2.0  # Table A.1, Appendix A.1
     assert (a["collect"]["trajectories"], a["collect"]["steps"]) == (500, 1000)  # Table A.2
     assert (a["cpc"]["context_length"], a["cpc"]["predict_length"], a["cpc"]["epochs"]) == (30, 30, 5)
-    assert a["ppo"]["schemes"] == ["sparse", "hand", "raw", "embedding"]
+    assert a["ppo"]["schemes"] == ["sparse", "hand", "raw", "embedding", "potential", "oracle"]

@@ -338,7 +338,8 @@ def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
     sh("dvc", "exp", "run", "-S", f"env={env}", cwd=repo)
     m = repo / "metrics" / env
     summary = json.loads((m / "summary.json").read_text())
-    assert set(summary["schemes"]) == {"sparse", "hand", "raw", "embedding"}
+    shipped = yaml.safe_load((repo / "params.yaml").read_text())["envs"][env]["ppo"]["schemes"]
+    assert set(summary["schemes"]) == set(shipped) >= {"sparse", "hand", "raw", "embedding", "potential", "oracle"}
     for s in summary["schemes"].values():
         assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
     for name in ["figures/clusters.png", "figures/distance.png", "figures/learning_curves.png"]:

@@ -58,6 +58,7 @@ def test_an_unknown_env_is_one_line():
                             capture_output=True, text=True, timeout=300)  # fmt: skip
     assert result.returncode == 1 and result.stdout == ""
     assert result.stderr.strip().splitlines() == [
-        "provenance: error: no env nosuch in params.yaml (known: umaze, four_rooms, block_maze, serpentine, pendulum, "
+        "provenance: error: no env nosuch in params.yaml (known: umaze, four_rooms, block_maze, serpentine, umaze_far, "
+            "four_rooms_far, pendulum, "
         "reacher, reacher_features, halfcheetah, antmaze)"
     ]

@@ -26,10 +26,10 @@ def test_table_reads_every_maze_and_marks_missing_ones(tmp_path):
     lines = table.splitlines()
     row = lines.index(next(line for line in lines if line.startswith("| umaze")))
     scores = "50% [25%, 75%] | 0.50 [0.25, 0.75]"
-    assert lines[row] == f"| umaze | 61% → 98% | sparse | {scores} | — | 0.80 / 0.80 | 0.60 / — |"
-    assert lines[row + 1] == f"|  |  | cluster | {scores} | 0.50 [0.20, 0.80] / 0.50 [0.20, 0.80] |  |  |"
-    assert "| four_rooms | 71% → 98% | not run |" in table
-    assert "| serpentine | — | not run |" in table  # our own maze: no paper figure
+    assert lines[row] == f"| umaze | observation | 61% → 98% | sparse | {scores} | — | 0.80 / 0.80 | 0.60 / — |"
+    assert lines[row + 1] == f"|  |  |  | cluster | {scores} | 0.50 [0.20, 0.80] / 0.50 [0.20, 0.80] |  |  |"
+    assert "| four_rooms | | 71% → 98% | not run |" in table
+    assert "| serpentine | | — | not run |" in table  # our own maze: no paper figure
 
 
 def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
@@ -45,7 +45,7 @@ def test_control_table_shows_every_scheme_and_marks_missing_envs(tmp_path):
     table = control_table(tmp_path)
     row = next(line for line in table.splitlines() if line.startswith("| reacher"))
     cell = "90% [80%, 100%] (0.60)"
-    assert f"| 300k | {cell} | {cell} | — | {cell} | 0.81 / 0.42 |" in row
+    assert f"| 300k | {cell} | {cell} | — | {cell} | — | — | — | 0.81 / 0.42 |" in row  # 3 schemes not run
     assert "| pendulum |" in table and "not run" in next(r for r in table.splitlines() if r.startswith("| pendulum"))
 
 
@@ -103,3 +103,34 @@ def test_latent_table_spreads_over_seeds():
     spreads = "0.80 / 0.90 / 1.00 | 0.85 / 0.85 / 0.85 | 0.50 / 0.50 / 0.50 | 0.60 / 0.60 / 0.60"
     assert row == f"| umaze | paper | {spreads} | -0.05 / -0.10 | 1.00 / 1.00 / 1.00 | 2 |"
     assert len(table.splitlines()) == 3
+
+
+def test_shaping_table_gives_the_far_third_and_the_gap_to_the_oracle(tmp_path):
+    from pcrl.reporting.tables.shaping import shaping_table
+
+    def scheme(rate: float, far: float | None, better: bool) -> dict:
+        stat = {"estimate": rate, "low": rate, "high": rate}
+        p = {"estimate": 0.9, "low": 0.7, "high": 1.0}
+        intervals = {"success_rate": {"mean": stat}, "success_auc": {"mean": stat}}
+        improvement = {"success_rate": p, "success_auc": p} if better else None
+        s = {"success_rate": {"mean": rate, "std": 0.0}, "intervals": intervals, "improvement": improvement}
+        if far is not None:
+            f = {"estimate": far, "low": far, "high": far}
+            far_better = {"success_rate": p} if better else None
+            s["by_start"] = {"far": {"success_rate": {"mean": f}, "improvement": far_better}}
+        return s
+
+    params = {"ppo": {"input": "centred", "timesteps": 153_600}, "task": {"spawn": "far"}}
+    summary = {"seeds": [0, 1], "params": params, "schemes": {"sparse": scheme(0.1, 0.1, False),
+               "potential": scheme(0.8, 0.8, True), "oracle": scheme(1.0, 1.0, True)}}  # fmt: skip
+    (tmp_path / "umaze_far").mkdir()
+    (tmp_path / "umaze_far" / "summary.json").write_text(json.dumps(summary))
+    (tmp_path / "umaze").mkdir()  # no shaping scheme: no rows
+    (tmp_path / "umaze" / "summary.json").write_text(json.dumps({"schemes": {"sparse": scheme(0.5, None, False)}}))
+    rows = shaping_table(tmp_path).splitlines()[2:]
+    assert len(rows) == 3
+    assert rows[0] == ("| umaze_far (2 seeds, 153k steps) | centred, far starts | sparse | 10% [10%, 10%] "
+                       "| 10% [10%, 10%] | 0.10 [0.10, 0.10] | — | — | +90 |")  # fmt: skip
+    assert rows[1].endswith("| potential | 80% [80%, 80%] | 80% [80%, 80%] | 0.80 [0.80, 0.80] | 0.90 [0.70, 1.00] "
+                            "| 0.90 [0.70, 1.00] | +20 |")  # fmt: skip
+    assert rows[2].endswith("| — |")  # the oracle has no gap to itself

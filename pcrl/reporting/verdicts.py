@@ -224,12 +224,14 @@ CLAIMS: tuple[Claim, ...] = (
 
 
 def _claim_row(claim: Claim, folder: Path) -> list[str]:
-    """A claim's row of the verdict table; ``not run`` when its metrics are missing."""
+    """A claim's row of the verdict table; ``not run`` when its metrics, or a scheme it compares, are missing."""
     try:
         held = [check.holds(folder) for check in claim.checks]
         headline = claim.headline(folder)
     except FileNotFoundError as err:
         return [claim.where, claim.says, claim.env, "not run", f"`{err.filename}` missing", ""]
+    except KeyError as err:  # an env's summary without a scheme the claim compares
+        return [claim.where, claim.says, claim.env, "not run", f"scheme {err} not in a summary", ""]
     marks = " · ".join(f"{'✓' if ok else '✗'} {check.says}" for check, ok in zip(claim.checks, held))
     return [claim.where, claim.says, claim.env, f"**{judge(held)}**", headline, marks]
 

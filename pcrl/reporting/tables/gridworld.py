@@ -48,7 +48,7 @@ def results_table(folder: Path) -> str:
             lines.append(f"| {env} | | {claim} | not run | | | | | |")
             continue
         summary, distance = read_json(summary_path), _distance_cells(read_json(distance_path))
-        schemes, used = summary["schemes"], summary["params"]["ppo"].get("input", "observation")
+        schemes, used = summary["schemes"], summary.get("params", {}).get("ppo", {}).get("input", "observation")
         for name in in_table_order(schemes):
             s = schemes[name]
             scores = f"{scheme_mean(s)} | {scheme_mean(s, 'success_auc')} | {beats_sparse(s)}"
