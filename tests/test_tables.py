@@ -131,6 +131,6 @@ def test_shaping_table_gives_the_far_third_and_the_gap_to_the_oracle(tmp_path):
     assert len(rows) == 3
     assert rows[0] == ("| umaze_far (2 seeds, 153k steps) | centred, far starts | sparse | 10% [10%, 10%] "
                        "| 10% [10%, 10%] | 0.10 [0.10, 0.10] | — | — | +90 |")  # fmt: skip
-    assert rows[1].endswith("| potential | 80% [80%, 80%] | 80% [80%, 80%] | 0.80 [0.80, 0.80] | 0.90 [0.70, 1.00] "
-                            "| 0.90 [0.70, 1.00] | +20 |")  # fmt: skip
+    assert rows[1].endswith("| potential | 80% [80%, 80%] | 80% [80%, 80%] | 0.80 [0.80, 0.80] "
+                            "| 0.90 [0.70, 1.00] / 0.90 [0.70, 1.00] | 0.90 [0.70, 1.00] | +20 |")  # fmt: skip
     assert rows[2].endswith("| — |")  # the oracle has no gap to itself

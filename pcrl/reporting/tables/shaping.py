@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from pcrl.analysis.summary import BASELINE, ci
-from pcrl.reporting.formatting import scheme_mean, table
+from pcrl.reporting.formatting import beats_sparse, scheme_mean, table
 from pcrl.reporting.summaries import Json, read_json
 from pcrl.rl.rewards import in_table_order
 
@@ -45,7 +45,7 @@ def _gap(scheme: Json, oracle: Json | None) -> str:
 
 def shaping_table(folder: Path) -> str:
     """One row per env and scheme: the policy's input, final success, final success from the far third
-    of the starts, success AUC, P(a run beats a sparse run) on final success and on the far third,
+    of the starts, success AUC, P(a run beats a sparse run) on final success, AUC and the far third,
     and the oracle's lead in final success; every number with its 95 % bootstrap interval over seeds."""
     rows = []
     for env, summary in _envs(folder):
@@ -57,11 +57,10 @@ def shaping_table(folder: Path) -> str:
         for name in in_table_order(schemes):
             s = schemes[name]
             far, far_better = _far(s)
-            better = s.get("improvement")
-            beats = "—" if better is None or name == BASELINE else ci(better["success_rate"])
+            beats = "—" if name == BASELINE else beats_sparse(s)
             rows.append([label, setting, name, scheme_mean(s), far, scheme_mean(s, "success_auc"), beats, far_better,
                          _gap(s, oracle) if name != "oracle" else "—"])  # fmt: skip
             label, setting = "", ""
     header = ["env", "input, starts", "scheme", "final success", "far third: final success", "success AUC",
-              "P(beats sparse): final", "far third", "oracle − scheme (points)"]  # fmt: skip
+              "P(beats sparse): final / AUC", "far third", "oracle − scheme (points)"]  # fmt: skip
     return table(header, rows) if rows else "_No env has run the potential or oracle scheme yet._"
