@@ -414,6 +414,7 @@ stages:
       - statistics.confidence
       - envs.${env}.kind
       - envs.${env}.ppo.schemes
+      - envs.${env}.ppo.input  # check_schemes: centred only on a maze kind
       - ppo_presets
     outs:
       - metrics/${env}/figures/learning_curves.png:
