@@ -79,9 +79,13 @@ def code_files(deps: list[str], root: Path = ROOT) -> list[str]:
 
 
 def param_values(keys: list[str], env: str, raw: dict[str, Any]) -> dict[str, Any]:
-    """The values of the declared params keys (``envs.${env}.cpc``) in ``raw`` (params.yaml)."""
-    out = {}
+    """The values of the declared params keys (``envs.${env}.cpc``) in ``raw`` (params.yaml). The
+    ``env`` key is ``env`` itself: the env a workspace is switched to says nothing about another's."""
+    out: dict[str, Any] = {}
     for key in keys:
+        if key == "env":
+            out[key] = env
+            continue
         key = key.replace("${env}", env)
         node: Any = raw
         for part in key.split("."):
