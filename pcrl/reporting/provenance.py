@@ -164,14 +164,19 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
 
 
 def commit(root: Path) -> str:
-    """HEAD's commit, with ``+dirty`` when tracked code files differ from it."""
+    """HEAD's commit, with ``+dirty`` when tracked code files or ``params.yaml`` differ from it
+    (``params.yaml``'s ``env`` aside: recording another env's pipeline sets it)."""
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", *PACKAGES, "dvc.yaml", "params.yaml"],
-                               cwd=root, capture_output=True, text=True, check=True)  # fmt: skip
+        code = subprocess.run(["git", "status", "--porcelain", "--", *PACKAGES, "dvc.yaml"],
+                              cwd=root, capture_output=True, text=True, check=True)  # fmt: skip
+        committed = subprocess.run(["git", "show", "HEAD:params.yaml"], cwd=root, capture_output=True, text=True)
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
-    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    texts = (committed.stdout, (root / "params.yaml").read_text())
+    old_params, params = ({**(yaml.safe_load(text) or {}), "env": None} for text in texts)
+    dirty = code.stdout.strip() or committed.returncode != 0 or old_params != params
+    return head.stdout.strip() + ("+dirty" if dirty else "")
 
 
 # Checking ---------------------------------------------------------------------------------------
@@ -327,8 +332,14 @@ def table(findings: list[Finding]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml)")
-    p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
-                   help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
+    p.add_argument(
+        "--record",
+        metavar="ENV",
+        nargs="?",
+        const="",
+        default=None,
+        help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)",
+    )
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
     args = p.parse_args(argv)
     try:

@@ -22,11 +22,13 @@ from pcrl.reporting.tables.gridworld import (
     results_table,
 )
 from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
+from pcrl.reporting.tables.provenance import provenance_line
 from pcrl.reporting.tables.shaping import shaping_table
 from pcrl.reporting.verdicts import verdict_table
 
 SECTIONS: dict[str, Callable[[Path], str]] = {
     "verdicts": verdict_table,
+    "provenance": provenance_line,
     "gridworld": results_table,
     "matched_budget": matched_budget_table,
     "gridworld_runs": gridworld_runs,

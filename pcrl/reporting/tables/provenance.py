@@ -1,0 +1,47 @@
+"""One line on where the committed results come from: the commits each env's pipeline ran on
+(``metrics/<env>/provenance.json``) and whether HEAD's code and params are still what produced
+them (:func:`pcrl.reporting.provenance.check`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from pcrl.params import load_params
+from pcrl.reporting.provenance import RECORD, Finding, check, read_record
+
+SHORT_COMMIT = 7
+
+
+def provenance_line(folder: Path) -> str:
+    """The line for the metrics folder ``folder`` of the repository around it."""
+    root = folder.parent
+    params = load_params(root / "params.yaml")
+    findings = {env: check(env, root, params) for env in params.envs}
+    commits = {}
+    for env in params.envs:
+        record = read_record(folder / env / RECORD)
+        commits[env] = record.get("commit", "unknown") if record is not None else None
+    return summarise(findings, commits)
+
+
+def summarise(findings: Mapping[str, Sequence[Finding]], commits: Mapping[str, str | None]) -> str:
+    """``findings`` and the commit each env's record ran on (None: no record), as one line."""
+    current = [env for env, found in findings.items() if all(f.state == "current" for f in found)]
+    ran_on = list(dict.fromkeys(_short(c) for env, c in commits.items() if env in current and c is not None))
+    line = (
+        f"**{len(current)} of {len(findings)} envs** have committed results that this HEAD's code and params "
+        f"reproduce (every stage and PPO run current: `make provenance`)"
+    )
+    if ran_on:
+        line += f"; they ran on commit{'s' * (len(ran_on) > 1)} {', '.join(f'`{c}`' for c in ran_on)}"
+    behind = [env for env in findings if env not in current]
+    if behind:
+        states = {env: "unknown" if commits.get(env) is None else "stale" for env in behind}
+        line += "; not yet: " + ", ".join(f"`{env}` ({states[env]})" for env in behind)
+    return line + "."
+
+
+def _short(commit: str) -> str:
+    head, _, dirty = commit.partition("+")
+    return head[:SHORT_COMMIT] + (f"+{dirty}" if dirty else "")
