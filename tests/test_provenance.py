@@ -5,6 +5,7 @@ metrics file make stale.)"""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -74,3 +75,44 @@ def test_an_envs_findings_do_not_depend_on_the_env_params_yaml_is_on(project):
     params.write_text(params.read_text().replace("\nenv: umaze\n", "\nenv: four_rooms\n", 1))
     assert "\nenv: four_rooms\n" in params.read_text()
     assert check("four_rooms", project) == on_umaze
+
+
+def git(*args: str, cwd: Path) -> str:
+    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, check=True).stdout.strip()
+
+
+def test_a_record_is_dirty_for_a_params_edit_but_not_for_the_env_it_records(project):
+    """Recording another env's pipeline sets params.yaml's ``env``: that alone is not ``+dirty``."""
+    from pcrl.reporting.provenance import commit
+
+    git("init", "-q", cwd=project)
+    git("add", "-A", cwd=project)
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "copy", cwd=project)
+    head = git("rev-parse", "HEAD", cwd=project)
+    assert commit(project) == head
+    params = project / "params.yaml"
+    text = params.read_text()
+    other = re.sub(r"^env: \w+", "env: four_rooms_far", text, count=1, flags=re.M)
+    assert other != text
+    params.write_text(other)
+    assert commit(project) == head
+    params.write_text(text.replace("seeds: [0, 1, 2, 3, 4]", "seeds: [0, 1]", 1))
+    assert text != params.read_text() and commit(project) == head + "+dirty"
+    params.write_text(text)
+    (project / "pcrl" / "errors.py").write_text("# edited\n")
+    assert commit(project) == head + "+dirty"
+
+
+def test_the_provenance_line_counts_an_env_current_only_when_every_stage_and_run_is():
+    from pcrl.reporting.provenance import Finding
+    from pcrl.reporting.tables.provenance import summarise
+
+    findings = {
+        "umaze": [Finding("umaze", "stage collect", "current"), Finding("umaze", "run sparse@0", "current")],
+        "pendulum": [Finding("pendulum", "stage collect", "current"), Finding("pendulum", "run hand@0", "stale")],
+        "reacher": [Finding("reacher", "all stages", "unknown")],
+    }
+    line = summarise(findings, {"umaze": "0123456789abcdef", "pendulum": "fedcba9876543210", "reacher": None})
+    assert line.startswith("**1 of 3 envs**")
+    assert "commit `0123456`;" in line and "fedcba9" not in line
+    assert "`pendulum` (stale)" in line and "`reacher` (unknown)" in line and "`umaze` (" not in line
