@@ -139,7 +139,8 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
     cfg = params.envs[env]
     declared = stages(root)
     files: dict[str, str] = {}
-    out: dict[str, Any] = {"env": env, "commit": commit(root), "stages": {}, "runs": {}, "files": files}
+    out: dict[str, Any] = {"env": env, "commit": commit(root), "machine": machine(), "stages": {}, "runs": {},
+                           "files": files}  # fmt: skip
     for name, stage in declared.items():
         code = code_files(_paths(stage.get("deps", []), env), root)
         files.update({f: file_digest(root / f) for f in code})
@@ -161,6 +162,24 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
         out["runs"][scheme] = {"code": run_files, "settings": run_settings(spec), "keys": keys}
     out["files"] = dict(sorted(files.items()))
     return out
+
+
+def machine() -> dict[str, str]:
+    """The CPU the results were computed on: across CPU types the last bits of CPC and PPO differ
+    (docs/reproducibility.md), so two records of one commit can hold different numbers."""
+    import platform
+
+    import torch
+
+    fields = {}
+    cpuinfo = Path("/proc/cpuinfo")
+    for line in cpuinfo.read_text().splitlines() if cpuinfo.is_file() else []:
+        key, _, value = line.partition(":")
+        if key.strip() in ("vendor_id", "model name", "cpu family", "model", "stepping") and key.strip() not in fields:
+            fields[key.strip()] = value.strip()
+    cpu = fields.get("model name", platform.processor() or platform.machine())
+    ids = "/".join(fields[k] for k in ("cpu family", "model", "stepping") if k in fields)
+    return {"cpu": f"{cpu} ({ids})" if ids else cpu, "torch_cpu_capability": torch.backends.cpu.get_cpu_capability()}
 
 
 def commit(root: Path) -> str:
