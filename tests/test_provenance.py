@@ -69,9 +69,10 @@ def test_an_envs_findings_do_not_depend_on_the_env_params_yaml_is_on(project):
     """A record of four_rooms made with ``env: four_rooms`` is checked on a HEAD whose params.yaml
     says ``env: umaze``: the ``env`` param is the checked env's own, never "stale: params env"."""
     shutil.copytree(ROOT / "metrics" / "four_rooms", project / "metrics" / "four_rooms")
+    params = project / "params.yaml"
+    params.write_text(re.sub(r"^env: \w+", "env: umaze", params.read_text(), count=1, flags=re.M))
     on_umaze = check("four_rooms", project)
     assert on_umaze and not any("params env" in f.why for f in on_umaze), on_umaze
-    params = project / "params.yaml"
     params.write_text(params.read_text().replace("\nenv: umaze\n", "\nenv: four_rooms\n", 1))
     assert "\nenv: four_rooms\n" in params.read_text()
     assert check("four_rooms", project) == on_umaze
