@@ -35,6 +35,8 @@ def summarise(findings: Mapping[str, Sequence[Finding]], commits: Mapping[str, s
     )
     if ran_on:
         line += f"; they ran on commit{'s' * (len(ran_on) > 1)} {', '.join(f'`{c}`' for c in ran_on)}"
+        if any(c.endswith("+dirty") for c in ran_on):
+            line += " (`+dirty`: with uncommitted edits; the check compares every code file and param by digest)"
     behind = [env for env in findings if env not in current]
     if behind:
         states = {env: "unknown" if commits.get(env) is None else "stale" for env in behind}
