@@ -40,8 +40,13 @@ def test_generated_sections_are_what_the_report_prints():
 
 
 def _copy(tmp_path: Path) -> list[Path]:
-    """README.md, docs/ and the metrics the report reads (its JSON files) under ``tmp_path``."""
-    shutil.copytree(METRICS, tmp_path / "metrics", ignore=shutil.ignore_patterns("*.png", "*.tsv", "*.md"))
+    """README.md, docs/ and what the report reads under ``tmp_path``: the metrics, and for the
+    provenance line the code, ``dvc.yaml`` and ``params.yaml`` it checks the records against."""
+    shutil.copytree(METRICS, tmp_path / "metrics")
+    for package in ("pcrl", "stages"):
+        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("dvc.yaml", "params.yaml"):
+        shutil.copy(ROOT / name, tmp_path / name)
     (tmp_path / "docs").mkdir()
     for path in DOCS:
         shutil.copy(path, tmp_path / path.relative_to(ROOT))

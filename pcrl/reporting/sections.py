@@ -28,7 +28,6 @@ from pcrl.reporting.verdicts import verdict_table
 
 SECTIONS: dict[str, Callable[[Path], str]] = {
     "verdicts": verdict_table,
-    "provenance": provenance_line,
     "gridworld": results_table,
     "matched_budget": matched_budget_table,
     "gridworld_runs": gridworld_runs,
@@ -49,6 +48,7 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "latent_variants": latent_variants,
     "latent_antmaze": latent_antmaze,
     "cpc": cpc_table,
+    "provenance": provenance_line,
 }
 """Every table the report prints, by the name its markers use."""
 

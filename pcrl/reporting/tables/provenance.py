@@ -4,6 +4,7 @@ them (:func:`pcrl.reporting.provenance.check`)."""
 
 from __future__ import annotations
 
+import errno
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -16,6 +17,8 @@ SHORT_COMMIT = 7
 def provenance_line(folder: Path) -> str:
     """The line for the metrics folder ``folder`` of the repository around it."""
     root = folder.parent
+    if not (root / "params.yaml").is_file():  # a metrics folder outside a checkout: the section's note
+        raise FileNotFoundError(errno.ENOENT, "no params.yaml beside the metrics", str(root / "params.yaml"))
     params = load_params(root / "params.yaml")
     findings = {env: check(env, root, params) for env in params.envs}
     commits = {}
