@@ -351,14 +351,8 @@ def table(findings: list[Finding]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml)")
-    p.add_argument(
-        "--record",
-        metavar="ENV",
-        nargs="?",
-        const="",
-        default=None,
-        help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)",
-    )
+    p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
+                   help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
     args = p.parse_args(argv)
     try:
