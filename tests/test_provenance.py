@@ -117,3 +117,17 @@ def test_the_provenance_line_counts_an_env_current_only_when_every_stage_and_run
     assert line.startswith("**1 of 3 envs**")
     assert "commit `0123456`;" in line and "fedcba9" not in line
     assert "`pendulum` (stale)" in line and "`reacher` (unknown)" in line and "`umaze` (" not in line
+
+
+def test_the_provenance_line_names_the_cpus_of_the_current_envs():
+    from pcrl.reporting.provenance import Finding
+    from pcrl.reporting.tables.provenance import summarise
+
+    envs = ["umaze", "four_rooms", "block_maze", "serpentine", "reacher", "pendulum", "halfcheetah"]
+    findings = {env: [Finding(env, "stage collect", "current")] for env in envs}
+    findings["halfcheetah"] = [Finding("halfcheetah", "stage collect", "stale")]
+    cpus = {env: "Intel Xeon (6/167/1)" for env in envs[:4]} | {"reacher": "AMD EPYC (26/2/1)", "pendulum": None,
+                                                                 "halfcheetah": "AMD EPYC (26/2/1)"}  # fmt: skip
+    line = summarise(findings, dict.fromkeys(envs, "0123456789abcdef"), cpus)
+    cpu_part = ", on Intel Xeon (6/167/1) (4 envs), AMD EPYC (26/2/1) (`reacher`) and a CPU the record does not name"
+    assert cpu_part + " (`pendulum`);" in line  # halfcheetah is stale: its CPU is not one the results come from

@@ -1,5 +1,5 @@
-"""One line on where the committed results come from: the commits each env's pipeline ran on
-(``metrics/<env>/provenance.json``) and whether HEAD's code and params are still what produced
+"""One line on where the committed results come from: the commits and CPUs each env's pipeline ran
+on (``metrics/<env>/provenance.json``) and whether HEAD's code and params are still what produced
 them (:func:`pcrl.reporting.provenance.check`)."""
 
 from __future__ import annotations
@@ -21,15 +21,21 @@ def provenance_line(folder: Path) -> str:
         raise FileNotFoundError(errno.ENOENT, "no params.yaml beside the metrics", str(root / "params.yaml"))
     params = load_params(root / "params.yaml")
     findings = {env: check(env, root, params) for env in params.envs}
-    commits = {}
+    commits, cpus = {}, {}
     for env in params.envs:
         record = read_record(folder / env / RECORD)
         commits[env] = record.get("commit", "unknown") if record is not None else None
-    return summarise(findings, commits)
+        cpus[env] = (record.get("machine") or {}).get("cpu") if record is not None else None
+    return summarise(findings, commits, cpus)
 
 
-def summarise(findings: Mapping[str, Sequence[Finding]], commits: Mapping[str, str | None]) -> str:
-    """``findings`` and the commit each env's record ran on (None: no record), as one line."""
+def summarise(
+    findings: Mapping[str, Sequence[Finding]],
+    commits: Mapping[str, str | None],
+    cpus: Mapping[str, str | None] | None = None,
+) -> str:
+    """``findings``, the commit each env's record ran on (None: no record) and, if given, the CPU
+    it names (None: a record from before records named one), as one line."""
     current = [env for env, found in findings.items() if all(f.state == "current" for f in found)]
     ran_on = list(dict.fromkeys(_short(c) for env, c in commits.items() if env in current and c is not None))
     line = (
@@ -40,11 +46,28 @@ def summarise(findings: Mapping[str, Sequence[Finding]], commits: Mapping[str, s
         line += f"; they ran on commit{'s' * (len(ran_on) > 1)} {', '.join(f'`{c}`' for c in ran_on)}"
         if any(c.endswith("+dirty") for c in ran_on):
             line += " (`+dirty`: with uncommitted edits; the check compares every code file and param by digest)"
+        if cpus is not None:
+            line += _on_cpus({env: cpus.get(env) for env in current if commits.get(env) is not None})
     behind = [env for env in findings if env not in current]
     if behind:
         states = {env: "unknown" if commits.get(env) is None else "stale" for env in behind}
         line += "; not yet: " + ", ".join(f"`{env}` ({states[env]})" for env in behind)
     return line + "."
+
+
+def _on_cpus(cpus: Mapping[str, str | None]) -> str:
+    """``, on <cpu> (n envs) and <cpu> (`a`, `b`)``: the CPUs of the records, most envs first; the
+    envs named where a CPU has few (the last bits of a result depend on it: docs/reproducibility.md)."""
+    groups: dict[str, list[str]] = {}
+    for env, cpu in cpus.items():
+        groups.setdefault(cpu or "a CPU the record does not name", []).append(env)
+    if not groups:
+        return ""
+    parts = [
+        f"{cpu} ({len(envs)} envs)" if len(envs) > 3 else f"{cpu} ({', '.join(f'`{e}`' for e in envs)})"
+        for cpu, envs in sorted(groups.items(), key=lambda item: -len(item[1]))
+    ]
+    return ", on " + (parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1])
 
 
 def _short(commit: str) -> str:
