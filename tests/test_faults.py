@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -16,6 +17,10 @@ from test_stages import PARAMS, collect_args, params_with
 from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.envs.maze import Maze
 from pcrl.rl.ppo import MARK_RUN
+
+RAY_FIRST_RUN = re.compile(r"authentication_token_loader\.cc:\d+: Generated new authentication token")
+"""Ray's own line on the first Ray started on a machine (it writes ~/.ray/auth_token): not the
+stage's output, and seen only when no earlier test started a Ray."""
 
 
 def start(args: list[str]) -> subprocess.Popen:
@@ -244,9 +249,8 @@ def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_pa
             os.killpg(proc.pid, signal.SIGKILL)
     stderr = proc.stderr.read()
     assert proc.returncode == 130, stderr
-    assert stderr.strip().splitlines() == [
-        "train_ppo: interrupted (outputs are written whole or not at all: run it again to go on)"
-    ], stderr
+    lines = [line for line in stderr.strip().splitlines() if not RAY_FIRST_RUN.search(line)]
+    assert lines == ["train_ppo: interrupted (outputs are written whole or not at all: run it again to go on)"], stderr
     assert not (models / "seed0").exists() and not (metrics / "seed0").exists()
     assert not any(alive(p) for p in workers), "workers outlived the interrupted stage"
     assert backend == "ray" or workers, "no worker process was seen"
