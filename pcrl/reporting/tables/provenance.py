@@ -61,8 +61,6 @@ def _on_cpus(cpus: Mapping[str, str | None]) -> str:
     groups: dict[str, list[str]] = {}
     for env, cpu in cpus.items():
         groups.setdefault(cpu or "a CPU the record does not name", []).append(env)
-    if not groups:
-        return ""
     parts = [
         f"{cpu} ({len(envs)} envs)" if len(envs) > 3 else f"{cpu} ({', '.join(f'`{e}`' for e in envs)})"
         for cpu, envs in sorted(groups.items(), key=lambda item: -len(item[1]))
