@@ -60,7 +60,7 @@ provenance: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pcrl.reporting.provenance
 
 bench: $(RAY_STAMP)
-	. .venv/bin/activate && python bench/collect_speed.py && python bench/ppo_speed.py && python bench/embedding_reward_speed.py && python bench/antmaze_speed.py && python bench/ppo_backends.py && python bench/ppo_profile.py
+	. .venv/bin/activate && python -m bench.collect_speed && python -m bench.ppo_speed && python -m bench.embedding_reward_speed && python -m bench.antmaze_speed && python -m bench.ppo_backends && python -m bench.ppo_profile
 
 lint: $(VENV_STAMP)
 	. .venv/bin/activate && ruff check pcrl stages tests bench

@@ -15,6 +15,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - stages/__init__.py
@@ -38,6 +39,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - stages/__init__.py
@@ -64,6 +66,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - stages/__init__.py
@@ -94,6 +97,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/representation/__init__.py
@@ -129,6 +133,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/reporting/__init__.py
@@ -168,6 +173,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/reporting/__init__.py
@@ -207,6 +213,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - stages/__init__.py
@@ -232,6 +239,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/representation/__init__.py
@@ -262,6 +270,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/reporting/__init__.py
@@ -297,6 +306,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/representation/__init__.py
@@ -341,6 +351,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/representation/__init__.py
@@ -392,6 +403,7 @@ stages:
       - pcrl/data/trajectories.py
       - pcrl/envs
       - pcrl/errors.py
+      - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
       - pcrl/reporting/__init__.py

@@ -1,6 +1,6 @@
 """AntMaze speed: high-level steps/s with the walker in the loop against the bare simulator.
 
-    python bench/antmaze_speed.py [--walker WALKER.pt] [--env antmaze] [--envs 8] [--k 10] [--steps 200]
+    python -m bench.antmaze_speed [--walker WALKER.pt] [--env antmaze] [--envs 8] [--k 10] [--steps 200]
 
 Side by side in one run, one torch thread: the bare ``mujoco.mj_step`` rate of the maze model
 (frame skip 5) divided by K — the ceiling for a high-level step of K Ant steps — against

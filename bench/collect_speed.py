@@ -1,6 +1,6 @@
 """Collection speed: the collect stage's steps/s against the bare environment's step loop.
 
-    python bench/collect_speed.py [--env umaze] [--trajectories 200]
+    python -m bench.collect_speed [--env umaze] [--trajectories 200]
 
 Both loops take the same random actions for the same number of steps in the same run; the ratio
 is the cost of logging every step to MCAP and Parquet.

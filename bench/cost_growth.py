@@ -1,6 +1,6 @@
 """How cost grows with work: collection, CPC training, PPO throughput, a no-op `dvc repro`.
 
-    python bench/cost_growth.py [--env umaze] [--skip-ppo]
+    python -m bench.cost_growth [--env umaze] [--skip-ppo]
 
 Prints markdown tables (the numbers in bench/README.md come from this script):
 1. collect: wall time and peak RSS at 1x, 4x, 16x the trajectory count (time should grow linearly,
@@ -20,8 +20,8 @@ import time
 from pathlib import Path
 
 import torch
-from _run import ROOT, measure, params_file
 
+from bench._run import ROOT, measure, params_file
 from pcrl.data.trajectories import read_parquet
 from pcrl.envs import make_env
 from pcrl.params import load_params

@@ -1,6 +1,6 @@
 """PPO throughput with the batched embedding reward against plain PPO on the same control env.
 
-    python bench/embedding_reward_speed.py [--envs pendulum reacher halfcheetah] [--timesteps 40960] [--rounds 2]
+    python -m bench.embedding_reward_speed [--envs pendulum reacher halfcheetah] [--timesteps 40960] [--rounds 2]
 
 Side by side means interleaved on one core while the other core works too. Each of the two cores
 runs one process holding two PPO models of the env, plain PPO and a variant with the embedding

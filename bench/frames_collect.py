@@ -1,6 +1,6 @@
 """Frame collection (the texture study): speed against rendering alone, and memory across sizes.
 
-    python bench/frames_collect.py [--env pendulum] [--sizes 50 200]
+    python -m bench.frames_collect [--env pendulum] [--sizes 50 200]
 
 Speed, in one process, the same random actions for the same number of frames: (1) ``render`` alone,
 one frame per call over one background, as the env calls it; (2) the textured Pendulum's step loop
@@ -18,8 +18,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _run import measure, params_file
 
+from bench._run import measure, params_file
 from pcrl.data.exploration import random_exploration
 from pcrl.data.trajectories import StepSchema, write_trajectories
 from pcrl.envs import make_env

@@ -1,7 +1,7 @@
 """The train_ppo stage on the local and the Ray backend, with 1 and 2 workers, side by side.
 
-    python bench/ppo_backends.py [--env umaze] [--seeds 0 1 2 3 4] [--timesteps N] [--rounds 2]
-    python bench/ppo_backends.py --side-by-side [--seeds 0] [--timesteps 30720] [--rounds 2]
+    python -m bench.ppo_backends [--env umaze] [--seeds 0 1 2 3 4] [--timesteps N] [--rounds 2]
+    python -m bench.ppo_backends --side-by-side [--seeds 0] [--timesteps 30720] [--rounds 2]
 
 Runs the real stage CLI into fresh temporary folders (nothing kept from a receipt), a Ray the stage
 starts itself (no ``RAY_ADDRESS``): first Ray with 1 worker, then ``--rounds`` rounds of Ray and

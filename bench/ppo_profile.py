@@ -1,6 +1,6 @@
 """Where a PPO run's time goes, per env kind: one real ``train_run`` per kind, timed by part.
 
-    python bench/ppo_profile.py [--envs umaze pendulum reacher halfcheetah antmaze] [--evals 2] [--scheme embedding]
+    python -m bench.ppo_profile [--envs umaze pendulum reacher halfcheetah antmaze] [--evals 2] [--scheme embedding]
 
 Each env's run is the pipeline's own (:func:`pcrl.rl.ppo.train_run`, the env's PPO params from
 ``params.yaml``, one torch thread) for ``evals × eval_every`` steps, with timers wrapped around the

@@ -1,6 +1,6 @@
 """PPO throughput with the cluster reward wrapper against plain PPO on the same maze.
 
-    python bench/ppo_speed.py [--env umaze] [--timesteps 30000]
+    python -m bench.ppo_speed [--env umaze] [--timesteps 30000]
 
 Both runs use the env's PPO params, one torch thread, the same seed and budget, in one process;
 the ratio is what the ``GoalClusterReward`` wrapper costs.

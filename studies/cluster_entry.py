@@ -1,7 +1,7 @@
 """Where the GridWorld cluster schemes lose episodes: entering the goal's cluster, or going from
 there to the goal.
 
-    python studies/cluster_entry.py --models OUT --envs umaze four_rooms block_maze --seeds 0 1 2 3 4 \\
+    python -m studies.cluster_entry --models OUT --envs umaze four_rooms block_maze --seeds 0 1 2 3 4 \\
         --out metrics/gridworld_schemes/cluster_entry.json
 
 Runs the trained policies of ``studies/gridworld_schemes.py`` (``--models``: the ``--out`` it ran

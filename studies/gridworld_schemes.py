@@ -4,7 +4,7 @@ settings, SB3's defaults with Table A.4, on the raw map; ``ppo2``, stable-baseli
 ``centred``, the block's settings on the map less its mean, ``ppo.input: centred``), over
 ``--seeds``, with the pipeline's own stage CLIs.
 
-    python studies/gridworld_schemes.py --envs umaze four_rooms --seeds 0 1 2 3 4 --out metrics/gridworld_schemes \
+    python -m studies.gridworld_schemes --envs umaze four_rooms --seeds 0 1 2 3 4 --out metrics/gridworld_schemes \
         [--presets ppo2] [--schemes sparse cluster]
 
 Per maze: collect, train_cpc and cluster once (the env's own seed), then per arm train_ppo for

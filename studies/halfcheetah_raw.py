@@ -1,7 +1,7 @@
 """Why HalfCheetah's ``raw`` cheetahs do not run to the goal: the raw reward scored on the trained
 policies' own trajectories.
 
-    python studies/halfcheetah_raw.py --models models/halfcheetah/ppo --seeds 0 1 2 3 4 \\
+    python -m studies.halfcheetah_raw --models models/halfcheetah/ppo --seeds 0 1 2 3 4 \\
         --out metrics/halfcheetah/raw_reward.json
 
 For every seed and scheme, the trained policy (``models/<env>/ppo/seed<k>/<scheme>.zip``, the

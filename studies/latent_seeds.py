@@ -2,7 +2,7 @@
 maze × seed (``envs.<maze>.seed``), under each of ``PRESETS`` (the default embedding, the paper's CPC
 alone, CPC variants), each run in its own folder with the stages' own CLIs.
 
-    python studies/latent_seeds.py --envs umaze four_rooms block_maze serpentine --seeds 0 1 2 3 4 \\
+    python -m studies.latent_seeds --envs umaze four_rooms block_maze serpentine --seeds 0 1 2 3 4 \\
         --out metrics/latent_seeds.json
 
 Writes, per env, preset and seed, the latent and Euclidean Spearman over all pairs and over the far

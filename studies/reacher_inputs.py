@@ -1,6 +1,6 @@
 """Why the CPC embedding helps as an *input* on Reacher: two controls for the ``features`` scheme.
 
-    python studies/reacher_inputs.py --cpc models/reacher_features/cpc.pt --seeds 0 1 2 \\
+    python -m studies.reacher_inputs --cpc models/reacher_features/cpc.pt --seeds 0 1 2 \\
         --runs metrics/reacher_features/ppo --work metrics/reacher_features/inputs \\
         --out metrics/reacher_features/inputs.json
 

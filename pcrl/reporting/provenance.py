@@ -164,22 +164,13 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
     return out
 
 
-def machine() -> dict[str, str]:
-    """The CPU the results were computed on: across CPU types the last bits of CPC and PPO differ
-    (docs/reproducibility.md), so two records of one commit can hold different numbers."""
-    import platform
+def machine() -> dict[str, Any]:
+    """The CPU the results were computed on and the kernels in effect: with the pinned path
+    (:mod:`pcrl.kernels`) any x86-64 CPU computes the same bytes; without it, only one of the type."""
+    from pcrl.reporting.machine import cpu, in_effect
 
-    import torch
-
-    fields = {}
-    cpuinfo = Path("/proc/cpuinfo")
-    for line in cpuinfo.read_text().splitlines() if cpuinfo.is_file() else []:
-        key, _, value = line.partition(":")
-        if key.strip() in ("vendor_id", "model name", "cpu family", "model", "stepping") and key.strip() not in fields:
-            fields[key.strip()] = value.strip()
-    cpu = fields.get("model name", platform.processor() or platform.machine())
-    ids = "/".join(fields[k] for k in ("cpu family", "model", "stepping") if k in fields)
-    return {"cpu": f"{cpu} ({ids})" if ids else cpu, "torch_cpu_capability": torch.backends.cpu.get_cpu_capability()}
+    effect = in_effect()
+    return {"cpu": cpu(), "torch_cpu_capability": effect["torch"], "kernels": effect}
 
 
 def commit(root: Path) -> str:

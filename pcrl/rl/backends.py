@@ -33,6 +33,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
+from pcrl import kernels
 from pcrl.errors import ConfigError, PipelineError, TrainingError, first_line
 from pcrl.rl.ppo import RunResult, RunSpec, train_run
 
@@ -118,11 +119,13 @@ def connect(ray: Any, address: str | None, num_cpus: int) -> None:
     if address is not None and address != "auto":
         reachable(address)
     options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING, "log_to_driver": False}
+    pinned = {"env_vars": kernels.pinned_environment()}  # the workers take the stage's kernels on any node
     try:
         if address is None:  # on this machine the workers import the stage's own files
-            ray.init(num_cpus=num_cpus, **options)
+            ray.init(num_cpus=num_cpus, runtime_env=pinned, **options)
         else:  # a cluster's nodes get this package's code from the stage
-            ray.init(address=address, runtime_env={"py_modules": [str(Path(__file__).resolve().parents[1])]}, **options)
+            package = str(Path(__file__).resolve().parents[1])
+            ray.init(address=address, runtime_env={"py_modules": [package], **pinned}, **options)
     except (ConnectionError, TimeoutError, RuntimeError) as err:
         raise ConfigError(f"{RAY_ADDRESS}={address}: cannot join a Ray cluster there ({first_line(err)})") from None
 
