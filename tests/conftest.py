@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import importlib.util
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -28,6 +29,10 @@ from pcrl.envs.reacher import ReacherEnv, ReacherTask
 from pcrl.params import load_params
 
 ROOT = Path(__file__).resolve().parents[1]
+needs_ray = pytest.mark.skipif(
+    importlib.util.find_spec("ray") is None, reason="Ray is not installed (pip install '.[ray]'; .ci/run installs it)"
+)
+"""For the tests of the optional Ray backend: ``make test`` runs without it, ``.ci/run`` installs it."""
 TEST_ENV = "umaze"
 """The env the tests' params are on, whatever env the workspace's params.yaml was switched to
 (``dvc exp run -S env=four_rooms`` writes it there)."""

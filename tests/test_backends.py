@@ -4,7 +4,6 @@ local backend's bytes (against a local Ray; skipped with the reason when Ray is 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import os
 import shutil
@@ -15,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, needs_ray
 from test_stages import PARAMS, assert_one_line_error, params_with
 
 from pcrl.atomic import KILL_BEFORE_RENAME
@@ -168,9 +167,6 @@ def test_where_runs_execute_is_not_in_their_bytes(reference, tmp_path):
     assert outputs(apart, "two") == files
 
 
-needs_ray = pytest.mark.skipif(
-    importlib.util.find_spec("ray") is None, reason="Ray is not installed (pip install '.[ray]'; .ci/run installs it)"
-)
 NO_CLUSTER = {"RAY_ADDRESS": None}
 """Unset: the stage starts a Ray of its own (``workers`` CPUs)."""
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import ROOT
+from conftest import ROOT, needs_ray
 from test_stages import PARAMS, collect_args, params_with
 
 from pcrl.atomic import KILL_BEFORE_RENAME
@@ -216,7 +216,7 @@ def as_from_a_terminal() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-@pytest.mark.parametrize("backend", ["local", "ray"])
+@pytest.mark.parametrize("backend", ["local", pytest.param("ray", marks=needs_ray)])
 def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_path, backend):
     """Once the first run has finished its first evaluation (``pcrl.rl.ppo.MARK_RUN``), SIGINT goes
     to the stage's process group, as Ctrl-C in a terminal sends it: the stage says so on one line,

@@ -220,7 +220,8 @@ def probe() -> list[str]:
     return lines
 
 
-def read_record(path: Path = RECORD) -> dict[str, Any] | None:
+def read_record(path: Path | None = None) -> dict[str, Any] | None:
+    path = RECORD if path is None else path
     if not path.is_file():
         return None
     try:
