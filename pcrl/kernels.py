@@ -6,7 +6,8 @@ scipy's and scikit-learn's BLAS) each pick their kernels by the CPU's instructio
 load: on an AVX-512 CPU they take other code than on an AVX2 one, and the last bits of a CPC fit or
 a PPO update differ, so the runs diverge as another seed would. :func:`pin` sets the variable each
 of them reads to the AVX2 path, which every x86-64 CPU since about 2015 has (Intel Haswell, AMD
-Zen). ``pcrl/__init__.py`` calls it, so every process that imports pcrl before those libraries —
+Zen), and OpenMP to one thread, since scikit-learn's k-means rounds by its number of
+threads. ``pcrl/__init__.py`` calls it, so every process that imports pcrl before those libraries —
 every stage (``stages/__init__.py``), study, bench and test (``tests/conftest.py``), and the Ray
 workers (:mod:`pcrl.rl.backends` passes :func:`pinned_environment` to them) — takes the same path.
 
@@ -30,8 +31,9 @@ PINNED: dict[str, str] = {
     "ONEDNN_MAX_CPU_ISA": "AVX2",  # oneDNN's JIT kernels (torch's convolutions: the frames encoder)
     "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",  # numpy's dispatch targets above AVX2
     "OPENBLAS_CORETYPE": "Haswell",  # OpenBLAS's kernels (numpy, scipy, scikit-learn's k-means)
+    "OMP_NUM_THREADS": "1",  # OpenMP threads: k-means sums its chunks per thread, so their number moves its bits
 }
-"""Each library's switch, set to its AVX2 path."""
+"""Each library's switch, set to its AVX2 path (and one thread where the thread count moves bits)."""
 
 MACHINE_SET = ("OPENBLAS_CORETYPE",)
 """Variables a machine may set itself (some set OPENBLAS_CORETYPE so that old OpenBLAS builds run

@@ -65,6 +65,7 @@ def test_a_stage_computes_the_pinned_bytes_whatever_the_environment_says(tmp_pat
         done = subprocess.run([sys.executable, "-m", *train_cpc_args(params, data, out)], cwd=ROOT, env=environ,
                               capture_output=True, text=True, timeout=300)  # fmt: skip
         assert done.returncode == 0, done.stderr
+        assert "import pcrl first" not in done.stderr  # pinned before numpy and torch loaded (stages/__init__.py)
         return (out / "models" / "cpc.pt").read_bytes() + (out / "cpc.json").read_bytes()
 
     pinned = train("clean", clean)

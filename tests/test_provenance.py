@@ -131,3 +131,23 @@ def test_the_provenance_line_names_the_cpus_of_the_current_envs():
     line = summarise(findings, dict.fromkeys(envs, "0123456789abcdef"), cpus)
     cpu_part = ", on Intel Xeon (6/167/1) (4 envs), AMD EPYC (26/2/1) (`reacher`) and a CPU the record does not name"
     assert cpu_part + " (`pendulum`);" in line  # halfcheetah is stale: its CPU is not one the results come from
+
+
+def test_the_provenance_line_says_which_results_were_computed_with_the_pinned_kernels():
+    from pcrl import kernels
+    from pcrl.reporting.provenance import Finding
+    from pcrl.reporting.tables.provenance import cpu_label, summarise
+
+    pinned = {"cpu": "AMD EPYC (25/1/1)", "kernels": {"native": False, "environment": dict(kernels.PINNED)}}
+    native = {"cpu": "AMD EPYC (25/1/1)", "kernels": {"native": True, "environment": dict(kernels.PINNED)}}
+    unpinned = {**kernels.PINNED, "MKL_CBWR": None}
+    other = {"cpu": "AMD EPYC (25/1/1)", "kernels": {"native": False, "environment": unpinned}}
+    assert cpu_label(pinned) == "AMD EPYC (25/1/1), pinned kernels"
+    assert cpu_label(native) == cpu_label(other) == cpu_label({"cpu": "AMD EPYC (25/1/1)"}) == "AMD EPYC (25/1/1)"
+    envs = {"umaze": pinned, "reacher": {"cpu": "Intel Xeon (6/167/1)"}}
+    findings = {env: [Finding(env, "stage collect", "current")] for env in envs}
+    line = summarise(findings, dict.fromkeys(envs, "0123456789abcdef"), {e: cpu_label(m) for e, m in envs.items()})
+    assert "AMD EPYC (25/1/1), pinned kernels (`umaze`)" in line and "Intel Xeon (6/167/1) (`reacher`)" in line
+    assert "the same bytes on any x86-64 CPU" in line
+    unnamed = summarise(findings, dict.fromkeys(envs, "0123456789abcdef"), {"umaze": "X", "reacher": "Y"})
+    assert "any x86-64" not in unnamed

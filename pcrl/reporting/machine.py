@@ -134,7 +134,6 @@ def fingerprint() -> dict[str, str]:
     from pcrl.representation.cpc import ConvEncoder, train_cpc
     from pcrl.rl.ppo import RunSpec, train_run
 
-    torch.set_num_threads(1)
     maze, pendulum = _tiny_configs()
     rng = np.random.default_rng(0)
     x64 = rng.normal(size=(600, 24))
@@ -148,7 +147,9 @@ def fingerprint() -> dict[str, str]:
     out["numpy ufuncs (SIMD loops)"] = _array(np.exp(x64), np.tanh(x64), np.sin(x64), np.log1p(np.abs(x64)),
                                               np.exp(x64.astype(np.float32)), x64.sum(axis=0))  # fmt: skip
     out["numpy matmul (OpenBLAS)"] = _array(x64 @ x64.T, x64.astype(np.float32).T @ x64.astype(np.float32))
-    out["k-means (scikit-learn, OpenBLAS)"] = _array(fit_clusters(x64, 4, 0).cluster_centers_)
+    many = rng.normal(size=(5000, 64))  # 20 chunks of k-means' 256 rows: their sum rounds by the thread count
+    out["k-means (scikit-learn: OpenMP, OpenBLAS)"] = _array(fit_clusters(many, 4, 0).cluster_centers_)
+    torch.set_num_threads(1)  # as the stages that train do (it caps scikit-learn's OpenMP threads too)
     cpc = train_cpc(obs, episode, maze.cpc.model_copy(update={"geodesic": None}), maze.seed, progress=False)
     out["cpc (torch, MKL)"] = _array(*(p.detach() for p in cpc.model.state_dict().values()))
     torch.manual_seed(0)

@@ -401,8 +401,8 @@ ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 def policy_bytes(model: PPO) -> bytes:
     """``model.save`` as bytes that depend on the weights and settings only: without SB3's
     wall-clock fields, machine record and memory addresses, every entry dated ``ZIP_EPOCH``, so the
-    same run gives the same file on any machine with the same kind of CPU (and ``dvc.lock`` the
-    same hash; docs/reproducibility.md, "Determinism"). ``PPO.load`` reads it as usual."""
+    same run gives the same file on any machine whose kernels are pinned (:mod:`pcrl.kernels`), and
+    ``dvc.lock`` the same hash (docs/reproducibility.md, "Determinism"). ``PPO.load`` reads it as usual."""
     saved, archive = io.BytesIO(), io.BytesIO()
     model.save(saved, exclude=list(WALL_CLOCK_FIELDS))
     with zipfile.ZipFile(saved) as src, zipfile.ZipFile(archive, "w") as dst:

@@ -8,6 +8,7 @@ import errno
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from pcrl import kernels
 from pcrl.params import load_params
 from pcrl.reporting.provenance import RECORD, Finding, check, read_record
 
@@ -25,8 +26,19 @@ def provenance_line(folder: Path) -> str:
     for env in params.envs:
         record = read_record(folder / env / RECORD)
         commits[env] = record.get("commit", "unknown") if record is not None else None
-        cpus[env] = (record.get("machine") or {}).get("cpu") if record is not None else None
+        cpus[env] = cpu_label(record.get("machine") or {}) if record is not None else None
     return summarise(findings, commits, cpus)
+
+
+PINNED_LABEL = "pinned kernels"
+
+
+def cpu_label(machine: Mapping) -> str | None:
+    """The CPU a record names, with ``pinned kernels`` when every switch of :mod:`pcrl.kernels`
+    was at its pinned value in the run (the bytes of any x86-64 CPU), else the CPU alone."""
+    cpu, effect = machine.get("cpu"), machine.get("kernels") or {}
+    pinned = not effect.get("native", True) and effect.get("environment") == kernels.PINNED
+    return f"{cpu}, {PINNED_LABEL}" if cpu is not None and pinned else cpu
 
 
 def summarise(
@@ -65,7 +77,10 @@ def _on_cpus(cpus: Mapping[str, str | None]) -> str:
         f"{cpu} ({len(envs)} envs)" if len(envs) > 3 else f"{cpu} ({', '.join(f'`{e}`' for e in envs)})"
         for cpu, envs in sorted(groups.items(), key=lambda item: -len(item[1]))
     ]
-    return ", on " + (parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1])
+    line = ", on " + (parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1])
+    if any(cpu is not None and cpu.endswith(PINNED_LABEL) for cpu in cpus.values()):
+        line += " (pinned kernels: the same bytes on any x86-64 CPU; `python -m pcrl.reporting.machine` checks yours)"
+    return line
 
 
 def _short(commit: str) -> str:
