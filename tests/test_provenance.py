@@ -151,3 +151,20 @@ def test_the_provenance_line_says_which_results_were_computed_with_the_pinned_ke
     assert "the same bytes on any x86-64 CPU" in line
     unnamed = summarise(findings, dict.fromkeys(envs, "0123456789abcdef"), {"umaze": "X", "reacher": "Y"})
     assert "any x86-64" not in unnamed
+
+
+def test_a_record_that_already_says_the_same_is_kept_with_the_commit_and_cpu_that_made_it(tmp_path):
+    """``make repro`` in a clone records the same stages, runs and files on another commit (and
+    maybe another CPU): the committed record stays, so ``git status`` stays clean."""
+    from pcrl.reporting.provenance import write_record
+
+    path = tmp_path / RECORD
+    first = {"commit": "aaa", "machine": {"cpu": "Intel"}, "stages": {"collect": {"outs": {"x": "1"}}}, "runs": {},
+             "files": {"pcrl/a.py": "2"}}  # fmt: skip
+    assert write_record(path, first)
+    again = {**first, "commit": "bbb", "machine": {"cpu": "AMD"}}
+    assert not write_record(path, again)
+    assert json.loads(path.read_text())["commit"] == "aaa"
+    moved = {**again, "stages": {"collect": {"outs": {"x": "3"}}}}
+    assert write_record(path, moved)
+    assert json.loads(path.read_text()) == moved

@@ -189,6 +189,22 @@ def commit(root: Path) -> str:
     return head.stdout.strip() + ("+dirty" if dirty else "")
 
 
+SAME = ("stages", "runs", "files")
+"""What a record says about the results; its ``commit`` and ``machine`` say where they were made."""
+
+
+def write_record(path: Path, new: dict[str, Any]) -> bool:
+    """Writes ``new`` at ``path`` unless the record there already says the same of the stages, runs
+    and files (a re-run that reproduced the committed bytes, in a clone or on another CPU): it keeps
+    the commit and machine that first produced them, so that ``make repro`` leaves ``git status``
+    clean. Returns whether it wrote."""
+    old = read_record(path)
+    if old is not None and all(old.get(key) == new[key] for key in SAME):
+        return False
+    write_json(path, new)
+    return True
+
+
 # Checking ---------------------------------------------------------------------------------------
 def read_record(path: Path) -> dict[str, Any] | None:
     if not path.is_file():
@@ -350,8 +366,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.record is not None:
             env = args.record or load_params(ROOT / "params.yaml").env
             path = ROOT / "metrics" / env / RECORD
-            write_json(path, record(env))
-            print(f"provenance: wrote {path.relative_to(ROOT)}")
+            kept = read_record(path) or {}
+            if write_record(path, record(env)):
+                print(f"provenance: wrote {path.relative_to(ROOT)}")
+            else:
+                made = f"commit {kept.get('commit')}, {(kept.get('machine') or {}).get('cpu')}"
+                print(f"provenance: {path.relative_to(ROOT)} already records this code, params and outputs ({made})")
             return 0
         params = load_params(ROOT / "params.yaml")
         unknown = [env for env in args.envs if env not in params.envs]
