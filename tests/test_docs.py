@@ -4,8 +4,13 @@ that catches a number edited by hand, links and paths that resolve, and no relea
 
 from __future__ import annotations
 
+import functools
+import io
 import re
 import shutil
+import subprocess
+import tarfile
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -35,18 +40,41 @@ def test_every_section_of_the_report_sits_in_a_file():
     assert placed == set(sections.SECTIONS)
 
 
+@functools.cache
+def docs_metrics() -> Path:
+    """The metrics the docs are generated from: the workspace's, or, where a re-run here left other
+    bytes than the committed ones (another CPU type), HEAD's committed metrics."""
+    if not sections.check(DOCS, METRICS):
+        return METRICS
+    archive = subprocess.run(["git", "archive", "HEAD", "metrics"], cwd=ROOT, capture_output=True, check=False)
+    if archive.returncode != 0:  # not a checkout: the workspace's are all there is
+        return METRICS
+    folder = Path(tempfile.mkdtemp(prefix="pcrl-committed-"))
+    with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+        tar.extractall(folder, filter="data")
+    _beside(folder)  # the provenance line checks the records against this code and params
+    return folder / "metrics"
+
+
+def _beside(folder: Path) -> None:
+    """The code, ``dvc.yaml`` and ``params.yaml`` that the provenance line checks the records against."""
+    for package in ("pcrl", "stages"):
+        shutil.copytree(ROOT / package, folder / package, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("dvc.yaml", "params.yaml"):
+        shutil.copy(ROOT / name, folder / name)
+
+
 def test_generated_sections_are_what_the_report_prints():
-    assert sections.check(DOCS, METRICS) == []
+    """From the workspace's metrics, or from the committed ones: after a ``make repro`` that
+    reproduced other bytes, the docs still say what the committed results are."""
+    assert sections.check(DOCS, docs_metrics()) == []
 
 
 def _copy(tmp_path: Path) -> list[Path]:
     """README.md, docs/ and what the report reads under ``tmp_path``: the metrics, and for the
     provenance line the code, ``dvc.yaml`` and ``params.yaml`` it checks the records against."""
-    shutil.copytree(METRICS, tmp_path / "metrics")
-    for package in ("pcrl", "stages"):
-        shutil.copytree(ROOT / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__"))
-    for name in ("dvc.yaml", "params.yaml"):
-        shutil.copy(ROOT / name, tmp_path / name)
+    shutil.copytree(docs_metrics(), tmp_path / "metrics")
+    _beside(tmp_path)
     (tmp_path / "docs").mkdir()
     for path in DOCS:
         shutil.copy(path, tmp_path / path.relative_to(ROOT))
