@@ -19,13 +19,9 @@ def test_this_machine_computes_the_committed_fingerprint():
     metrics/fingerprint.json: what makes a re-run here reproduce the committed results."""
     recorded = machine.read_record()
     assert recorded is not None, "no metrics/fingerprint.json: python -m pcrl.reporting.machine --write"
-    assert recorded["inputs"] == machine.inputs_digest(), (
-        "the fingerprint's code, params or libraries changed: python -m pcrl.reporting.machine --write"
-    )
-    digests = machine.fingerprint()
-    differ = {name: (recorded["digests"].get(name), value) for name, value in digests.items()
-              if recorded["digests"].get(name) != value}  # fmt: skip
-    assert not differ, f"{machine.cpu()} computes other bytes than {recorded['cpu']}: {differ}"
+    blocks = recorded["blocks"]
+    same, lines = machine.compare(recorded, machine.inputs_digest(blocks), machine.fingerprint(blocks))
+    assert same, f"{machine.cpu()}: {lines[0]}"
 
 
 def test_the_process_takes_the_pinned_path():
@@ -53,21 +49,39 @@ def test_path_problems_name_each_departure_from_the_pinned_path(change, fragment
 def test_compare_tells_other_code_from_other_bytes():
     record = {"cpu": "X", "inputs": "abc", "digests": {"cpc": "1", "ppo": "2"}}
     assert machine.compare(record, "abc", {"cpc": "1", "ppo": "2"})[0]
+    assert machine.compare(record, "new", {"cpc": "1", "ppo": "2"})[0]  # other code, the same bytes
     same, lines = machine.compare(record, "abc", {"cpc": "1", "ppo": "3"})
-    assert not same and "other bytes" in lines[0] and "ppo" in lines[0] and "cpc" not in lines[0].split("in:")[1]
-    same, lines = machine.compare(record, "new", {"cpc": "1", "ppo": "2"})
-    assert not same and "--write" in lines[0]
+    assert not same and "will not match" in lines[0] and "ppo" in lines[0] and "cpc" not in lines[0].split("in:")[1]
+    same, lines = machine.compare(record, "new", {"cpc": "1", "ppo": "3"})
+    assert not same and "other code" in lines[0] and "--write" in lines[0]
     assert not machine.compare(None, "abc", {})[0]
 
 
-@pytest.mark.parametrize("content", ["{not json", json.dumps({"cpu": "X"}), "[]"])
+def test_the_check_runs_on_the_recorded_params_not_on_params_yaml(tmp_path, monkeypatch):
+    """A user's edit of params.yaml's U-Maze block leaves the check alone; a record whose blocks
+    no longer fit the schema asks to be recorded again, on one line."""
+    seen = []
+    monkeypatch.setattr(machine, "RECORD", tmp_path / "fingerprint.json")
+    monkeypatch.setattr(machine, "fingerprint", lambda blocks: seen.append(blocks) or {"cpc": "1"})
+    assert machine.main(["--write"], out=lambda line: None) == 0
+    recorded = json.loads(machine.RECORD.read_text())
+    assert recorded["blocks"] == machine.shipped_blocks()
+    edited = {**recorded["blocks"]["umaze"], "seed": 12345}
+    monkeypatch.setattr(machine, "shipped_blocks", lambda: {**recorded["blocks"], "umaze": edited})
+    assert machine.main([], out=lambda line: None) == 0
+    assert seen[-1] == recorded["blocks"]
+    with pytest.raises(PipelineError, match="no longer fit the schema.*--write"):
+        machine._tiny_configs({"umaze": {"kind": "gridworld"}, "pendulum": recorded["blocks"]["pendulum"]})
+
+
+@pytest.mark.parametrize("content", ["{not json", json.dumps({"cpu": "X", "digests": {}}), "[]"])
 def test_a_damaged_record_is_one_line_naming_the_file(tmp_path, content, capsys, monkeypatch):
     path = tmp_path / "fingerprint.json"
     path.write_text(content)
     with pytest.raises(PipelineError, match="fingerprint.json: not a fingerprint record"):
         machine.read_record(path)
     monkeypatch.setattr(machine, "RECORD", path)
-    monkeypatch.setattr(machine, "fingerprint", lambda: {"cpc": "1"})
+    monkeypatch.setattr(machine, "fingerprint", lambda blocks: {"cpc": "1"})
     assert machine.main([], out=lambda line: None) == 1
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("machine: error:") and str(path) in line

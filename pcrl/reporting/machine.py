@@ -7,9 +7,10 @@ The fingerprint runs each numeric path the pipeline takes for a moment, on the s
 block at a tiny budget: random walks on a small maze and on Pendulum, numpy's SIMD loops and its
 OpenBLAS, k-means, a CPC fit (torch's kernels, MKL), a step of the convolutional encoder (oneDNN)
 and a short PPO run: one digest each. Two machines that give the same digests take the same code
-paths, so a pipeline re-run on one reproduces the other's committed bytes. The record also holds a digest of what the
-fingerprint executes (code, params, library versions), so that a fingerprint of other code is told
-apart from a machine that computes other bytes. Exit status: 0 the same bytes, 1 not.
+paths, so a pipeline re-run on one reproduces the other's committed bytes. The record holds the
+params blocks it ran on (the check runs on those, whatever params.yaml says now) and a digest of
+the code and library versions, so that other bytes from other code are told apart from a machine
+that computes other bytes. Exit status: 0 the same bytes, 1 not.
 """
 
 from __future__ import annotations
@@ -107,11 +108,24 @@ def path_problems(effect: dict[str, Any], flags: set[str] | None = None) -> list
 
 
 # The fingerprint --------------------------------------------------------------------------------
-def _tiny_configs() -> tuple[Any, Any]:
-    from pcrl.envs.gridworld import GridWorldTask
-
+def shipped_blocks() -> dict[str, Any]:
+    """The params blocks the fingerprint starts from, as ``params.yaml`` ships them."""
     params = load_params(ROOT / "params.yaml")
-    umaze, pendulum = params.envs["umaze"], params.envs["pendulum"]
+    return {env: params.envs[env].model_dump(mode="json") for env in ("umaze", "pendulum")}
+
+
+def _tiny_configs(blocks: dict[str, Any]) -> tuple[Any, Any]:
+    """The maze block shrunk to a tiny budget on :data:`MAZE`, and the Pendulum block."""
+    from pydantic import ValidationError
+
+    from pcrl.envs.gridworld import GridWorldEnv, GridWorldTask
+    from pcrl.envs.pendulum import PendulumEnv
+
+    try:
+        umaze, pendulum = GridWorldEnv.model_validate(blocks["umaze"]), PendulumEnv.model_validate(blocks["pendulum"])
+    except (ValidationError, KeyError, TypeError) as err:
+        raise PipelineError(f"{RECORD.name}: its params blocks no longer fit the schema ({str(err).splitlines()[0]}); "
+                            "record it again with --write") from None  # fmt: skip
     maze = umaze.model_copy(update={
         "task": GridWorldTask.model_validate({**umaze.task.model_dump(), "maze": MAZE, "max_steps": 30}),
         "collect": umaze.collect.model_copy(update={"trajectories": 24, "steps": 40}),
@@ -126,15 +140,16 @@ def _array(*arrays: Any) -> str:
     return digest(b"".join(np.ascontiguousarray(a).tobytes() for a in arrays))[:16]
 
 
-def fingerprint() -> dict[str, str]:
-    """A digest of each numeric path's bytes on a tiny run (about ten seconds in all). Each part
-    has inputs of its own, so a digest that differs names the library that computed it."""
+def fingerprint(blocks: dict[str, Any] | None = None) -> dict[str, str]:
+    """A digest of each numeric path's bytes on a tiny run (about ten seconds in all), from the
+    params ``blocks`` (default: :func:`shipped_blocks`). Each part has inputs of its own, so a digest
+    that differs names the library that computed it."""
     from pcrl.analysis.geometry import fit_clusters
     from pcrl.envs import make_env
     from pcrl.representation.cpc import ConvEncoder, train_cpc
     from pcrl.rl.ppo import RunSpec, train_run
 
-    maze, pendulum = _tiny_configs()
+    maze, pendulum = _tiny_configs(shipped_blocks() if blocks is None else blocks)
     rng = np.random.default_rng(0)
     x64 = rng.normal(size=(600, 24))
     out: dict[str, str] = {}
@@ -178,27 +193,28 @@ def _walks(env: Any, trajectories: int, steps: int, seed: int) -> tuple[np.ndarr
     return np.stack(obs), np.asarray(episode, np.int64)
 
 
-def inputs_digest() -> str:
-    """What the fingerprint executes: the project's code it imports, its two params blocks, the libraries."""
+def inputs_digest(blocks: dict[str, Any]) -> str:
+    """What the fingerprint executes: the project's code it imports, its params blocks, the libraries."""
     code = files_digest(transitive_files("pcrl.reporting.machine"))
-    blocks = [block.model_dump(mode="json") for block in _tiny_configs()]
     libraries = {name: version(name) for name in LIBRARIES}
     return digest(json.dumps([code, blocks, libraries], sort_keys=True).encode())[:16]
 
 
 def compare(recorded: dict[str, Any] | None, inputs: str, digests: dict[str, str]) -> tuple[bool, list[str]]:
-    """Whether ``digests`` are the recorded ones; the lines that say so."""
+    """Whether ``digests`` are the recorded ones; the lines that say so (and, when they are not,
+    whether the code or libraries changed since the record or the machine computes other bytes)."""
     if recorded is None:
-        return False, [f"no committed fingerprint ({RECORD.relative_to(ROOT)}): record one with --write"]
-    if recorded.get("inputs") != inputs:
-        return False, [f"the committed fingerprint ({recorded.get('cpu')}) is of other code, params or library "
-                       "versions than this checkout's: record it again with --write"]  # fmt: skip
+        return False, [f"no committed fingerprint ({RECORD}): record one with --write"]
     differ = [name for name, value in digests.items() if recorded["digests"].get(name) != value]
+    made = f"computed on {recorded.get('cpu')}"
     if not differ:
-        return True, [f"same bytes as the committed fingerprint (computed on {recorded.get('cpu')}): this machine "
-                      "reproduces the committed results"]  # fmt: skip
-    return False, [f"other bytes than the committed fingerprint (computed on {recorded.get('cpu')}) in: "
-                   f"{', '.join(differ)}; this machine's re-runs will not match the committed results"]  # fmt: skip
+        return True, [f"same bytes as the committed fingerprint ({made}): this machine reproduces the committed "
+                      "results"]  # fmt: skip
+    if recorded.get("inputs") != inputs:
+        return False, [f"other bytes than the committed fingerprint ({made}) in {', '.join(differ)}, from other "
+                       "code or library versions than this checkout's: record it again with --write"]  # fmt: skip
+    return False, [f"other bytes than the committed fingerprint ({made}) in: {', '.join(differ)}; this machine's "
+                   "re-runs will not match the committed results"]  # fmt: skip
 
 
 def probe() -> list[str]:
@@ -227,8 +243,8 @@ def read_record(path: Path | None = None) -> dict[str, Any] | None:
         return None
     try:
         data = json.loads(path.read_text())
-        if not isinstance(data.get("digests"), dict):
-            raise ValueError("no digests")
+        if not all(isinstance(data.get(key), dict) for key in ("digests", "blocks")):
+            raise ValueError("expected digests and blocks")
         return data
     except (ValueError, AttributeError) as err:
         raise PipelineError(f"{path}: not a fingerprint record ({err}); record it again with --write") from None
@@ -256,12 +272,15 @@ def main(argv: list[str] | None = None, out: Callable[[str], None] = print) -> i
         out("pinned: " + ", ".join(f"{var}={value}" for var, value in effect["environment"].items()))
         for problem in path_problems(effect):
             out(f"not the pinned path: {problem}")
-        digests, inputs = fingerprint(), inputs_digest()
+        recorded = None if args.write else read_record()
+        blocks = shipped_blocks() if recorded is None else recorded["blocks"]  # params edits leave it alone
+        digests, inputs = fingerprint(blocks), inputs_digest(blocks)
         if args.write:
-            write_json(RECORD, {"cpu": cpu(), "kernels": effect, "inputs": inputs, "digests": digests})
-            out(f"wrote {RECORD.relative_to(ROOT)}")
+            write_json(RECORD, {"cpu": cpu(), "kernels": effect, "inputs": inputs, "blocks": blocks,
+                                "digests": digests})  # fmt: skip
+            out(f"wrote {RECORD}")
             return 0
-        same, lines = compare(read_record(), inputs, digests)
+        same, lines = compare(recorded, inputs, digests)
         for line in lines:
             out(line)
         return 0 if same else 1
