@@ -95,6 +95,8 @@ def repo(tmp_path_factory) -> Path:
             env["collect"].update(trajectories=8, hold_steps=5)
             env["ppo"].update(eval_episodes=4)
             env["cpc"]["geodesic"].update(fit_steps=50, batch_size=64)  # the temporal head: a few TD steps
+            env["cpc"]["min_accuracy_ratio"] = 0.01  # a walker of 512 steps barely moves the ant: CPC sees
+            # near-identical states and sits at chance (the gate's own tests are in test_stages.py)
     textures = params["envs"]["pendulum"]["textures"]
     for key, value in {**TINY_TEXTURES, "cpc": TINY_TEXTURE_CPC}.items():  # every key stays spelled out
         textures[key] = {**textures[key], **value} if isinstance(value, dict) else value
