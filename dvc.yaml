@@ -18,6 +18,7 @@ stages:
       - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/check_params.py
     params:
@@ -35,13 +36,10 @@ stages:
       - pcrl/atomic.py
       - pcrl/cli.py
       - pcrl/config.py
-      - pcrl/data/__init__.py
-      - pcrl/data/trajectories.py
-      - pcrl/envs
       - pcrl/errors.py
       - pcrl/kernels.py
-      - pcrl/params.py
       - pcrl/params_trace.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/train_walker.py
       - models/${env}/params.ok
@@ -69,6 +67,7 @@ stages:
       - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/collect.py
       - models/${env}/walker
@@ -103,6 +102,7 @@ stages:
       - pcrl/representation/__init__.py
       - pcrl/representation/cpc.py
       - pcrl/representation/geodesic.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/train_cpc.py
       - data/${env}/trajectories.parquet
@@ -141,6 +141,7 @@ stages:
       - pcrl/representation/__init__.py
       - pcrl/representation/cpc.py
       - pcrl/representation/geodesic.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/cluster.py
       - data/${env}/trajectories.parquet
@@ -181,6 +182,7 @@ stages:
       - pcrl/representation/__init__.py
       - pcrl/representation/cpc.py
       - pcrl/representation/geodesic.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/distance.py
       - data/${env}/trajectories.parquet
@@ -216,6 +218,7 @@ stages:
       - pcrl/kernels.py
       - pcrl/params.py
       - pcrl/params_trace.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/collect_frames.py
       - models/${env}/params.ok
@@ -246,6 +249,7 @@ stages:
       - pcrl/representation/autoencoder.py
       - pcrl/representation/cpc.py
       - pcrl/representation/geodesic.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/train_frames.py
       - data/${env}/frames
@@ -279,6 +283,7 @@ stages:
       - pcrl/representation/autoencoder.py
       - pcrl/representation/cpc.py
       - pcrl/representation/geodesic.py
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/texture.py
       - models/${env}/frames
@@ -314,6 +319,7 @@ stages:
       - pcrl/representation/frozen.py
       - pcrl/representation/geodesic.py
       - pcrl/rl
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/train_ppo.py
       - models/${env}/clusters.json
@@ -362,6 +368,7 @@ stages:
       - pcrl/rl/diagnostics.py
       - pcrl/rl/evaluation.py
       - pcrl/rl/rewards
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/aggregate.py
       - metrics/${env}/ppo
@@ -416,6 +423,7 @@ stages:
       - pcrl/rl/diagnostics.py
       - pcrl/rl/evaluation.py
       - pcrl/rl/rewards
+      - pcrl/walker.py
       - stages/__init__.py
       - stages/plot.py
       - metrics/${env}/curves

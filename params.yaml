@@ -53,6 +53,8 @@ envs:
         #################
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 100
     cpc:
@@ -142,6 +144,8 @@ envs:
         #################
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 100
     cpc:
@@ -231,6 +235,8 @@ envs:
         #################
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 100
     cpc:
@@ -320,6 +326,8 @@ envs:
         #################
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 100
     cpc:
@@ -409,6 +417,8 @@ envs:
         #################
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 100
     cpc:
@@ -498,6 +508,8 @@ envs:
         #################
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 100
     cpc:
@@ -571,6 +583,8 @@ envs:
       hand_beta: 0.001
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 300
     cpc:
@@ -670,6 +684,8 @@ envs:
       hand_alpha: 0.1
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 500
     cpc:
@@ -737,6 +753,8 @@ envs:
       hand_alpha: 0.1
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 200
       steps: 500
     cpc:
@@ -804,6 +822,8 @@ envs:
       hand_alpha: 0.01
     collect:
       hold_steps: 1
+      lockstep: 1  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
       trajectories: 500
       steps: 1000
     cpc:
@@ -913,10 +933,13 @@ envs:
       min_up: 0.0
       quality_steps: 1000
       quality_switch_every: 10
+      integrator: rk4  # ant.xml's; implicitfast costs a third of the physics but its walker does not walk (docs/design.md, AntMaze)
     collect:
       trajectories: 500
       steps: 1000
       hold_steps: 10
+      lockstep: 25  # trajectories walked together: one group of the data set (pcrl/data/exploration.py)
+      workers: 2  # processes collecting at once; the bytes do not depend on it
     cpc:
       encoder: mlp
       hidden_dim: 64
@@ -956,7 +979,7 @@ envs:
       cluster_bonus: 1.0
       schemes: [sparse, hand, raw, embedding, potential, oracle]
       timesteps: 49152  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (docs/design.md, AntMaze)
-      eval_every: 4096
+      eval_every: 8192  # 7 evaluations; each simulates up to 10 × 600 steps (docs/design.md, AntMaze)
       eval_episodes: 10
       eval_deterministic: true
       n_envs: 8

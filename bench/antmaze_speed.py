@@ -15,7 +15,6 @@ twitching one's). Without ``--walker`` an untrained walker of the default archit
 from __future__ import annotations
 
 import argparse
-import copy
 import tempfile
 import time
 from pathlib import Path
@@ -26,9 +25,9 @@ import torch
 
 from pcrl.config import WalkerSettings
 from pcrl.envs import make_env
-from pcrl.envs.antmaze import AntMaze, step_batch
-from pcrl.envs.walker import FRAME_SKIP, FrozenWalker, save_walker, train_walker
+from pcrl.envs.antmaze import AntMaze, share_simulator, step_batch
 from pcrl.params import load_params
+from pcrl.walker import FRAME_SKIP, FrozenWalker, save_walker, train_walker
 
 
 def untrained_walker(settings: WalkerSettings) -> FrozenWalker:
@@ -39,9 +38,8 @@ def untrained_walker(settings: WalkerSettings) -> FrozenWalker:
     return FrozenWalker(path)
 
 
-def bare_rate(xml: str, low_steps: int, seed: int) -> float:
+def bare_rate(model: mujoco.MjModel, low_steps: int, seed: int) -> float:
     """Ant steps/s (``FRAME_SKIP`` mj_steps each) of one MjData with random controls."""
-    model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     ctrl = np.random.default_rng(seed).uniform(-1, 1, (low_steps, model.nu))
     t0 = time.perf_counter()
@@ -56,9 +54,11 @@ def env_rate(
 ) -> tuple[float, list[mujoco.MjData], list[np.ndarray]]:
     """High-level env-steps/s (summed over ``envs``), random direction actions; also the start
     states and every low-level control batch, for :func:`replay_rate`."""
+    if batched:
+        share_simulator(envs)
     for i, env in enumerate(envs):
         env.reset(seed=seed + i)
-    starts = [copy.copy(env.sim.data[0]) for env in envs]
+    starts = [env.sim.data(env.index) for env in envs]
     controls: list[np.ndarray] = []
 
     def recording(state: np.ndarray, command: np.ndarray) -> np.ndarray:
@@ -105,9 +105,9 @@ def main() -> None:
     cfg = load_params(args.params).envs[args.env]  # the maze the pipeline runs
     walker = FrozenWalker(args.walker) if args.walker else untrained_walker(cfg.walker)
     envs = [make_env(cfg, walker, low_level_steps=args.k) for _ in range(args.envs)]
-    geometry = cfg.task.geometry()
-    bare = bare_rate(geometry.mjcf(cfg.task.wall_height), args.steps * args.k * args.envs, seed=0)
+    bare = bare_rate(envs[0].sim.model, args.steps * args.k * args.envs, seed=0)
     single, _, _ = env_rate(envs, walker, args.steps, seed=0, batched=False)
+    envs = [make_env(cfg, walker, low_level_steps=args.k) for _ in range(args.envs)]
     batched, starts, controls = env_rate(envs, walker, args.steps, seed=0, batched=True)
     replay = replay_rate(envs[0].sim.model, starts, controls)
     print(

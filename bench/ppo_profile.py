@@ -116,7 +116,7 @@ def walker_object(folder: Path | None):
 def make_walker(cfg, workdir: Path) -> Path:
     from pcrl.config import WalkerSettings
     from pcrl.envs import WALKER_FILE
-    from pcrl.envs.walker import save_walker, train_walker
+    from pcrl.walker import save_walker, train_walker
 
     quick = {"timesteps": 64, "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1}  # one rollout
     model, vecnorm = train_walker(WalkerSettings.model_validate({**cfg.walker.model_dump(), **quick}))
@@ -135,12 +135,12 @@ def instrument(clock: Clock, make_one) -> None:
 
     import pcrl.envs.antmaze as antmaze
     import pcrl.rl.ppo as ppo
-    from pcrl.envs.walker import AntSim, FrozenWalker
     from pcrl.rl.ppo2 import PPO2
     from pcrl.rl.rewards.cluster import GoalClusterReached, GoalClusterReward
     from pcrl.rl.rewards.features import ObservationMap
     from pcrl.rl.rewards.potential import PotentialShaping
     from pcrl.rl.rewards.shaped import ShapedReward
+    from pcrl.walker import AntSim, FrozenWalker
 
     clock.wrap(ppo, "evaluate", "evaluation")
     clock.wrap(OnPolicyAlgorithm, "collect_rollouts", "rollout")

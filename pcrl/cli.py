@@ -7,9 +7,9 @@ import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from pcrl.errors import PipelineError
-from pcrl.params import Params, load_params
 from pcrl.params_trace import traced
 
 
@@ -21,14 +21,15 @@ def parser(doc: str | None) -> argparse.ArgumentParser:
     return p
 
 
-def run(stage: Callable[[argparse.Namespace, Params], None], args: argparse.Namespace) -> None:
-    """Validates params, runs the stage; an expected failure prints one line and exits 1, an
-    interrupt (Ctrl-C, SIGTERM) one line and exits 130."""
+def run(stage: Callable[[argparse.Namespace, Any], None], args: argparse.Namespace, load: Callable[[str], Any]) -> None:
+    """Reads params with ``load`` (``pcrl.params.load_params``, or a stage's own narrower reader),
+    runs the stage; an expected failure prints one line and exits 1, an interrupt (Ctrl-C, SIGTERM)
+    one line and exits 130."""
     name = Path(sys.argv[0]).stem  # under `python -m stages.collect`, argv[0] is that module's file
     params = None
     signal.signal(signal.SIGTERM, _interrupt)
     try:
-        params = load_params(args.params)
+        params = load(args.params)
         stage(args, traced(params, name))  # traced: only under the deps test
     except PipelineError as err:
         print(f"{name}: error: {qualified(str(err), params)}", file=sys.stderr)
@@ -38,7 +39,7 @@ def run(stage: Callable[[argparse.Namespace, Params], None], args: argparse.Name
         sys.exit(130)
 
 
-def qualified(message: str, params: Params | None) -> str:
+def qualified(message: str, params: Any) -> str:
     """A message that starts with a key of the env's block (``cpc.held_out: ...``), written by
     code that knows the block, not the env, with the key's whole path (``envs.umaze.cpc.held_out``)."""
     key = message.partition(":")[0]

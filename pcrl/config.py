@@ -38,7 +38,7 @@ def check_whole_rollouts(rollout: int, batch_size: int, **budgets: int) -> None:
 
 
 class WalkerSettings(Block):
-    """Pre-training of AntMaze's direction-conditioned walker (Appendix A.1; :mod:`pcrl.envs.walker`)."""
+    """Pre-training of AntMaze's direction-conditioned walker (Appendix A.1; :mod:`pcrl.walker`)."""
 
     seed: Annotated[int, Field(ge=0)]
     timesteps: PositiveInt
@@ -75,6 +75,9 @@ class WalkerSettings(Block):
     """Steps per direction of the quality check (8 fixed directions)."""
     quality_switch_every: PositiveInt
     """The quality check also counts falls when the command changes this often (AntMaze's K)."""
+    integrator: Literal["rk4", "euler", "implicit", "implicitfast"]
+    """MuJoCo's integrator for the Ant, on the open floor and in the maze (``ant.xml``'s own is
+    RK4; what each costs and how each walks: docs/design.md, AntMaze)."""
 
     @model_validator(mode="after")
     def _whole_rollouts(self) -> WalkerSettings:
@@ -90,6 +93,17 @@ class CollectConfig(Block):
     hold_steps: PositiveInt
     """Each random action is repeated for this many steps (AntMaze: a memoryless direction per
     step covers a few metres only)."""
+
+
+class ExploreConfig(CollectConfig):
+    """An env's random exploration (the collect stage): the data set, and how it is walked."""
+
+    lockstep: PositiveInt
+    """Trajectories walked together in fixed groups (``pcrl.data.exploration``): AntMaze steps a
+    group with one walker pass and one simulator call; a group's size can move the walker's last
+    bits (a batch's rows are summed in the BLAS kernel's blocks), so it belongs to the data set."""
+    workers: PositiveInt
+    """Processes walking groups at once; the data set is the same bytes for any number."""
 
 
 class GeodesicConfig(Block):
@@ -392,7 +406,7 @@ class EnvBlock(Block):
 
     seed: Annotated[int, Field(ge=0)]
     """Drives collection, CPC training, clustering and the distance check."""
-    collect: CollectConfig
+    collect: ExploreConfig
     cpc: CpcConfig
     cluster: ClusterConfig
     distance: DistanceConfig

@@ -38,7 +38,7 @@ from pcrl.analysis.summary import (
 from pcrl.atomic import write_json, write_text, write_tsv
 from pcrl.config import PpoConfig
 from pcrl.errors import DataError, first_line
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import seed_means
 
@@ -100,7 +100,7 @@ def main() -> None:
     p.add_argument("--table", required=True, help="output: summary as a markdown table")
     p.add_argument("--curves", required=True, help="output folder: mean success curve per scheme (TSV)")
     p.add_argument("--diagnostics", required=True, help="output folder: mean PPO diagnostics per learner (TSV)")
-    cli.run(aggregate, p.parse_args())
+    cli.run(aggregate, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

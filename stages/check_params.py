@@ -15,7 +15,7 @@ import argparse
 
 from pcrl import cli
 from pcrl.atomic import write_text
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 
 
 def check(args: argparse.Namespace, params: Params) -> None:
@@ -25,7 +25,7 @@ def check(args: argparse.Namespace, params: Params) -> None:
 def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--out", required=True, help="output: a one-line note that the env's params are valid")
-    cli.run(check, p.parse_args())
+    cli.run(check, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

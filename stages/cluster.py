@@ -29,7 +29,7 @@ from pcrl.atomic import write_json
 from pcrl.data.trajectories import read_parquet, sample_rows
 from pcrl.envs import kind_of, make_env
 from pcrl.envs.gridworld import observation_table
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.reporting.plotting import plot_clusters, plot_state_clusters
 from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
 
@@ -106,7 +106,7 @@ def main() -> None:
     p.add_argument("--clusters", required=True, help="output: cluster table (JSON)")
     p.add_argument("--metrics", required=True, help="output: cluster sizes (JSON)")
     p.add_argument("--figure", required=True, help="output: states and t-SNE coloured by cluster (PNG)")
-    cli.run(cluster, p.parse_args())
+    cli.run(cluster, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

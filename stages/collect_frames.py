@@ -22,7 +22,7 @@ from pcrl.data.exploration import random_exploration
 from pcrl.data.trajectories import StepSchema, write_trajectories
 from pcrl.envs import make_env
 from pcrl.envs.textures import TRUTH, TexturedPendulum
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 
 
 def collect(args: argparse.Namespace, params: Params) -> None:
@@ -55,7 +55,7 @@ def collect(args: argparse.Namespace, params: Params) -> None:
 def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--out", required=True, help="output folder: the frame trajectories")
-    cli.run(collect, p.parse_args())
+    cli.run(collect, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

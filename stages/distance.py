@@ -42,7 +42,7 @@ from pcrl.data.trajectories import read_parquet, sample_rows
 from pcrl.envs import kind_of, make_env
 from pcrl.envs.gridworld import observation_table
 from pcrl.envs.task import SparseGoalTask
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.reporting.plotting import plot_distances, plot_maze_to_goal, plot_states_to_goal
 from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
 
@@ -130,7 +130,7 @@ def main() -> None:
     p.add_argument("--metrics", required=True, help="output: fits and correlations (JSON)")
     p.add_argument("--figure", required=True, help="output: scatter with fitted lines (PNG)")
     p.add_argument("--heatmap", required=True, help="output: the latent distance to the goal over the env (PNG)")
-    cli.run(distance, p.parse_args())
+    cli.run(distance, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

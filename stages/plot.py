@@ -19,7 +19,7 @@ from pcrl import cli
 from pcrl.analysis.summary import read_curve
 from pcrl.envs import tracked_fields
 from pcrl.errors import DataError
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.reporting.plotting import plot_diagnostics, plot_learning_curves
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import PANELS, as_columns, learner_files, read_diagnostics
@@ -58,7 +58,7 @@ def main() -> None:
     p.add_argument("--figure", required=True, help="output: learning curves (PNG)")
     p.add_argument("--diagnostics", required=True, help="folder of mean PPO diagnostics from the aggregate stage")
     p.add_argument("--diagnostics-figure", required=True, help="output: PPO diagnostics, one panel each (PNG)")
-    cli.run(plot, p.parse_args())
+    cli.run(plot, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from pcrl import cli
 from pcrl.analysis.texture_probe import compare, frames_on, probe_states
 from pcrl.atomic import atomic_dir, write_json
 from pcrl.errors import DataError
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.reporting.plotting import plot_texture_clusters, plot_texture_examples
 from pcrl.representation.autoencoder import load_autoencoder
 from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
@@ -108,7 +108,7 @@ def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--models", required=True, help="the train_frames stage's output folder")
     p.add_argument("--out", required=True, help="output folder: texture.json and the figures")
-    cli.run(texture, p.parse_args())
+    cli.run(texture, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

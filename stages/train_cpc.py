@@ -19,7 +19,7 @@ import torch
 from pcrl import cli
 from pcrl.atomic import atomic_path, write_json, write_tsv
 from pcrl.data.trajectories import read_parquet
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.representation.cpc import check_quality, embed, save_cpc, train_cpc
 from pcrl.representation.geodesic import fit_geodesic, fit_temporal, state_graph, subsample
 
@@ -72,7 +72,7 @@ def main() -> None:
     p.add_argument("--model", required=True, help="output: CPC weights (.pt)")
     p.add_argument("--metrics", required=True, help="output: final loss and accuracy (JSON)")
     p.add_argument("--curve", required=True, help="output: training curve (TSV)")
-    cli.run(train, p.parse_args())
+    cli.run(train, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

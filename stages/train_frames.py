@@ -27,7 +27,7 @@ from pcrl import cli
 from pcrl.atomic import atomic_dir, write_json
 from pcrl.data.trajectories import read_parquet
 from pcrl.errors import DataError
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.representation.autoencoder import save_autoencoder, train_autoencoder
 from pcrl.representation.cpc import check_quality, save_cpc, train_cpc
 
@@ -82,7 +82,7 @@ def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--data", required=True, help="the collect_frames stage's output folder")
     p.add_argument("--out", required=True, help="output folder: both encoders and their training numbers")
-    cli.run(train, p.parse_args())
+    cli.run(train, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from pathlib import Path
 from pcrl import cli
 from pcrl.envs import KINDS, walker_for
 from pcrl.errors import ConfigError
-from pcrl.params import Params
+from pcrl.params import Params, load_params
 from pcrl.representation.cpc import load_cpc
 from pcrl.rl import rewards
 from pcrl.rl.ppo import Clusters
@@ -64,7 +64,7 @@ def main() -> None:
     p.add_argument("--walker", default=None, help="the train_walker stage's output folder (AntMaze only)")
     p.add_argument("--models", required=True, help="output folder: the trained policies, a folder per seed")
     p.add_argument("--metrics", required=True, help="output folder: curves and final metrics, a folder per seed")
-    cli.run(train, p.parse_args())
+    cli.run(train, p.parse_args(), load_params)
 
 
 if __name__ == "__main__":

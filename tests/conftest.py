@@ -12,8 +12,8 @@ import yaml
 from pydantic import BaseModel
 
 from pcrl.config import (
-    CollectConfig,
     CpcConfig,
+    ExploreConfig,
     GeodesicConfig,
     PpoConfig,
     StatisticsConfig,
@@ -53,7 +53,7 @@ def _shipped() -> dict[type, BaseModel]:
                 "discount": 0.99, "expectile": 0.9, "future_goals": 0.625, "target_rate": 0.005}  # fmt: skip
     return {
         CpcConfig: umaze.cpc.model_copy(update={"geodesic": None}),  # the paper's CPC
-        CollectConfig: umaze.collect,
+        ExploreConfig: umaze.collect,
         PpoConfig: umaze.ppo,
         StatisticsConfig: params.statistics,
         GeodesicConfig: umaze.cpc.geodesic,
@@ -88,7 +88,7 @@ def tiny_cfg() -> EnvConfig:
         kind="gridworld",
         seed=3,
         task=GridWorldTask(maze=TINY_MAZE, max_steps=20, spawn="all"),
-        collect=shipped(CollectConfig, trajectories=12, steps=25),
+        collect=shipped(ExploreConfig, trajectories=12, steps=25),
         cpc=shipped(CpcConfig, hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
                       epochs=1, batch_size=8),  # fmt: skip
         ppo=shipped(PpoConfig, schemes=["sparse", "cluster"], timesteps=512, eval_every=256, eval_episodes=5, n_envs=2,

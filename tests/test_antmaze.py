@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pcrl.envs.antmaze import OBS_DIM, AntMaze, MazeGeometry, batched_vec_env, step_batch
+from pcrl.envs.antmaze import OBS_DIM, AntMaze, MazeGeometry, batched_vec_env, share_simulator, step_batch
 from pcrl.errors import MazeError
 
 SMALL_U = {
@@ -45,13 +45,13 @@ def scripted(state: np.ndarray, command: np.ndarray) -> np.ndarray:
 
 def push(env: AntMaze, force: np.ndarray, steps: int) -> np.ndarray:
     """Pushes the torso with a constant world force for ``steps`` Ant steps; its xy path."""
-    d = env.sim.data[0]
+    xfrc = env.sim.batch.bind("xfrc_applied")
     torso = mujoco.mj_name2id(env.sim.model, mujoco.mjtObj.mjOBJ_BODY, "torso")
     path = []
     for _ in range(steps):
-        d.xfrc_applied[torso, :3] = force
-        env.sim.step(np.zeros((1, 8)))
-        path.append(d.qpos[:2].copy())
+        xfrc[env.index, torso, :3] = force
+        env.sim.step(np.zeros((1, 8)), [env.index])
+        path.append(env.sim.qpos[env.index, :2].copy())
     return np.array(path)
 
 
@@ -133,17 +133,21 @@ def test_reset_is_deterministic_for_a_seed():
 
 
 def test_batched_steps_equal_single_steps():
-    single = [ant(scripted, low_level_steps=3) for _ in range(3)]
-    batch = [ant(scripted, low_level_steps=3) for _ in range(3)]
+    """Envs on one simulator, stepped together, walk exactly as each env alone on its own."""
+    single = [ant(scripted, low_level_steps=3, max_steps=1000) for _ in range(3)]
+    batch = [ant(scripted, low_level_steps=3, max_steps=1000) for _ in range(3)]
+    share_simulator(batch)
+    assert len({id(e.sim) for e in batch}) == 1 and len({id(e.sim) for e in single}) == 3
     for i, (s, b) in enumerate(zip(single, batch)):
-        s.reset(seed=i)
-        b.reset(seed=i)
-    actions = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
-    expected = [e.step(a) for e, a in zip(single, actions)]
-    got = step_batch(batch, actions, scripted)
-    for (o1, r1, *_), (o2, r2, *_) in zip(expected, got):
-        np.testing.assert_allclose(o1, o2, atol=1e-12)
-        assert r1 == r2
+        assert np.array_equal(s.reset(seed=i)[0], b.reset(seed=i)[0])
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        actions = rng.uniform(-1, 1, (3, 2))
+        live = [0, 2] if t % 5 == 4 else [0, 1, 2]  # now and then a subset, as an evaluation steps its live episodes
+        expected = [single[i].step(actions[i]) for i in live]
+        got = step_batch([batch[i] for i in live], actions[live], scripted)
+        for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(expected, got):
+            assert np.array_equal(o1, o2) and (r1, te1, tr1, i1) == (r2, te2, tr2, i2)
 
 
 def test_batched_vec_env_autoresets():
@@ -160,9 +164,8 @@ def test_batched_vec_env_autoresets():
 def test_a_flipped_ant_is_reported_and_righted_if_asked(recover):
     env = ant(still, low_level_steps=2, recover_fallen=recover)
     env.reset(seed=0, options={"xy": (4.0, 4.0)})
-    d = env.sim.data[0]
-    d.qpos[2:7] = [0.3, 0.0, 1.0, 0.0, 0.0]  # on its back, 0.3 m up: Ant-v5's z test calls this healthy
-    mujoco.mj_forward(env.sim.model, d)
+    env.sim.qpos[env.index, 2:7] = [0.3, 0.0, 1.0, 0.0, 0.0]  # on its back, 0.3 m up: "healthy" to Ant-v5
+    env.sim.batch.forward([env.index])
     obs, _, _, _, info = env.step(np.array([1.0, 0.0]))
     assert info["fallen"]
     upright = 1 - 2 * (obs[4] ** 2 + obs[5] ** 2)

@@ -131,3 +131,27 @@ def test_every_uncached_output_of_an_env_with_committed_results_is_committed():
                         if not any(t == target or t.startswith(f"{target}/") for t in tracked):
                             missing.append(f"{name}: {target}")
     assert missing == []
+
+
+def test_the_walker_stage_runs_no_env_kind():
+    """A change to another kind's code (or a new kind) must not retrain AntMaze's walker."""
+    deps = declared_code_deps(stages()["train_walker"]["deps"])
+    assert "pcrl/walker.py" in deps and not any(d.startswith(("pcrl/envs", "pcrl/params.py")) for d in deps)
+
+
+def test_the_walker_stage_reads_its_block_and_names_a_bad_key(tmp_path):
+    from pcrl.errors import ConfigError
+    from stages.train_walker import load_walker_params
+
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    raw["env"] = "antmaze"
+    walker = load_walker_params(write(tmp_path, raw)).active.walker
+    assert walker.timesteps == raw["envs"]["antmaze"]["walker"]["timesteps"]
+    raw["envs"]["antmaze"]["walker"]["timesteps"] = "many"
+    with pytest.raises(ConfigError, match=r"params.yaml: envs\.antmaze\.walker\.timesteps: "):
+        load_walker_params(write(tmp_path, raw))
+
+
+def write(folder: Path, raw: dict) -> Path:
+    (folder / "params.yaml").write_text(yaml.safe_dump(raw))
+    return folder / "params.yaml"

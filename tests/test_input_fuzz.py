@@ -41,12 +41,11 @@ from torch import nn
 
 from pcrl.analysis.summary import area_under_curve, read_curve
 from pcrl.codebase import digest
-from pcrl.config import CollectConfig, CpcConfig
+from pcrl.config import CpcConfig, ExploreConfig
 from pcrl.data.trajectories import read_mcap, read_parquet
 from pcrl.envs import WALKER_FILE, load_walker
 from pcrl.envs.gridworld import GridWorldEnv, GridWorldTask
 from pcrl.envs.maze import Maze
-from pcrl.envs.walker import FEATURE_DIM, N_ACT, FrozenWalker, save_walker
 from pcrl.errors import PipelineError
 from pcrl.params import load_params
 from pcrl.representation.autoencoder import Autoencoder, load_autoencoder
@@ -54,6 +53,7 @@ from pcrl.representation.cpc import CPC, load_cpc, save_cpc
 from pcrl.rl.diagnostics import INDEX, as_columns, mean_diagnostics, read_diagnostics
 from pcrl.rl.ppo import Clusters
 from pcrl.rl.receipts import RECEIPT, Entry, read_receipt, still_stands
+from pcrl.walker import FEATURE_DIM, N_ACT, FrozenWalker, save_walker
 from stages.aggregate import aggregate
 
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning", "ignore::UserWarning")
@@ -816,7 +816,7 @@ def test_a_missing_walker_or_a_zip_of_other_files_is_named(tmp_path):
 def trajectories(tmp_path: Path) -> tuple[Path, Path]:
     """A small data set of the tiny maze, as the collect stage writes it: (parquet, mcap)."""
     cfg = shipped(GridWorldEnv, kind="gridworld", seed=3, task=GridWorldTask(maze=TINY_MAZE, max_steps=20, spawn="all"),
-                  collect=shipped(CollectConfig, trajectories=3, steps=6))  # fmt: skip
+                  collect=shipped(ExploreConfig, trajectories=3, steps=6))  # fmt: skip
     folder = tmp_path / "base"
     folder.mkdir()
     return collect_to(cfg, folder)

@@ -74,14 +74,14 @@ def test_learner_steps_split_whole_rollouts_and_sum_to_the_run():
 
 @pytest.mark.parametrize("scheme", ["sparse", "hand", "raw", "embedding"])
 def test_control_schemes_train_and_are_judged_on_the_sparse_task(tmp_path, scheme):
-    from pcrl.config import CollectConfig, CpcConfig
+    from pcrl.config import CpcConfig, ExploreConfig
     from pcrl.representation.cpc import CPC, save_cpc
 
     cpc_cfg = shipped(CpcConfig, hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
     save_cpc(CPC((3,), cpc_cfg), cpc_cfg, str(tmp_path / "cpc.pt"))
     ppo = shipped(PpoConfig, schemes=[scheme], timesteps=256, eval_every=128, eval_episodes=3, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1, normalize_reward=True)  # fmt: skip
-    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(CollectConfig), cpc=cpc_cfg, ppo=ppo)
+    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(ExploreConfig), cpc=cpc_cfg, ppo=ppo)
     result = train_run(RunSpec(cfg, ppo, scheme, 0, cpc=tmp_path / "cpc.pt", progress=False))
     final = result.final
     assert 0 <= final["success_rate"] <= 1 and final["sparse_return"] == pytest.approx(final["success_rate"])
@@ -123,13 +123,13 @@ def test_policy_bytes_depend_on_the_weights_only_and_load_back(tiny_cfg, tmp_pat
 def test_dense_schemes_train_on_the_shaped_reward_not_the_sparse_one(tmp_path, scheme):
     """What PPO collected is the scheme's reward: negative on every Pendulum step (the sparse one is
     0 away from the goal), and for ``hand`` exactly -(θ² + α|ω| + β|a|) of the state reached."""
-    from pcrl.config import CollectConfig, CpcConfig
+    from pcrl.config import CpcConfig, ExploreConfig
     from pcrl.representation.cpc import CPC, save_cpc
     cpc_cfg = shipped(CpcConfig, hidden_dim=8, embedding_dim=4, context_dim=8, context_length=2, predict_length=2)
     save_cpc(CPC((3,), cpc_cfg), cpc_cfg, str(tmp_path / "cpc.pt"))
     ppo = shipped(PpoConfig, schemes=[scheme], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2, n_steps=64,
                     batch_size=64, n_epochs=1, workers=1, normalize_reward=False)  # fmt: skip
-    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(CollectConfig), cpc=cpc_cfg, ppo=ppo)
+    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(ExploreConfig), cpc=cpc_cfg, ppo=ppo)
     model = scheme_run(RunSpec(cfg, ppo, scheme, 0, cpc=tmp_path / "cpc.pt")).learners[0].model
     model.learn(128)
     buffer = model.rollout_buffer  # the last rollout: (n_steps, n_envs)
@@ -224,7 +224,7 @@ def wrappers(env):
 def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, damage):
     import torch
 
-    from pcrl.config import CollectConfig, CpcConfig
+    from pcrl.config import CpcConfig, ExploreConfig
     from pcrl.errors import DataError
     from pcrl.representation.cpc import CPC, save_cpc
 
@@ -235,7 +235,7 @@ def test_embedding_scheme_refuses_an_encoder_that_collapsed_or_broke(tmp_path, d
     save_cpc(model, cpc_cfg, str(tmp_path / "cpc.pt"))
     ppo = shipped(PpoConfig, schemes=["embedding"], timesteps=128, eval_every=128, eval_episodes=1, n_envs=2,
                   n_steps=64, batch_size=64, n_epochs=1, workers=1)  # fmt: skip
-    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(CollectConfig), cpc=cpc_cfg, ppo=ppo)
+    cfg = shipped(PendulumEnv, kind="pendulum", collect=shipped(ExploreConfig), cpc=cpc_cfg, ppo=ppo)
     spec = RunSpec(cfg, ppo, "embedding", 0, cpc=tmp_path / "cpc.pt")
     with pytest.raises(DataError, match="same point" if damage == "constant" else "not finite"):
         scheme_run(spec)

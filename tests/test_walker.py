@@ -2,13 +2,16 @@
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 from conftest import shipped
 
 from pcrl.config import WalkerSettings
-from pcrl.envs.walker import (
+from pcrl.errors import DataError
+from pcrl.walker import (
     FEATURE_DIM,
+    FRAME_SKIP,
     AntSim,
     DirectionWalkEnv,
     FrozenWalker,
@@ -21,7 +24,6 @@ from pcrl.envs.walker import (
     walker_features,
     walker_quality,
 )
-from pcrl.errors import DataError
 
 pytestmark = pytest.mark.xdist_group("walker")  # a module fixture: one worker runs the file
 
@@ -39,6 +41,46 @@ def rotate_yaw(state: np.ndarray, angle: float) -> np.ndarray:
                        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]  # fmt: skip
     out[:, 15], out[:, 16] = c * state[:, 15] - s * state[:, 16], s * state[:, 15] + c * state[:, 16]
     return out
+
+
+@pytest.mark.parametrize("integrator", [None, "implicitfast"])
+def test_batched_ants_step_as_a_loop_of_mj_step(integrator):
+    """AntSim's one batched call per step gives the bytes of ``mj_step`` on one MjData per ant:
+    states, contact forces, and an ant reset alone mid-run."""
+    n, sim = 3, AntSim(3, integrator=integrator)
+    model = sim.model  # the loop runs the model AntSim built (its integrator set)
+    datas = [mujoco.MjData(model) for _ in range(n)]
+    rng_sim, rng_loop, actions = np.random.default_rng(7), np.random.default_rng(7), np.random.default_rng(8)
+
+    def reset_loop(ids):
+        for i in ids:
+            d = datas[i]
+            mujoco.mj_resetData(model, d)
+            d.qpos[:] = model.qpos0 + rng_loop.uniform(-0.1, 0.1, 15)
+            d.qvel[:] = 0.1 * rng_loop.standard_normal(14)
+            mujoco.mj_forward(model, d)
+
+    sim.reset(rng_sim)
+    reset_loop(range(n))
+    for t in range(60):
+        a = actions.uniform(-1.5, 1.5, (n, 8))
+        sim.step(a)
+        for d, ai in zip(datas, np.clip(a, -1, 1)):
+            d.ctrl[:] = ai
+            mujoco.mj_step(model, d, nstep=FRAME_SKIP)
+        if t == 30:
+            sim.reset(rng_sim, index=1)
+            reset_loop([1])
+        assert np.array_equal(sim.state(), np.stack([np.concatenate([d.qpos, d.qvel]) for d in datas]))
+    for d in datas:
+        mujoco.mj_rnePostConstraint(model, d)
+    expected = np.stack([np.clip(d.cfrc_ext[1:], -1, 1).ravel() for d in datas])
+    assert np.array_equal(sim.contact_forces(), expected) and np.abs(expected).sum() > 0
+
+
+def test_an_unknown_integrator_is_refused():
+    with pytest.raises(ValueError, match="integrator 'verlet'"):
+        AntSim(1, integrator="verlet")
 
 
 def test_features_ignore_position_and_heading():
@@ -143,3 +185,20 @@ def test_a_flipped_ant_is_not_healthy():
     flipped[1, 2:7] = [0.27, 0.0, 1.0, 0.0, 0.0]  # on its back at a "healthy" height
     assert is_healthy(flipped, (0.2, 1.0), 0.0).tolist() == [True, False]
     assert is_healthy(flipped, (0.2, 1.0), -2.0).tolist() == [True, True]  # Ant-v5's z test alone
+
+
+def test_training_on_one_simulator_is_training_on_one_per_ant(monkeypatch, tmp_path):
+    """The walker's vector env steps its ants in one call and trains the same weights as SB3's
+    DummyVecEnv over an AntSim per env (ants fall and reset on their own clocks: 150-step episodes)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import pcrl.walker as walker
+
+    cfg = shipped(WalkerSettings, timesteps=384, n_envs=3, n_steps=64, batch_size=64, n_epochs=1, net_arch=[16],
+                  episode_steps=50)  # fmt: skip
+    save_walker(tmp_path / "batched.pt", *train_walker(cfg))
+    monkeypatch.setattr(walker, "walk_vec_env", lambda envs: DummyVecEnv([lambda e=e: e for e in envs]))
+    save_walker(tmp_path / "loop.pt", *train_walker(cfg))
+    batched, loop = FrozenWalker(tmp_path / "batched.pt"), FrozenWalker(tmp_path / "loop.pt")
+    pairs = zip([*batched.weights, batched.obs_mean], [*loop.weights, loop.obs_mean], strict=True)
+    assert all(np.array_equal(a, b) for a, b in pairs)

@@ -64,8 +64,7 @@ _CONFIGS = tuple(kind.config for kind in KINDS.values()) or (EnvBlock,)
 EnvConfig = Annotated[Union[_CONFIGS], Field(discriminator="kind")]  # noqa: UP007
 """One env block of ``params.yaml``; its ``kind`` picks the kind and so the schema of ``task``."""
 
-WALKER_FILE = "walker.pt"
-"""The frozen walker inside the train_walker stage's output folder."""
+from pcrl.walker import WALKER_FILE  # noqa: E402  (re-exported: stages and tests name it here)
 
 
 def kind_of(cfg: EnvBlock) -> Kind:
@@ -103,7 +102,7 @@ def start_bands(cfg: EnvBlock) -> tuple[tuple[str, ...], Callable[[np.ndarray], 
 
 def load_walker(folder: str | Path) -> Any:
     """The frozen walker the train_walker stage left in ``folder``; None for an env without one."""
-    from pcrl.envs.walker import FrozenWalker
+    from pcrl.walker import FrozenWalker
 
     folder = Path(folder)
     if (folder / "none.json").is_file():

@@ -26,8 +26,8 @@ All walls collide with the ant (``contype = conaffinity = 1``).
 ## Action
 ``Box(-1, 1, (2,))``: a direction vector; its angle ``atan2(a₁, a₀)`` (0 for the zero vector) is
 executed by the walker for ``low_level_steps`` (K) Ant steps of 0.05 s. The walker acts on
-``(state, angle)`` for a batch of ants (:class:`pcrl.envs.walker.FrozenWalker` or any
-:data:`pcrl.envs.walker.Policy`).
+``(state, angle)`` for a batch of ants (:class:`pcrl.walker.FrozenWalker` or any
+:data:`pcrl.walker.Policy`).
 
 ## Reward (sparse)
 1 when, after a high-level step, the torso's xy lies in the goal square (side ``goal_size`` = 2,
@@ -41,7 +41,7 @@ A start cell drawn uniformly from ``self.np_random``, the torso at its centre pl
 Terminated on reaching the goal (unless ``goal_terminates=False``, for random exploration);
 truncated after ``max_steps`` (600) high-level steps. A fall does **not** end an episode (as in
 Gymnasium-Robotics). ``info["fallen"]`` is True when, after a high-level step, the ant is not
-healthy (:func:`pcrl.envs.walker.is_healthy`: torso z outside (0.2, 1) or tilted past 90°). With
+healthy (:func:`pcrl.walker.is_healthy`: torso z outside (0.2, 1) or tilted past 90°). With
 ``recover_fallen`` the ant is then put back on its feet where it lies (Ant-v5's reset
 pose and noise at its xy) and the returned observation is the righted ant; without it a flipped
 ant stays flipped for the rest of the episode. A walker trained on open ground flips when it
@@ -77,8 +77,8 @@ from pydantic import Field, model_validator
 from pcrl.config import Block, EnvBlock, Pair, PositiveFloat, PositiveInt, WalkerSettings
 from pcrl.envs.kind import Kind
 from pcrl.envs.maze_geometry import MazeGeometry
-from pcrl.envs.walker import STATE_DIM, AntSim, Policy, is_healthy
 from pcrl.errors import MazeError
+from pcrl.walker import STATE_DIM, AntSim, Policy, is_healthy
 
 OBS_DIM = STATE_DIM + 78
 HEALTHY_Z = (0.2, 1.0)
@@ -98,6 +98,10 @@ class AntMaze(gym.Env):
         contact_forces: include Ant-v5's 78 contact-force entries in the observation.
         wall_height: metres.
         recover_fallen: put a fallen ant back on its feet after the high-level step (module doc).
+        integrator: MuJoCo's (:class:`pcrl.walker.AntSim`): the one the walker was trained with.
+
+    The env simulates ant ``self.index`` of ``self.sim``, its own :class:`AntSim` until
+    :func:`share_simulator` puts several envs on one (one C call steps them all).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -115,6 +119,7 @@ class AntMaze(gym.Env):
         contact_forces: bool,
         wall_height: float,
         recover_fallen: bool,
+        integrator: str | None = None,
         goal_terminates: bool = True,
     ) -> None:
         self.walker = walker
@@ -122,18 +127,20 @@ class AntMaze(gym.Env):
         self.low_level_steps, self.max_steps = low_level_steps, max_steps
         self.goal_terminates, self.start_noise, self.contact_forces = goal_terminates, start_noise, contact_forces
         self.recover_fallen = recover_fallen
-        self.sim = AntSim(1, self.geometry.mjcf(wall_height))
+        self.mjcf, self.integrator = self.geometry.mjcf(wall_height), integrator
+        self.sim, self.index = AntSim(1, self.mjcf, integrator=integrator), 0
         dim = OBS_DIM if contact_forces else STATE_DIM
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.t, self.command = 0, 0.0
 
     def _obs(self) -> np.ndarray:
-        parts = [self.sim.state()[0]] + ([self.sim.contact_forces()[0]] if self.contact_forces else [])
+        ids = [self.index]
+        parts = [self.sim.state(ids)[0]] + ([self.sim.contact_forces(ids)[0]] if self.contact_forces else [])
         return np.concatenate(parts).astype(np.float32)
 
     def _info(self, reached: bool, fallen: bool = False) -> dict[str, Any]:
-        s = self.sim.data[0].qpos
+        s = self.sim.qpos[self.index]
         return {"x": float(s[0]), "y": float(s[1]), "is_success": reached, "fallen": fallen}
 
     def reset(
@@ -146,7 +153,7 @@ class AntMaze(gym.Env):
         else:
             cell = self.geometry.starts[self.np_random.integers(len(self.geometry.starts))]
             xy = self.geometry.cell_center(cell)[0] + self.np_random.uniform(-self.start_noise, self.start_noise, 2)
-        self.sim.reset(self.np_random, xy=xy - self.sim.init_qpos[:2])
+        self.sim.reset(self.np_random, xy=xy - self.sim.init_qpos[:2], index=self.index)
         self.t, self.command = 0, 0.0
         return self._obs(), self._info(bool(self.geometry.in_goal(xy)[0]))
 
@@ -159,18 +166,19 @@ class AntMaze(gym.Env):
     def finish(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Ends a high-level step after the K low-level steps: Gymnasium's step return."""
         self.t += 1
-        reached = bool(self.geometry.in_goal(self.sim.data[0].qpos[:2])[0])
-        fallen = not is_healthy(self.sim.state(), HEALTHY_Z, MIN_UP)[0]
+        xy = self.sim.qpos[self.index, :2].copy()
+        reached = bool(self.geometry.in_goal(xy)[0])
+        fallen = not is_healthy(self.sim.state([self.index]), HEALTHY_Z, MIN_UP)[0]
         if fallen and self.recover_fallen:
-            self.sim.reset(self.np_random, xy=self.sim.data[0].qpos[:2].copy(), index=0)
+            self.sim.reset(self.np_random, xy=xy, index=self.index)
         terminated = reached and self.goal_terminates
         truncated = self.t >= self.max_steps and not terminated
         return self._obs(), float(reached), terminated, truncated, self._info(reached, fallen)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        command = np.array([self.begin(action)])
+        command, ids = np.array([self.begin(action)]), [self.index]
         for _ in range(self.low_level_steps):
-            self.sim.step(self.walker(self.sim.state(), command))
+            self.sim.step(self.walker(self.sim.state(ids), command), ids)
         return self.finish()
 
     # What the reward schemes need (batched, like pcrl.envs.task.SparseGoalTask)
@@ -198,10 +206,26 @@ class AntMaze(gym.Env):
         return np.zeros(len(action))
 
 
+def share_simulator(envs: Sequence[AntMaze]) -> None:
+    """Puts ``envs`` on one :class:`AntSim`, env ``i`` its ant ``i``, so that :func:`step_batch`
+    steps them in one call. Call it before the envs' first reset: their ants start afresh.
+
+    Raises:
+        ValueError: the envs do not share one maze model and integrator.
+    """
+    models = {(e.mjcf, e.integrator) for e in envs}
+    if len(models) != 1:
+        raise ValueError("envs of different mazes or integrators cannot share a simulator")
+    sim = AntSim(len(envs), envs[0].mjcf, integrator=envs[0].integrator)
+    for i, env in enumerate(envs):
+        env.sim, env.index = sim, i
+
+
 def step_batch(
     envs: Sequence[AntMaze], actions: np.ndarray, walker: Policy
 ) -> list[tuple[np.ndarray, float, bool, bool, dict[str, Any]]]:
-    """One high-level step of several envs with one walker forward pass per low-level step.
+    """One high-level step of several envs with one walker forward pass per low-level step, and
+    one simulator call when they share an :class:`AntSim` (:func:`share_simulator`).
 
     Args:
         envs: the envs (all with the same ``low_level_steps``).
@@ -215,19 +239,44 @@ def step_batch(
     if len(ks) != 1:
         raise ValueError(f"envs disagree on low_level_steps: {sorted(ks)}")
     command = np.array([e.begin(a) for e, a in zip(envs, actions, strict=True)])
+    sims = {id(e.sim) for e in envs}
+    ids = [e.index for e in envs]
     for _ in range(ks.pop()):
-        act = walker(np.concatenate([e.sim.state() for e in envs]), command)
-        for e, a in zip(envs, act, strict=True):
-            e.sim.step(a[None])
+        if len(sims) == 1:
+            sim = envs[0].sim
+            sim.step(walker(sim.state(ids), command), ids)
+        else:
+            act = walker(np.concatenate([e.sim.state([e.index]) for e in envs]), command)
+            for e, a in zip(envs, act, strict=True):
+                e.sim.step(a[None], [e.index])
     return [e.finish() for e in envs]
 
 
+class BatchStep:
+    """:func:`step_batch` with ``walker`` as an evaluation's stepper: ``prepare`` shares one
+    simulator among the episodes' envs (:func:`share_simulator`)."""
+
+    def __init__(self, walker: Policy) -> None:
+        self.walker = walker
+
+    def prepare(self, envs: Sequence[AntMaze]) -> None:
+        share_simulator(envs)
+
+    def __call__(
+        self, envs: Sequence[AntMaze], actions: np.ndarray
+    ) -> list[tuple[np.ndarray, float, bool, bool, dict[str, Any]]]:
+        return step_batch(envs, actions, self.walker)
+
+
 def batched_vec_env(envs: Sequence[AntMaze], walker: Policy) -> Any:
-    """An SB3 ``DummyVecEnv`` over ``envs`` whose step batches the walker (:func:`step_batch`).
+    """An SB3 ``DummyVecEnv`` over ``envs`` (on one simulator: :func:`share_simulator`) whose step
+    batches the walker and the physics (:func:`step_batch`).
 
     It auto-resets like ``DummyVecEnv`` (``terminal_observation``, ``TimeLimit.truncated``).
     """
     from stable_baselines3.common.vec_env import DummyVecEnv
+
+    share_simulator(envs)
 
     class BatchedAntMaze(DummyVecEnv):
         def step_wait(self) -> Any:
@@ -328,7 +377,9 @@ class AntMazeKind(Kind):
         self, cfg: AntMazeEnv, walker: Policy | None = None, start_anywhere: bool = False, **overrides: Any
     ) -> AntMaze:
         """Without ``walker`` the env can be reset and asked for goals and distances, not stepped;
-        ``start_anywhere``: episodes start in any free cell, not only the ``S`` cells (exploration)."""
+        ``start_anywhere``: episodes start in any free cell, not only the ``S`` cells (exploration).
+        The simulator integrates with the walker's own integrator (:attr:`FrozenWalker.integrator`;
+        a policy without one gets the model's, RK4)."""
         t = cfg.task
         geometry = t.geometry()
         if start_anywhere:
@@ -340,9 +391,16 @@ class AntMazeKind(Kind):
             "contact_forces": t.contact_forces,
             "wall_height": t.wall_height,
             "recover_fallen": t.recover_fallen,
+            "integrator": getattr(walker, "integrator", None),  # the physics the walker was trained in
             **overrides,
         }
         return AntMaze(walker if walker is not None else _no_walker, geometry, **args)
+
+    def stepper(self, walker: Policy | None = None) -> BatchStep:
+        """One walker pass and one simulator call per low-level step for all its envs."""
+        if walker is None:
+            raise RuntimeError("AntMaze steps only with a walker")
+        return BatchStep(walker)
 
     def explore_overrides(self, cfg: AntMazeEnv) -> dict[str, Any]:
         return {"start_anywhere": True}  # walks from every free cell

@@ -30,8 +30,8 @@ Example (a whole kind module; ``tests/test_kinds.py`` runs one through the stage
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
 
@@ -40,6 +40,32 @@ from pcrl.data.trajectories import StepSchema
 
 if TYPE_CHECKING:
     from pcrl.envs.maze import Maze
+
+StepResult = tuple[Any, float, bool, bool, dict[str, Any]]
+"""One Gymnasium step return."""
+
+
+class StepMany(Protocol):
+    """Steps several envs of one kind, one action each. ``prepare`` sees the envs once, before
+    their first reset (AntMaze puts them on one simulator: ``antmaze.BatchStep``)."""
+
+    def prepare(self, envs: Sequence[Any]) -> None: ...
+
+    def __call__(self, envs: Sequence[Any], actions: np.ndarray) -> list[StepResult]: ...
+
+
+class StepEach:
+    """One ``env.step`` after the other: every kind's way but AntMaze's."""
+
+    def prepare(self, envs: Sequence[Any]) -> None:
+        pass
+
+    def __call__(self, envs: Sequence[Any], actions: np.ndarray) -> list[StepResult]:
+        return [env.step(action) for env, action in zip(envs, actions, strict=True)]
+
+
+step_each = StepEach()
+
 
 FAMILIES = ("maze", "control")
 REQUIRED = ("name", "config", "family")
@@ -62,6 +88,11 @@ class Kind:
         """The task environment of env block ``cfg``; ``overrides`` replace task settings (e.g.
         ``max_steps`` for collection) or go to the constructor (``goal_terminates``)."""
         raise NotImplementedError
+
+    def stepper(self, walker: Any = None) -> StepMany:
+        """How several of its envs step together (training, evaluation, collection): one after
+        the other unless the kind batches them."""
+        return step_each
 
     def explore_overrides(self, cfg: Any) -> dict[str, Any]:
         """What collection passes to :meth:`make_env` besides ``max_steps`` and ``goal_terminates``."""

@@ -19,8 +19,8 @@ from scipy.sparse import coo_matrix, identity
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pcrl.envs.maze import Maze
-from pcrl.envs.walker import ANT_XML
 from pcrl.errors import MazeError
+from pcrl.walker import ANT_XML
 
 START = "S"
 """The start cells' letter in an AntMaze layout."""
@@ -113,14 +113,38 @@ class MazeGeometry:
     # Walls
     @cached_property
     def boxes(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
-        """Every wall as ``(centre xy, half sizes (hx, hy), yaw radians)``: cells (with a border), thin walls."""
+        """Every wall as ``(centre xy, half sizes (hx, hy), yaw radians)``: the wall cells (with a
+        border) as few rectangles, then the thin walls.
+
+        Runs of wall cells along a row are merged, and runs that repeat on the next rows with them,
+        so a wall is a few large boxes rather than one per cell: the same solid, at a fraction of
+        the simulator's collision tests (docs/design.md, AntMaze).
+        """
         h, w = self.maze.shape
-        half = np.array([self.cell_size / 2] * 2)
         out = []
-        for r in range(-1, h + 1):
-            for c in range(-1, w + 1):
-                if not self.maze.is_free(r, c):
-                    out.append((self.cell_center(np.array([[r, c]]))[0], half, 0.0))
+        open_runs: dict[tuple[int, int], int] = {}  # (first col, last col) -> first row
+
+        def close(run: tuple[int, int], last_row: int) -> None:
+            (c0, c1), r0 = run, open_runs.pop(run)
+            corners = self.cell_center(np.array([[r0, c0], [last_row, c1]]))
+            out.append((corners.mean(axis=0), np.array([c1 - c0 + 1, last_row - r0 + 1]) * self.cell_size / 2, 0.0))
+
+        for r in range(-1, h + 2):
+            runs = set()
+            c = -1
+            while r <= h and c <= w:
+                if self.maze.is_free(r, c):
+                    c += 1
+                    continue
+                c0 = c
+                while c + 1 <= w and not self.maze.is_free(r, c + 1):
+                    c += 1
+                runs.add((c0, c))
+                c += 1
+            for run in sorted(set(open_runs) - runs):
+                close(run, r - 1)
+            for run in runs - set(open_runs):
+                open_runs[run] = r
         for (x0, y0), (x1, y1) in self.thin_walls:
             length = math.hypot(x1 - x0, y1 - y0)
             centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])

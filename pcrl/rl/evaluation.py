@@ -17,6 +17,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from pcrl.envs.kind import StepMany, step_each
+
 Act = Callable[[np.ndarray, Sequence[dict[str, Any]]], np.ndarray]
 """Maps a batch of observations and their infos to a batch of actions."""
 
@@ -55,15 +57,6 @@ Bands = tuple[tuple[str, ...], Callable[[np.ndarray], np.ndarray]]
 """The bands' names and a map from start observations ``(N, ...)`` to each one's band index."""
 
 
-StepMany = Callable[[Sequence[gym.Env], np.ndarray], list[tuple[Any, float, bool, bool, dict[str, Any]]]]
-"""Steps several envs, one action each, and returns their Gymnasium step results."""
-
-
-def step_each(envs: Sequence[gym.Env], actions: np.ndarray) -> list[tuple[Any, float, bool, bool, dict[str, Any]]]:
-    """One ``env.step`` after the other (AntMaze batches its walker instead: ``antmaze.step_batch``)."""
-    return [env.step(action) for env, action in zip(envs, actions, strict=True)]
-
-
 def evaluate(
     act: Act,
     make_env: Callable[[], gym.Env],
@@ -77,6 +70,7 @@ def evaluate(
     step; records the ``tracked`` fields of the last step's ``info`` of each episode and, with
     ``bands``, success by the band of each episode's start."""
     envs = [make_env() for _ in range(episodes)]
+    step_many.prepare(envs)
     obs, infos = map(list, zip(*(env.reset(seed=seed + i) for i, env in enumerate(envs))))
     band = bands[1](np.stack(obs)) if bands is not None else None
     returns = np.zeros(episodes)

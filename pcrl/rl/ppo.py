@@ -12,7 +12,6 @@ on a cluster) cannot change what the stage writes.
 
 from __future__ import annotations
 
-import functools
 import io
 import itertools
 import json
@@ -39,14 +38,14 @@ from tqdm.auto import tqdm
 
 from pcrl.config import PpoConfig
 from pcrl.envs import EnvConfig, kind_of, load_walker, start_bands, tracked_fields
-from pcrl.envs.antmaze import batched_vec_env, step_batch
+from pcrl.envs.antmaze import batched_vec_env
 from pcrl.envs.maze import Maze
-from pcrl.envs.walker import Policy
 from pcrl.errors import DataError, first_line
 from pcrl.rl import rewards
 from pcrl.rl.diagnostics import LEARN_KWARGS, record_diagnostics
-from pcrl.rl.evaluation import evaluate, step_each
+from pcrl.rl.evaluation import evaluate
 from pcrl.rl.ppo2 import PPO2
+from pcrl.walker import Policy
 
 RERUN = "re-run the cluster stage"
 """What a cluster table that does not fit the maze asks for."""
@@ -326,7 +325,7 @@ def train_run(spec: RunSpec) -> RunResult:
     result = RunResult(spec.scheme, spec.seed)
 
     walker = trainer.walker
-    step_many = functools.partial(step_batch, walker=walker) if walker is not None else step_each
+    step_many = kind_of(spec.env).stepper(walker)
 
     def run_steps() -> int:
         return sum(int(learner.model.num_timesteps) for learner in learners)

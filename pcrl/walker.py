@@ -5,9 +5,11 @@ walking policy and learn to navigate". This module trains that policy with PPO o
 and freezes it; :mod:`pcrl.envs.antmaze` executes a high-level direction with it.
 
 ## The simulator
-:class:`AntSim` steps ``N`` ants of one MuJoCo model with raw ``mujoco.mj_step``, as Gymnasium's
-``Ant-v5`` does (its ``ant.xml``, frame skip 5 so ``dt`` = 0.05 s, its reset noise: qpos + U(±0.1),
-qvel + 0.1·N(0, 1)). The walker trains on the same raw simulator the maze runs, so the dynamics
+:class:`AntSim` steps ``N`` ants of one MuJoCo model in one batched C call (``mujoco.batch``: the
+same bytes as a loop of raw ``mujoco.mj_step`` over one ``MjData`` per ant), as Gymnasium's
+``Ant-v5`` steps one: its ``ant.xml``, frame skip 5 so ``dt`` = 0.05 s, its reset noise
+(qpos + U(±0.1), qvel + 0.1·N(0, 1)). Only the integrator is ours to choose (``walker.integrator``;
+``ant.xml`` sets RK4). The walker trains on the same raw simulator the maze runs, so the dynamics
 it was trained on and the ones it is used on are identical, and no Gymnasium env is nested.
 
 ## The state and the walker's observation
@@ -52,7 +54,8 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from copy import deepcopy
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,6 +69,8 @@ from pcrl.errors import DataError, first_line
 
 ANT_XML = Path(gym.__file__).parent / "envs" / "mujoco" / "assets" / "ant.xml"
 """Gymnasium's Ant model, the one ``Ant-v5`` loads."""
+WALKER_FILE = "walker.pt"
+"""The frozen walker inside the train_walker stage's output folder."""
 FRAME_SKIP = 5
 """MuJoCo steps per env step, as in Ant-v5 (timestep 0.01 s, so dt = 0.05 s)."""
 N_QPOS, N_QVEL, N_ACT = 15, 14, 8
@@ -78,68 +83,106 @@ angle in radians."""
 
 
 # The simulator ---------------------------------------------------------------------------------
+INTEGRATORS = ("rk4", "euler", "implicit", "implicitfast")
+"""MuJoCo's integrators by their MJCF names: Ant-v5's ``ant.xml`` sets ``RK4``."""
+
+
 class AntSim:
-    """``n`` ants of one MuJoCo model, stepped with raw ``mj_step`` (Ant-v5's frame skip and reset).
+    """``n`` ants of one MuJoCo model, stepped together in C (Ant-v5's frame skip and reset).
+
+    The ants are the simulations of one persistent ``mujoco.batch.Batch`` on one thread: a step
+    writes every ant's controls and advances them all in one call, bit-identical to a loop of
+    ``mj_step`` over one ``MjData`` per ant (``tests/test_walker.py`` checks it against that loop).
+    ``ids`` (a step, a state read, a reset) restricts a call to some of the ants.
 
     Args:
-        n: number of independent ants (one ``MjData`` each).
+        n: number of independent ants.
         xml: MJCF text; Gymnasium's ``ant.xml`` when None. Must keep the Ant's joint layout.
         frame_skip: ``mj_step`` calls per :meth:`step`.
         reset_noise: half-width of Ant-v5's uniform qpos noise (and scale of its qvel noise).
+        integrator: one of :data:`INTEGRATORS`; None keeps the model's own (RK4 for ``ant.xml``).
     """
 
-    def __init__(self, n: int, xml: str | None = None, frame_skip: int = FRAME_SKIP, reset_noise: float = 0.1) -> None:
+    def __init__(
+        self,
+        n: int,
+        xml: str | None = None,
+        frame_skip: int = FRAME_SKIP,
+        reset_noise: float = 0.1,
+        integrator: str | None = None,
+    ) -> None:
+        from mujoco import batch
+
         self.model = mujoco.MjModel.from_xml_string(xml if xml is not None else ANT_XML.read_text())
         if self.model.nq != N_QPOS or self.model.nu != N_ACT:
             raise ValueError(f"not an Ant model: nq={self.model.nq}, nu={self.model.nu}")
-        self.data = [mujoco.MjData(self.model) for _ in range(n)]
+        if integrator is not None:
+            if integrator not in INTEGRATORS:
+                raise ValueError(f"integrator {integrator!r}: not one of {', '.join(INTEGRATORS)}")
+            self.model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+        self.batch = batch.Batch(self.model, n, nthread=1, persistent=True)
+        self.qpos, self.qvel, self.ctrl = (self.batch.bind(name) for name in ("qpos", "qvel", "ctrl"))
         self.frame_skip, self.reset_noise = frame_skip, reset_noise
-        self.init_qpos = self.data[0].qpos.copy()
+        self.init_qpos = self.model.qpos0.copy()
         self.dt = self.model.opt.timestep * frame_skip
+        self._scratch = mujoco.MjData(self.model)
 
     @property
     def n(self) -> int:
-        return len(self.data)
+        return self.batch.nsim
 
     def reset(self, rng: np.random.Generator, xy: np.ndarray | None = None, index: int | None = None) -> None:
         """Resets every ant (or only ``index``) with Ant-v5's noise, optionally placed at ``xy``.
 
         Args:
-            rng: the noise source.
+            rng: the noise source (per ant: the qpos noise, then the qvel noise).
             xy: ``(n, 2)`` (or ``(2,)`` with ``index``) torso positions added to the noisy qpos.
             index: reset only this ant.
         """
-        ids = range(self.n) if index is None else [index]
+        ids = list(range(self.n)) if index is None else [index]
         xy = None if xy is None else np.asarray(xy, dtype=float).reshape(len(ids), 2)
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         for k, i in enumerate(ids):
-            d = self.data[i]
-            mujoco.mj_resetData(self.model, d)
-            d.qpos[:] = self.init_qpos + rng.uniform(-self.reset_noise, self.reset_noise, N_QPOS)
-            d.qvel[:] = self.reset_noise * rng.standard_normal(N_QVEL)
+            self.qpos[i] = self.init_qpos + rng.uniform(-self.reset_noise, self.reset_noise, N_QPOS)
+            self.qvel[i] = self.reset_noise * rng.standard_normal(N_QVEL)
             if xy is not None:
-                d.qpos[:2] += xy[k]
-            mujoco.mj_forward(self.model, d)
+                self.qpos[i, :2] += xy[k]
+        self.batch.forward(ids)
 
-    def step(self, action: np.ndarray) -> None:
-        """Applies ``action (n, 8)`` (clipped to ±1) for ``frame_skip`` MuJoCo steps on every ant."""
+    def step(self, action: np.ndarray, ids: Sequence[int] | None = None) -> None:
+        """Applies ``action (len(ids), 8)`` (clipped to ±1) for ``frame_skip`` MuJoCo steps on the
+        ants ``ids`` (every ant when None), in one call."""
         action = np.clip(action, -1.0, 1.0)
-        for d, a in zip(self.data, action, strict=True):
-            d.ctrl[:] = a
-            mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+        if ids is None:
+            self.ctrl[:] = action
+        else:
+            ids = list(ids)
+            self.ctrl[ids] = action
+        self.batch.step(ids, nstep=self.frame_skip)
 
-    def state(self) -> np.ndarray:
-        """``(n, 29)``: each ant's ``qpos ‖ qvel``."""
-        return np.stack([np.concatenate([d.qpos, d.qvel]) for d in self.data])
+    def state(self, ids: Sequence[int] | None = None) -> np.ndarray:
+        """``(len(ids), 29)``: each ant's ``qpos ‖ qvel`` (every ant when ``ids`` is None)."""
+        if ids is None:
+            return np.concatenate([self.qpos, self.qvel], axis=1)
+        ids = list(ids)
+        return np.concatenate([self.qpos[ids], self.qvel[ids]], axis=1)
 
-    def contact_forces(self) -> np.ndarray:
-        """``(n, 6·(nbody−1))``: Ant-v5's clipped ``cfrc_ext`` of every body but the world.
+    def data(self, index: int) -> mujoco.MjData:
+        """A copy of ant ``index``'s whole ``MjData`` (derived fields of its last call)."""
+        return self.batch.get_data(index)
+
+    def contact_forces(self, ids: Sequence[int] | None = None) -> np.ndarray:
+        """``(len(ids), 6·(nbody−1))``: Ant-v5's clipped ``cfrc_ext`` of every body but the world.
 
         ``mj_step`` leaves ``cfrc_ext`` stale; like Gymnasium's MuJoCo envs, this runs
-        ``mj_rnePostConstraint`` first.
+        ``mj_rnePostConstraint`` first (on a copy of each ant's data, which the batch keeps).
         """
-        for d in self.data:
+        rows = []
+        for i in range(self.n) if ids is None else ids:
+            d = self.batch.get_data(int(i), self._scratch)
             mujoco.mj_rnePostConstraint(self.model, d)
-        return np.stack([np.clip(d.cfrc_ext[1:], -1.0, 1.0).ravel() for d in self.data])
+            rows.append(np.clip(d.cfrc_ext[1:], -1.0, 1.0).ravel())
+        return np.stack(rows)
 
 
 def torso_yaw(state: np.ndarray) -> np.ndarray:
@@ -195,6 +238,7 @@ class DirectionWalkEnv(gym.Env):
         healthy_reward: paid every step the ant is healthy.
         healthy_z: the torso heights ``(low, high)`` that count as healthy.
         min_up: the least :func:`up_z` that counts as healthy.
+        integrator: the simulator's (:class:`AntSim`).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -207,8 +251,10 @@ class DirectionWalkEnv(gym.Env):
         healthy_reward: float = 1.0,
         healthy_z: tuple[float, float] = (0.2, 1.0),
         min_up: float = 0.0,
+        integrator: str | None = None,
     ) -> None:
-        self.sim = AntSim(1)
+        self.integrator = integrator
+        self.sim, self.index = AntSim(1, integrator=integrator), 0
         self.episode_steps, self.command_every = episode_steps, command_every
         self.ctrl_cost, self.healthy_reward, self.healthy_z = ctrl_cost, healthy_reward, healthy_z
         self.min_up = min_up
@@ -217,23 +263,30 @@ class DirectionWalkEnv(gym.Env):
         self.command, self.t = 0.0, 0
 
     def _obs(self) -> np.ndarray:
-        return walker_features(self.sim.state(), np.array([self.command]))[0]
+        return walker_features(self.sim.state([self.index]), np.array([self.command]))[0]
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        self.sim.reset(self.np_random)
+        self.sim.reset(self.np_random, index=self.index)
         self.command, self.t = float(self.np_random.uniform(-math.pi, math.pi)), 0
         return self._obs(), {"command": self.command}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-        before = self.sim.data[0].qpos[:2].copy()
-        self.sim.step(action[None])
-        v = (self.sim.data[0].qpos[:2] - before) / self.sim.dt
+        action, before = self.begin(action)
+        self.sim.step(action[None], [self.index])
+        return self.finish(action, before)
+
+    def begin(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Before the simulator steps: the clipped action and the torso's xy."""
+        return np.clip(np.asarray(action, dtype=float), -1.0, 1.0), self.sim.qpos[self.index, :2].copy()
+
+    def finish(self, action: np.ndarray, before: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """After the simulator stepped: Gymnasium's step return."""
+        v = (self.sim.qpos[self.index, :2] - before) / self.sim.dt
         forward = float(v[0] * math.cos(self.command) + v[1] * math.sin(self.command))
-        healthy = bool(is_healthy(self.sim.state(), self.healthy_z, self.min_up)[0])
+        healthy = bool(is_healthy(self.sim.state([self.index]), self.healthy_z, self.min_up)[0])
         reward = forward - self.ctrl_cost * float(action @ action) + (self.healthy_reward if healthy else 0.0)
         self.t += 1
         info = {"command": self.command, "forward_velocity": forward}
@@ -243,6 +296,33 @@ class DirectionWalkEnv(gym.Env):
 
 
 # Training --------------------------------------------------------------------------------------
+def walk_vec_env(envs: list[DirectionWalkEnv]) -> Any:
+    """An SB3 ``DummyVecEnv`` over ``envs`` whose ants share one :class:`AntSim`, stepped in one
+    call; each env keeps its own RNG, so training is the same bytes as on separate simulators.
+    It auto-resets like ``DummyVecEnv`` (``terminal_observation``, ``TimeLimit.truncated``)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    sim = AntSim(len(envs), integrator=envs[0].integrator)
+    for i, env in enumerate(envs):
+        env.sim, env.index = sim, i
+
+    class BatchedWalk(DummyVecEnv):
+        def step_wait(self) -> Any:
+            begun = [env.begin(a) for env, a in zip(envs, self.actions, strict=True)]
+            sim.step(np.stack([a for a, _ in begun]))
+            for i, (env, (action, before)) in enumerate(zip(envs, begun, strict=True)):
+                obs, rew, terminated, truncated, info = env.finish(action, before)
+                self.buf_rews[i], self.buf_dones[i], self.buf_infos[i] = rew, terminated or truncated, info
+                info["TimeLimit.truncated"] = truncated and not terminated
+                if self.buf_dones[i]:
+                    info["terminal_observation"] = obs
+                    obs, self.reset_infos[i] = env.reset()
+                self._save_obs(i, obs)
+            return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), deepcopy(self.buf_infos)
+
+    return BatchedWalk([lambda e=e: e for e in envs])
+
+
 def train_walker(
     cfg: WalkerSettings, progress_bar: bool = False, callback: Callable[[Any, Any], None] | None = None
 ) -> tuple[Any, Any]:
@@ -260,18 +340,24 @@ def train_walker(
     """
     from stable_baselines3 import PPO
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
     from torch import nn
 
     set_random_seed(cfg.seed)
 
     def make() -> gym.Env:
         return DirectionWalkEnv(
-            cfg.episode_steps, cfg.command_every, cfg.ctrl_cost, cfg.healthy_reward, cfg.healthy_z, cfg.min_up
+            cfg.episode_steps,
+            cfg.command_every,
+            cfg.ctrl_cost,
+            cfg.healthy_reward,
+            cfg.healthy_z,
+            cfg.min_up,
+            cfg.integrator,
         )
 
     venv = VecNormalize(
-        VecMonitor(DummyVecEnv([make] * cfg.n_envs)),
+        VecMonitor(walk_vec_env([make() for _ in range(cfg.n_envs)])),
         norm_obs=cfg.norm_obs,
         norm_reward=cfg.norm_reward,
         clip_obs=cfg.clip_obs,
@@ -360,6 +446,10 @@ class FrozenWalker:
     Args:
         path: a file written by :func:`save_walker`.
 
+    Attributes:
+        integrator: the one it was trained with (its metadata's ``walker.integrator``; None: the
+            model's own, RK4), which the maze then simulates with.
+
     Raises:
         DataError: the file is missing, truncated or not a walker; the message names it.
     """
@@ -380,6 +470,10 @@ class FrozenWalker:
             self.obs_std = np.sqrt(torch.as_tensor(blob["obs_var"]).double().numpy() + blob["epsilon"])
             self.clip_obs = float(blob["clip_obs"])
             self.meta: dict[str, Any] = dict(blob.get("meta", {}))
+            settings = self.meta.get("walker", {})
+            self.integrator: str | None = settings.get("integrator") if isinstance(settings, dict) else None
+            if self.integrator is not None and self.integrator not in INTEGRATORS:
+                raise ValueError(f"trained with integrator {self.integrator!r}, not one of {', '.join(INTEGRATORS)}")
             shapes, bias_shapes = [w.shape for w in self.weights], [b.shape for b in self.biases]
             sizes = [FEATURE_DIM, *(s[-1] for s in shapes[:-1]), N_ACT]  # each layer's inputs, then the actions
             if shapes != list(zip(sizes, sizes[1:])) or bias_shapes != [(n,) for n in sizes[1:]]:
@@ -437,13 +531,14 @@ def rollout_directions(
     seed: int = 0,
     healthy_z: tuple[float, float] = (0.2, 1.0),
     min_up: float = 0.0,
+    integrator: str | None = None,
 ) -> Trajectory:
     """Runs ``directions`` ants on an open floor, ant k commanded to ``2πk/directions`` throughout.
 
     An ant that falls (:func:`is_healthy`) counts a fall and is reset (Ant-v5 noise) where it is.
     """
     rng = np.random.default_rng(seed)
-    sim = AntSim(directions)
+    sim = AntSim(directions, integrator=integrator)
     sim.reset(rng)
     command = 2 * np.pi * np.arange(directions) / directions
     xy = np.empty((directions, steps + 1, 2))
@@ -512,7 +607,13 @@ def trajectory_quality(traj: Trajectory, window: int = 20) -> dict[str, Any]:
 
 
 def switching_falls(
-    policy: Policy, ants: int = 8, steps: int = 1000, command_every: int = 10, seed: int = 0, min_up: float = 0.0
+    policy: Policy,
+    ants: int = 8,
+    steps: int = 1000,
+    command_every: int = 10,
+    seed: int = 0,
+    min_up: float = 0.0,
+    integrator: str | None = None,
 ) -> float:
     """Falls per 1000 steps when each ant's command is redrawn uniformly every ``command_every`` steps.
 
@@ -520,7 +621,7 @@ def switching_falls(
     in the maze); a fallen ant counts once and is reset where it is.
     """
     rng = np.random.default_rng(seed)
-    sim = AntSim(ants)
+    sim = AntSim(ants, integrator=integrator)
     sim.reset(rng)
     falls = 0
     for t in range(steps):
@@ -542,6 +643,7 @@ def walker_quality(
     window: int = 20,
     switch_every: int | None = 10,
     min_up: float = 0.0,
+    integrator: str | None = None,
 ) -> dict[str, Any]:
     """How well a policy walks: any :data:`Policy` works (a scripted one, a :class:`FrozenWalker`).
 
@@ -554,12 +656,16 @@ def walker_quality(
         switch_every: also measure :func:`switching_falls` with commands redrawn this often
             (``switching_falls_per_1000``); None skips it.
         min_up: the tilt that counts as a fall (:func:`is_healthy`).
+        integrator: the simulator's (:class:`AntSim`); the walker's own.
 
     Returns:
         :func:`trajectory_quality`'s dict of :func:`rollout_directions`, plus
         ``switching_falls_per_1000``.
     """
-    quality = trajectory_quality(rollout_directions(policy, directions, steps, seed, min_up=min_up), window)
+    traj = rollout_directions(policy, directions, steps, seed, min_up=min_up, integrator=integrator)
+    quality = trajectory_quality(traj, window)
     if switch_every is not None:
-        quality["switching_falls_per_1000"] = switching_falls(policy, directions, steps, switch_every, seed, min_up)
+        quality["switching_falls_per_1000"] = switching_falls(
+            policy, directions, steps, switch_every, seed, min_up, integrator
+        )
     return quality
