@@ -72,7 +72,7 @@ def test_an_envs_findings_do_not_depend_on_the_env_params_yaml_is_on(project):
     params = project / "params.yaml"
     params.write_text(re.sub(r"^env: \w+", "env: umaze", params.read_text(), count=1, flags=re.M))
     on_umaze = check("four_rooms", project)
-    assert on_umaze and not any("params env" in f.why for f in on_umaze), on_umaze
+    assert on_umaze and not any(re.search(r"params (.*, )?env\b(?!s)", f.why) for f in on_umaze), on_umaze
     params.write_text(params.read_text().replace("\nenv: umaze\n", "\nenv: four_rooms\n", 1))
     assert "\nenv: four_rooms\n" in params.read_text()
     assert check("four_rooms", project) == on_umaze
