@@ -60,7 +60,7 @@ provenance: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pcrl.reporting.provenance
 
 bench: $(RAY_STAMP)
-	. .venv/bin/activate && python -m bench.collect_speed && python -m bench.ppo_speed && python -m bench.embedding_reward_speed && python -m bench.antmaze_speed && python -m bench.ppo_backends && python -m bench.ppo_profile && python -m bench.kernel_pinning
+	. .venv/bin/activate && python -m bench.collect_speed && python -m bench.ppo_speed && python -m bench.embedding_reward_speed && python -m bench.antmaze_speed && python -m bench.antmaze_physics && python -m bench.ppo_backends && python -m bench.ppo_profile && python -m bench.kernel_pinning
 
 lint: $(VENV_STAMP)
 	. .venv/bin/activate && ruff check pcrl stages tests bench

@@ -185,3 +185,24 @@ def test_regions_count_the_pieces_of_free_space_each_label_covers(thin):
     labels[lone] = 2  # one state of another cluster among 0's: smaller than the ant, no piece
     # the thin wall cuts 0 in two; the right column joins both rows through the passage
     assert g.regions(xy, labels, 4) == ([2, 1, 0, 0] if thin else [1, 1, 0, 0])
+
+
+@pytest.mark.parametrize(
+    "layout", ["#####\n#S..#\n#G..#\n#####", "#######\n#S#...#\n#.#.#.#\n#...#G#\n#######", "S...\n.##.\n...G"]
+)
+def test_merged_wall_boxes_are_the_solid_of_one_box_per_wall_cell(layout):
+    """The walls the simulator gets (cells merged into rectangles) cover exactly the wall cells."""
+    geo = geometry(layout=layout, thin_walls=())
+    cells = [(r, c) for r in range(-1, geo.maze.shape[0] + 1) for c in range(-1, geo.maze.shape[1] + 1)
+             if not geo.maze.is_free(r, c)]  # fmt: skip
+    assert len(geo.boxes) < len(cells)
+    points = np.random.default_rng(0).uniform(-30, 30, (4000, 2))
+    inside_box = np.zeros(len(points), bool)
+    for centre, half, _ in geo.boxes:
+        inside_box |= np.all(np.abs(points - centre) < half, axis=1)
+    inside_cell = np.zeros(len(points), bool)
+    for centre in geo.cell_center(np.array(cells)):
+        inside_cell |= np.all(np.abs(points - centre) < geo.cell_size / 2, axis=1)
+    assert np.array_equal(inside_box, inside_cell)
+    area = sum(4 * h[0] * h[1] for _, h, _ in geo.boxes)
+    assert area == pytest.approx(len(cells) * geo.cell_size**2)  # no two boxes overlap
