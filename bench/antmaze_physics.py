@@ -157,13 +157,13 @@ def ppo_part(env: str, cfg, evals: int, clock: SimClock) -> str:
     return row(f"PPO run, `sparse` ({steps:,} steps, {evals + 1} evaluations)", time.perf_counter() - t0, clock)[0]
 
 
-def floor(cfg, walker_bare: float, maze_bare: float) -> str:
+def floor(cfg, seeds: int, walker_bare: float, maze_bare: float) -> str:
     """The whole pipeline's physics at the bare rates, on 2 cores: the walker's training on one,
     collection and the PPO runs on both (evaluations from none to every episode at the horizon)."""
     t, ppo = cfg.task, cfg.ppo
     walker = cfg.walker.timesteps / walker_bare
     collect = cfg.collect.trajectories * cfg.collect.steps * t.low_level_steps / maze_bare
-    runs = len(ppo.schemes) * 5
+    runs = len(ppo.schemes) * seeds
     train = runs * ppo.timesteps * t.low_level_steps / maze_bare
     evals = runs * (len(ppo.eval_steps) + 1) * ppo.eval_episodes * t.max_steps * t.low_level_steps / maze_bare
     low, high = walker + (collect + train) / 2, walker + (collect + train + evals) / 2
@@ -187,7 +187,8 @@ def main() -> None:
     torch.set_num_threads(1)
     from pcrl.params import load_params
 
-    cfg = load_params(ROOT / "params.yaml").envs[args.env]
+    params = load_params(ROOT / "params.yaml")
+    cfg = params.envs[args.env]
     clock = SimClock()
     _, walker = run_inputs(args.env, cfg, Path(tempfile.mkdtemp(prefix="pcrl-bench-")))
     walker_row, walker_bare = walker_part(cfg, args.walker_steps, clock)
@@ -198,7 +199,7 @@ def main() -> None:
           "| bare mj_step Ant steps/s (replayed) | rate / bare |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
-    print("\n" + floor(cfg, walker_bare, maze_bare))
+    print("\n" + floor(cfg, len(params.seeds), walker_bare, maze_bare))
 
 
 if __name__ == "__main__":
