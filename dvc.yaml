@@ -300,7 +300,8 @@ stages:
   train_ppo:
     cmd: >-
       python -m stages.train_ppo --clusters models/${env}/clusters.json --cpc models/${env}/cpc.pt
-      --walker models/${env}/walker --models models/${env}/ppo --metrics metrics/${env}/ppo
+      --walker models/${env}/walker --walks data/${env}/trajectories.parquet --models models/${env}/ppo
+      --metrics metrics/${env}/ppo
     deps:
       - pcrl/__init__.py
       - pcrl/atomic.py
@@ -322,6 +323,7 @@ stages:
       - pcrl/walker.py
       - stages/__init__.py
       - stages/train_ppo.py
+      - data/${env}/trajectories.parquet
       - models/${env}/clusters.json
       - models/${env}/cpc.pt
       - models/${env}/walker

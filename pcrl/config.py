@@ -112,7 +112,8 @@ class GeodesicConfig(Block):
     embedding itself."""
 
     method: Literal["graph"]
-    """``graph``: this block. ``temporal``: :class:`TemporalConfig`, for envs whose states never recur."""
+    """``graph``: this block. ``temporal``: :class:`TemporalConfig`, for envs whose states never
+    recur. ``qrl``: :class:`QrlConfig`."""
     states: Annotated[int, Field(ge=10)]
     """At most this many collected rows become nodes: every m-th row of each walk, m as small as
     allows; identical states count once (a GridWorld keeps every row and has one node per cell).
@@ -154,15 +155,37 @@ class TemporalConfig(Block):
     """Polyak rate of the target head the TD targets come from."""
 
 
+class QrlConfig(Block):
+    """Global distances learnt from the walks by quasimetric RL's objective
+    (``pcrl.representation.geodesic.fit_qrl``; Wang et al. 2023): spread random pairs of collected
+    states as far apart as they go while every step of a walk stays within one unit (a dual
+    variable enforces it). The largest distances that respect every observed step are the
+    shortest paths, so no graph search and no TD is needed. The head's distance is the L2 one
+    every later stage reads: a metric, the symmetric case of QRL's quasimetrics (docs/latent-geometry.md)."""
+
+    method: Literal["qrl"]
+    dimensions: PositiveInt
+    """Coordinates the head outputs."""
+    fit_steps: PositiveInt
+    """Adam steps fitting the head."""
+    batch_size: Annotated[int, Field(ge=2)]
+    """Steps of the walks, and as many random pairs of states, per Adam step."""
+    learning_rate: PositiveFloat
+    margin: PositiveFloat
+    """ε: the mean squared excess of a walk's step over one unit that the dual variable allows."""
+
+
 def _geodesic_method(value: Any) -> str:
     if isinstance(value, dict):
         return value.get("method", "graph")
     return getattr(value, "method", "graph")
 
 
-GEODESIC_METHODS = ("graph", "temporal")
+GEODESIC_METHODS = ("graph", "temporal", "qrl")
 Geodesic = Annotated[
-    Annotated[GeodesicConfig, Tag("graph")] | Annotated[TemporalConfig, Tag("temporal")],
+    Annotated[GeodesicConfig, Tag("graph")]
+    | Annotated[TemporalConfig, Tag("temporal")]
+    | Annotated[QrlConfig, Tag("qrl")],
     Discriminator(_geodesic_method),
 ]
 
@@ -205,8 +228,8 @@ class CpcConfig(Block):
     geodesic: Geodesic | None
     """What ``embed`` returns: ``null``, the encoder's z (the paper); a block, coordinates in which
     L2 distance follows the steps between states over the whole env, from shortest paths through
-    the graph of the walks (``method: graph``) or learnt by TD (``method: temporal``)
-    (docs/latent-geometry.md)."""
+    the graph of the walks (``method: graph``), learnt by TD (``method: temporal``) or by
+    quasimetric RL's objective (``method: qrl``) (docs/latent-geometry.md)."""
     held_out: Annotated[float, Field(gt=0, lt=1)]
     """Share of the trajectories (whole ones, drawn with the env's seed) CPC never trains on: the
     quality gate reads the accuracy on their windows (``held_out_*`` in ``cpc.json``)."""

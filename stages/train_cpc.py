@@ -21,7 +21,7 @@ from pcrl.atomic import atomic_path, write_json, write_tsv
 from pcrl.data.trajectories import read_parquet
 from pcrl.params import Params, load_params
 from pcrl.representation.cpc import check_quality, embed, save_cpc, train_cpc
-from pcrl.representation.geodesic import fit_geodesic, fit_temporal, state_graph, subsample
+from pcrl.representation.geodesic import fit_geodesic, fit_qrl, fit_temporal, state_graph, subsample
 
 
 def train(args: argparse.Namespace, params: Params) -> None:
@@ -36,10 +36,10 @@ def train(args: argparse.Namespace, params: Params) -> None:
         z = embed(result.model, data.obs[rows], local=True)
         graph = state_graph(data.obs[rows], z, gap, settings.neighbours)
         geodesic = asdict(fit_geodesic(result.model.geodesic, graph.z, graph.distances, settings, cfg.seed))
-    elif settings is not None:  # steps between states learnt from the walks
+    elif settings is not None:  # steps between states learnt from the walks, by TD or by QRL's objective
         z = embed(result.model, data.obs, local=True)
-        fit = fit_temporal(result.model.geodesic, z, data.episode, settings, cfg.seed, progress=not args.no_progress)
-        geodesic = asdict(fit)
+        fit = fit_temporal if settings.method == "temporal" else fit_qrl
+        geodesic = asdict(fit(result.model.geodesic, z, data.episode, settings, cfg.seed, progress=not args.no_progress))
     with atomic_path(args.model) as tmp:
         save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
     write_tsv(args.curve, result.curve)

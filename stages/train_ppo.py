@@ -1,8 +1,8 @@
 """Train PPO under every reward scheme of the environment, for every seed (paper §5, Table A.4).
 
     python -m stages.train_ppo --params params.yaml --clusters models/umaze/clusters.json \\
-        --cpc models/umaze/cpc.pt --walker models/umaze/walker --models models/umaze/ppo \\
-        --metrics metrics/umaze/ppo
+        --cpc models/umaze/cpc.pt --walker models/umaze/walker --walks data/umaze/trajectories.parquet \\
+        --models models/umaze/ppo --metrics metrics/umaze/ppo
 
 The sweep (``pcrl.rl.sweep``) keeps the runs whose receipts still stand, copies those another env
 already ran with the same run key, and sends the rest at once to ``ppo.backend``
@@ -29,6 +29,7 @@ import argparse
 from pathlib import Path
 
 from pcrl import cli
+from pcrl.data.trajectories import read_parquet
 from pcrl.envs import KINDS, walker_for
 from pcrl.errors import ConfigError
 from pcrl.params import Params, load_params
@@ -53,7 +54,10 @@ def train(args: argparse.Namespace, params: Params) -> None:
     if cpc is not None:
         load_cpc(cpc)  # a missing or damaged encoder fails here, before any training
     walker = Path(args.walker) if walker_for(cfg, args.walker) is not None else None  # fails early too
-    inputs = Inputs(clusters, cpc, walker)
+    walks = Path(args.walks) if any(rewards.reads_walks(s, cfg.kind) for s in schemes) else None
+    if walks is not None:
+        read_parquet(walks)  # so does a missing or damaged walks file
+    inputs = Inputs(clusters, cpc, walker, walks)
     sweep(params.env, cfg, params.seeds, inputs, Path(args.models), Path(args.metrics), progress=not args.no_progress)
 
 
@@ -62,6 +66,7 @@ def main() -> None:
     p.add_argument("--clusters", required=True, help="cell -> cluster table from the cluster stage")
     p.add_argument("--cpc", required=True, help="CPC weights from train_cpc (the embedding scheme)")
     p.add_argument("--walker", default=None, help="the train_walker stage's output folder (AntMaze only)")
+    p.add_argument("--walks", default=None, help="the collect stage's trajectories (potentials on a control env)")
     p.add_argument("--models", required=True, help="output folder: the trained policies, a folder per seed")
     p.add_argument("--metrics", required=True, help="output folder: curves and final metrics, a folder per seed")
     cli.run(train, p.parse_args(), load_params)

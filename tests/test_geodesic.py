@@ -6,10 +6,10 @@ import torch
 from conftest import shipped
 from scipy import stats
 
-from pcrl.config import GeodesicConfig, TemporalConfig
+from pcrl.config import GeodesicConfig, QrlConfig, TemporalConfig
 from pcrl.envs.maze import Maze
 from pcrl.errors import ConfigError
-from pcrl.representation.geodesic import fit_geodesic, fit_temporal, make_head, state_graph, subsample
+from pcrl.representation.geodesic import fit_geodesic, fit_qrl, fit_temporal, make_head, state_graph, subsample
 
 
 def _corridor_walks(length: int, walks: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -130,6 +130,36 @@ def test_the_temporal_fit_is_repeatable_and_needs_walks_that_move():
     assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values()))
     with pytest.raises(ConfigError, match="cpc.geodesic: .*at least two steps"):
         fit_temporal(make_head(2, cfg), z[:3], np.arange(3), cfg, seed=0, progress=False)
+
+
+QRL = {"method": "qrl", "dimensions": 4, "fit_steps": 1500, "batch_size": 256, "learning_rate": 1e-3, "margin": 0.05}
+
+
+def test_the_qrl_head_learns_steps_along_the_walks_without_a_graph_or_td():
+    z, episode, at = _u_walks(arm=12, walks=150, steps=60, seed=0)
+    cfg = QrlConfig(**QRL)
+    head = make_head(z.shape[1], cfg)
+    fit = fit_qrl(head, z, episode, cfg, seed=0, progress=False)
+    points, first = np.unique(at, return_index=True)
+    with torch.no_grad():
+        y = head(torch.from_numpy(z[first])).numpy()
+    learnt = np.linalg.norm(y[:, None] - y[None], axis=-1)
+    steps = np.abs(points[:, None] - points[None]).astype(float)
+    iu = np.triu_indices(len(points), 1)
+    assert stats.spearmanr(learnt[iu], steps[iu]).statistic > 0.9
+    assert np.isclose(learnt.max(), 2.0, rtol=1e-4)
+    assert 18 < fit.diameter < 60 and fit.multiplier > 1  # 23 steps end to end; the constraint was active
+
+
+def test_the_qrl_fit_is_repeatable_and_needs_walks_that_move():
+    z, episode, _ = _u_walks(arm=5, walks=20, steps=10, seed=1)
+    cfg = QrlConfig(**{**QRL, "dimensions": 2, "fit_steps": 20, "batch_size": 16})
+    a, b = torch.manual_seed(0) and make_head(2, cfg), torch.manual_seed(0) and make_head(2, cfg)
+    fit_qrl(a, z, episode, cfg, seed=3, progress=False)
+    fit_qrl(b, z, episode, cfg, seed=3, progress=False)
+    assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values()))
+    with pytest.raises(ConfigError, match="cpc.geodesic: .*at least two steps"):
+        fit_qrl(make_head(2, cfg), z[:3], np.arange(3), cfg, seed=0, progress=False)
 
 
 def test_a_split_goal_cluster_is_cut_to_the_piece_that_holds_the_goal():

@@ -38,8 +38,13 @@ from pcrl.rl.receipts import read_receipt, run_modules
 from pcrl.rl.rewards import NEEDS_CLUSTERS
 from pcrl.rl.sweep import Inputs, run_spec
 
-INPUT_FILES = {"cpc": Path("cpc.pt"), "walker": Path("walker"), "clusters": Path("clusters.json")}
-"""The files under ``models/<env>/`` a run may read, as train_ppo's command names them."""
+INPUT_FILES = {
+    "cpc": "models/{env}/cpc.pt",
+    "walker": "models/{env}/walker",
+    "clusters": "models/{env}/clusters.json",
+    "walks": "data/{env}/trajectories.parquet",
+}
+"""The files a run may read, as train_ppo's command names them."""
 RECORD = "provenance.json"
 """In each ``metrics/<env>/`` folder."""
 SHORT = 16
@@ -246,9 +251,10 @@ def check(env: str, root: Path = ROOT, params: Params | None = None) -> list[Fin
         missing = [s for s in seeds if was is None or (was.get("keys") or {}).get(s) is None]
         if missing and was is not None:
             why.append(f"no recorded run for seed {', '.join(missing)}")
-        spec = run_spec(cfg, scheme, 0, Inputs(None, INPUT_FILES["cpc"], INPUT_FILES["walker"]), progress=False)
-        reads = [f"models/{env}/{INPUT_FILES[name]}" for name in ("cpc", "walker") if getattr(spec, name) is not None]
-        reads += [f"models/{env}/{INPUT_FILES['clusters']}"] if scheme in NEEDS_CLUSTERS else []
+        inputs = {name: path.format(env=env) for name, path in INPUT_FILES.items()}
+        spec = run_spec(cfg, scheme, 0, Inputs(None, *(Path(inputs[n]) for n in ("cpc", "walker", "walks"))), False)
+        reads = [inputs[name] for name in ("cpc", "walker", "walks") if getattr(spec, name) is not None]
+        reads += [inputs["clusters"]] if scheme in NEEDS_CLUSTERS else []
         late = sorted({producers[f] for f in reads if f in producers} & stale)
         if late and not why:
             why = [f"it reads the outputs of stale stage {', '.join(late)}"]

@@ -21,6 +21,7 @@ from pcrl.reporting.tables.gridworld import (
     matched_budget_table,
     results_table,
 )
+from pcrl.reporting.tables.attribution import attribution_table
 from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
 from pcrl.reporting.tables.provenance import provenance_line
 from pcrl.reporting.tables.shaping import shaping_table
@@ -34,6 +35,7 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "gridworld_schemes": gridworld_schemes,
     "cluster_entry": cluster_entry_table,
     "shaping": shaping_table,
+    "attribution": attribution_table,
     "control": control_table,
     "control_runs": control_runs,
     "halfcheetah_end": episode_end_table,

@@ -21,6 +21,13 @@ trained by expectile TD towards -1 + γ V(s', g) over the walks' own transitions
 the same walk's future and from anywhere (the Hilbert representations of Park et al. 2024). The
 expectile makes V follow the shortest way any walk found rather than the walks' average, and the
 TD targets chain walks that pass near each other without a nearest-neighbour edge.
+
+``method: qrl`` learns the same steps by quasimetric RL's objective instead (:func:`fit_qrl`,
+Wang et al. 2023): no TD and no graph, only two facts of the walks: a step moves at most one
+unit, and any two states are as far apart as that allows. Maximising the distance of random pairs
+under the constraint that every observed step stays within one unit is solved by the shortest
+paths; the head's L2 distance is a metric, the symmetric case of QRL's quasimetric (the mazes'
+moves can be undone).
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ from sklearn.neighbors import kneighbors_graph
 from torch import nn
 from tqdm.auto import trange
 
-from pcrl.config import GeodesicConfig, TemporalConfig
+from pcrl.config import GeodesicConfig, QrlConfig, TemporalConfig
 from pcrl.errors import ConfigError
 
 HEAD_WIDTH = 128
@@ -59,7 +66,7 @@ class Standardize(nn.Module):
         return (z - self.mean) * self.scale
 
 
-def make_head(embedding_dim: int, cfg: GeodesicConfig | TemporalConfig) -> nn.Module:
+def make_head(embedding_dim: int, cfg: GeodesicConfig | TemporalConfig | QrlConfig) -> nn.Module:
     """The MLP z -> geodesic coordinates."""
     if cfg.method == "graph":
         return nn.Sequential(
@@ -256,3 +263,66 @@ def fit_temporal(
         head[-1].weight.mul_(2 / diameter)
         head[-1].bias.mul_(2 / diameter)
     return TemporalFit(diameter=diameter, loss=float(np.mean(losses[-max(1, len(losses) // 100) :])))
+
+
+@dataclass(frozen=True)
+class QrlFit:
+    diameter: float
+    """Largest head distance between collected states before scaling to 2, in steps."""
+    step: float
+    """Mean head distance of a walk's step before scaling (the constraint holds it near 1 or below)."""
+    multiplier: float
+    """The dual variable λ at the end of the fit."""
+
+
+QRL_SPREAD = 100.0
+"""The spread term is ``QRL_SPREAD · softplus(5 − d / QRL_SPREAD)``, as quasimetric RL's own code
+shapes it: a push of about one per pair while d is well below ``5 · QRL_SPREAD`` steps, fading
+beyond, so no pair is pushed without bound."""
+
+
+def fit_qrl(
+    head: nn.Module, z: np.ndarray, episode: np.ndarray, cfg: QrlConfig, seed: int, progress: bool = True
+) -> QrlFit:
+    """Fits ``head`` (from :func:`make_head`) on the embeddings ``z (N, E)`` of collected walks
+    (``episode (N,)``, rows in walk order) by quasimetric RL's objective (module doc): minimise
+    ``E[QRL_SPREAD · softplus(5 − d(s, g) / QRL_SPREAD)]`` over random pairs plus
+    ``λ · E[relu(d(s, s') − 1)²]`` over the walks' steps, λ ≥ 0 the dual variable raised while that
+    mean exceeds ``cfg.margin``; then scales the head so that the collected states span a diameter of 2.
+
+    Raises:
+        ConfigError: no walk has two steps.
+    """
+    last = walk_ends(episode)
+    movers = np.flatnonzero(np.arange(len(z)) < last)
+    if len(movers) == 0:
+        raise ConfigError("cpc.geodesic: the qrl fit needs walks of at least two steps")
+    x = torch.from_numpy(z.astype(np.float32))
+    with torch.no_grad():
+        head[0].mean.copy_(x.mean(dim=0))
+        head[0].scale.copy_(1 / (x.std(dim=0) + 1e-6))
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    log_multiplier = torch.zeros((), requires_grad=True)
+    optimizer = torch.optim.Adam([*head.parameters(), log_multiplier], lr=cfg.learning_rate)
+    steps = []
+    for _ in trange(cfg.fit_steps, desc="geodesic", unit="batch", disable=not progress, mininterval=2):
+        s = movers[rng.integers(len(movers), size=cfg.batch_size)]
+        a, b = rng.integers(len(z), size=(2, cfg.batch_size))
+        now, after, first, second = head(x[np.r_[s, s + 1, a, b]]).split(cfg.batch_size)
+        step = _distance(now, after)
+        spread = (QRL_SPREAD * nn.functional.softplus(5 - _distance(first, second) / QRL_SPREAD)).mean()
+        excess = nn.functional.relu(step - 1).square().mean()
+        multiplier = log_multiplier.exp()
+        loss = spread + multiplier.detach() * excess + multiplier * (cfg.margin - excess.detach())
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        steps.append(step.mean().item())
+    with torch.no_grad():
+        y = head(x[rng.permutation(len(x))[:DIAMETER_SAMPLE]])
+        diameter = float(torch.cdist(y, y).max())
+        head[-1].weight.mul_(2 / diameter)
+        head[-1].bias.mul_(2 / diameter)
+    step = float(np.mean(steps[-max(1, len(steps) // 100) :]))
+    return QrlFit(diameter=diameter, step=step, multiplier=float(log_multiplier.detach().exp()))

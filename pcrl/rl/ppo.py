@@ -122,6 +122,8 @@ class RunSpec:
     """The CPC checkpoint (the ``embedding`` scheme)."""
     walker: Path | None = None
     """The train_walker stage's output folder (AntMaze: the frozen walker that executes actions)."""
+    walks: Path | None = None
+    """The collect stage's trajectories (a potential's range on a control env)."""
     progress_position: int = 0
     progress: bool = True
 
@@ -298,7 +300,7 @@ class RunTrainer:
 
     def __post_init__(self) -> None:
         self.env, self.ppo_config, self.seed = self.spec.env, self.spec.ppo, self.spec.seed
-        self.clusters, self.cpc = self.spec.clusters, self.spec.cpc
+        self.clusters, self.cpc, self.walks = self.spec.clusters, self.spec.cpc, self.spec.walks
         self.walker = load_walker(self.spec.walker) if self.spec.walker is not None else None
         self.inputs = policy_input(self.env, self.ppo_config)
 

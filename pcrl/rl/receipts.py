@@ -12,7 +12,8 @@ of what the run executes, and the digest of every file it wrote:
 - the run: kind, scheme, seed, the task and PPO settings it reads (not the env's name, the list of
   schemes beside it, or where it executes);
 - the input files it reads: the CPC checkpoint (schemes that read it), the cluster table (schemes
-  that read it), the walker (kinds that step with one).
+  that read it), the walker (kinds that step with one), the collected walks (potentials on a
+  control env).
 
 A run is kept when its key is the one the stage computes now and each of its files is still the
 one it wrote. Anything else (a code change, new params, a damaged, missing or edited file) trains
@@ -77,6 +78,7 @@ def run_key(spec: RunSpec) -> str:
         "cpc": tree_digest(spec.cpc) if spec.cpc is not None else None,
         "walker": tree_digest(spec.walker) if spec.walker is not None else None,
         "clusters": clusters_digest(spec.clusters) if spec.clusters is not None else None,
+        "walks": tree_digest(spec.walks) if spec.walks is not None else None,
     }
     run = {
         "code": code_digest(run_modules(spec)),

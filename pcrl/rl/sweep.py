@@ -45,6 +45,7 @@ class Inputs:
     clusters: Clusters | None
     cpc: Path | None
     walker: Path | None
+    walks: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,7 @@ def run_spec(cfg: EnvConfig, scheme: str, seed: int, inputs: Inputs, progress: b
         clusters=inputs.clusters if scheme in rewards.NEEDS_CLUSTERS else None,
         cpc=inputs.cpc if scheme in rewards.NEEDS_CPC else None,
         walker=inputs.walker,
+        walks=inputs.walks if rewards.reads_walks(scheme, cfg.kind) else None,
         progress=progress,
     )
 

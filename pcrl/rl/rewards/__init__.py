@@ -61,6 +61,8 @@ class Trainer(Protocol):
     """The CPC checkpoint, or None."""
     walker: Any
     """AntMaze's frozen walker, or None."""
+    walks: Path | None
+    """The collect stage's trajectories (the potentials' range on a control env), or None."""
 
     def learner(self, make: Callable[[], gym.Env], seed: int, wrap: Callable[[VecEnv], VecEnv] | None = None) -> PPO:
         """A PPO learner (Table A.4) on ``ppo_config.n_envs`` copies of ``make()``, the vector env
@@ -121,6 +123,15 @@ NEEDS_CPC = frozenset({"features", "embedding", "potential"})
 """The schemes that read the CPC encoder."""
 NEEDS_CLUSTERS = frozenset({"cluster", "cluster_bonus", "cluster_potential"})
 """The schemes that read the cluster stage's table."""
+NEEDS_WALKS = frozenset({"potential", "oracle", "raw_potential"})
+"""The schemes that read the collected walks on a control kind: their potential's range is the
+farthest state the walks reached (:func:`pcrl.rl.rewards.potential.reference_states`; a maze lists
+its every state instead)."""
+
+
+def reads_walks(scheme: str, kind: str) -> bool:
+    """Whether a run of ``scheme`` on an env of ``kind`` reads the collected walks."""
+    return scheme in NEEDS_WALKS and KINDS[kind].family == "control"
 
 
 def in_table_order(names: Iterable[str]) -> list[str]:

@@ -4,17 +4,29 @@ Shaping (Ng, Harada & Russell 1999) adds ``F = γ Φ(s') − Φ(s)`` to the task
 step, with γ PPO's own ``gamma``; it leaves the optimal policy unchanged, and the agent is paid at
 once for every step that brings it closer to the goal. Here
 
-    Φ(s) = ppo.potential_scale · max(0, 1 − d(s) / D),
+    Φ(s) = ppo.potential_scale · (1 − d(s) / D)        (d ≤ D),
 
-``d`` a distance to the goal and ``D`` its largest value over the env's states (a maze: every free
-cell; otherwise the starts of :data:`PROBE_STATES` episodes): Φ is the scale at the goal and falls
-linearly to 0 at the farthest state. ``potential`` takes ``d`` from the CPC embedding every later
+``d`` a distance to the goal and ``D`` its largest value over the states the env visits
+(:func:`reference_states`: a maze's every free cell; a control env's collected walks and the
+starts of :data:`PROBE_STATES` episodes): Φ is the scale at the goal and falls linearly to 0 at
+the farthest state the walks reached. ``potential`` takes ``d`` from the CPC embedding every later
 stage sees (``‖g(s) − g(s_g)‖``, the geodesic head where the env has one); ``oracle``
 (:mod:`pcrl.rl.rewards.oracle`) from the task's true distance, the ceiling.
 
-**Why Φ ≥ 0.** With Φ = −d (≤ 0) and γ < 1, a step that stays put (a move into a wall) would pay
-``(1 − γ)|Φ| > 0``, and an agent can learn to stand still far from the goal. With Φ ≥ 0 staying
-put pays ``(γ − 1) Φ ≤ 0``: no shaping reward for standing still.
+**Why the walks.** A control env's walks are the random exploration every learned distance is
+trained on, so over them Φ spans its whole range. ``D`` from a few start states alone was too
+small wherever an episode moves away from its start: every state a HalfCheetah visits is farther
+in raw distance than any start, so Φ was 0 on all of them and ``raw_potential`` was the sparse
+reward. A maze lists its states, so its ``D`` is exact and no state lies beyond it.
+
+**Beyond D** (a state farther than any walk went, e.g. a cheetah running faster than a random one
+ever does) Φ = ``scale · (D / d − 1)``: it keeps falling, with the slope it had at ``D``, towards
+``−scale``, so the shaping still points to the goal there and stays bounded.
+
+**Why Φ ≥ 0 where the walks went.** With Φ = −d (≤ 0) and γ < 1, a step that stays put (a move
+into a wall) would pay ``(1 − γ)|Φ| > 0``, and an agent can learn to stand still far from the goal.
+With Φ ≥ 0 staying put pays ``(γ − 1) Φ ≤ 0``: no shaping reward for standing still. Only beyond
+every walk can Φ be negative, and standing still there earns less than ``(1 − γ) · scale``.
 
 **Episode ends** (:class:`PotentialShaping`), so that the guarantee holds exactly:
 
@@ -31,11 +43,13 @@ put pays ``(γ − 1) Φ ≤ 0``: no shaping reward for standing still.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from pcrl.data.trajectories import read_parquet
 from pcrl.envs import make_env
 from pcrl.errors import DataError
 from pcrl.representation.cpc import embed, load_cpc, usable_embeddings
@@ -48,17 +62,20 @@ Distance = Callable[[np.ndarray], np.ndarray]
 
 
 def linear_potential(distance: Distance, largest: float, scale: float) -> Distance:
-    """Φ = ``scale · max(0, 1 − d / largest)``: ``scale`` at the goal, 0 from ``largest`` on.
+    """Φ = ``scale · (1 − d / largest)`` up to ``largest``, ``scale · (largest / d − 1)`` beyond:
+    ``scale`` at the goal, 0 at ``largest``, and past it still falling, with the same slope at
+    ``largest``, towards ``−scale`` (module doc).
 
     >>> phi = linear_potential(lambda s: s[:, 0], largest=4.0, scale=10.0)
-    >>> phi(np.array([[0.0], [1.0], [4.0], [6.0]])).tolist()
-    [10.0, 7.5, 0.0, 0.0]
+    >>> phi(np.array([[0.0], [1.0], [4.0], [8.0], [40.0]])).tolist()
+    [10.0, 7.5, 0.0, -5.0, -9.0]
     """
     if not largest > 0:
         raise DataError(f"the distance to the goal is {largest} at every reference state: no potential to shape with")
 
     def potential(obs: np.ndarray) -> np.ndarray:
-        return scale * np.maximum(0.0, 1.0 - np.asarray(distance(obs), dtype=np.float64) / largest)
+        ratio = np.asarray(distance(obs), dtype=np.float64) / largest
+        return scale * np.where(ratio <= 1.0, 1.0 - ratio, 1.0 / np.maximum(ratio, 1.0) - 1.0)
 
     return potential
 
@@ -109,19 +126,44 @@ class PotentialShaping(VecEnvWrapper):
         return obs, shaped.astype(np.float32), dones, infos
 
 
-def reference_states(env) -> np.ndarray:
+CHUNK = 65_536
+"""States whose distance is computed at once when measuring ``D``."""
+
+
+def start_states(env) -> np.ndarray:
+    """The first states of :data:`PROBE_STATES` episodes."""
+    return np.stack([env.reset(seed=i)[0] for i in range(PROBE_STATES)])
+
+
+def reference_states(env, walks: Path | None) -> np.ndarray:
     """The states ``D`` is the largest distance over: a maze's every free cell (``every_state``),
-    else the starts of :data:`PROBE_STATES` episodes."""
+    else every state of the collected ``walks`` and the starts of :data:`PROBE_STATES` episodes.
+
+    Raises:
+        DataError: an env that cannot list its states and no walks (or a damaged walks file).
+    """
     if hasattr(env, "every_state"):
         return env.every_state()
-    return np.stack([env.reset(seed=i)[0] for i in range(PROBE_STATES)])
+    if walks is None:
+        raise DataError("a potential on an env that cannot list its states needs the collected walks (--walks)")
+    return np.concatenate([read_parquet(walks).obs, start_states(env)])
+
+
+def largest_distance(distance: Distance, states: np.ndarray) -> float:
+    """``max d(s)`` over ``states``, :data:`CHUNK` at a time."""
+    return max(float(np.max(distance(states[i : i + CHUNK]))) for i in range(0, len(states), CHUNK))
+
+
+def env_potential(distance: Distance, task, walks: Path | None, scale: float) -> Distance:
+    """Φ from ``distance`` with ``D`` its largest value over the env's :func:`reference_states`."""
+    return linear_potential(distance, largest_distance(distance, reference_states(task, walks)), scale)
 
 
 def potential_run(trainer: Trainer, name: str, distance: Distance, task) -> SchemeRun:
     """One learner on the sparse reward shaped by Φ from ``distance`` (module doc), evaluated on the
     sparse task."""
     cfg, walker, ppo = trainer.env, trainer.walker, trainer.ppo_config
-    potential = linear_potential(distance, float(np.max(distance(reference_states(task)))), ppo.potential_scale)
+    potential = env_potential(distance, task, trainer.walks, ppo.potential_scale)
 
     def wrap(venv: VecEnv) -> VecEnv:
         return PotentialShaping(venv, potential, ppo.gamma, ppo.potential_scale)
@@ -147,7 +189,8 @@ def build(trainer: Trainer) -> SchemeRun:
     if trainer.cpc is None:
         raise DataError("the potential scheme needs the train_cpc stage's output (models/<env>/cpc.pt)")
     task, cpc = make_env(trainer.env), load_cpc(trainer.cpc)
-    usable_embeddings(embed(cpc, reference_states(task)), str(trainer.cpc))  # a collapsed encoder: no potential
+    probe = task.every_state() if hasattr(task, "every_state") else start_states(task)
+    usable_embeddings(embed(cpc, probe), str(trainer.cpc))  # a collapsed encoder: no potential
     return potential_run(trainer, "potential", embedding_distance(task, cpc), task)
 
 
