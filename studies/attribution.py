@@ -94,7 +94,7 @@ def shaping_measures(cfg, cpc: Path | None, walks: Path) -> dict[str, float]:
     scale = cfg.ppo.potential_scale
     if hasattr(task, "every_state"):
         states = task.every_state()
-        adjacency = task.maze.adjacency().tocoo()
+        adjacency = task.maze.adjacency.tocoo()
         a, b = adjacency.row, adjacency.col
     else:
         data = read_parquet(walks)

@@ -1,0 +1,58 @@
+"""The attribution study (studies/attribution.py): each arm's params, and the shaping measures of a
+distance against the true one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import shipped_params
+
+from studies import attribution
+
+
+def test_each_arm_trains_its_scheme_with_its_geodesic():
+    raw = shipped_params()
+    for arm, spec in attribution.ARMS.items():
+        block = attribution.arm_params(raw, "serpentine", arm, [0, 1])
+        env = block["envs"]["serpentine"]
+        assert block["env"] == "serpentine" and block["seeds"] == [0, 1]
+        assert env["ppo"]["schemes"] == [spec["scheme"]]
+        geodesic = env["cpc"]["geodesic"]
+        if arm == "z":
+            assert geodesic is None
+        elif arm == "temporal":
+            assert geodesic == raw["envs"]["antmaze"]["cpc"]["geodesic"] and geodesic["method"] == "temporal"
+        elif arm == "qrl":
+            assert geodesic["method"] == "qrl"
+        else:
+            assert geodesic == raw["envs"]["serpentine"]["cpc"]["geodesic"]
+    assert raw["envs"]["serpentine"]["ppo"]["schemes"] != ["sparse"]  # the shipped params are left alone
+
+
+@pytest.fixture
+def maze_cfg(tiny_cfg):
+    return tiny_cfg
+
+
+def test_the_true_distance_measures_as_itself(maze_cfg):
+    m = attribution.shaping_measures(maze_cfg, None, walks=None)
+    assert m["spearman"] == pytest.approx(1.0) and m["largest_gap"] == 0.0 and m["wrong_edges"] == 0.0
+    assert m["edges"] > 0
+
+
+@pytest.mark.parametrize(("flip", "wrong"), [(False, 0.0), (True, 1.0)])
+def test_a_learnt_distance_is_measured_against_the_true_one(maze_cfg, monkeypatch, flip, wrong):
+    """A stand-in encoder whose distance is the true one, or its reverse: every edge then points away."""
+    from pcrl.envs import make_env
+
+    task = make_env(maze_cfg)
+    far = float(task.goal_distance(task.every_state()).max())
+    true = task.goal_distance
+    monkeypatch.setattr(attribution, "load_cpc", lambda path: None)
+    monkeypatch.setattr(attribution, "embedding_distance",
+                        lambda task, cpc: (lambda obs: far - true(obs)) if flip else true)  # fmt: skip
+    m = attribution.shaping_measures(maze_cfg, "cpc.pt", walks=None)
+    assert m["wrong_edges"] == wrong
+    assert m["spearman"] == pytest.approx(-1.0 if flip else 1.0)
+    assert m["largest_gap"] == pytest.approx(1.0 if flip else 0.0)
+    assert np.isfinite(m["edges"])
