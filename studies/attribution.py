@@ -1,10 +1,11 @@
 """What gives the far-start boost: the same ``potential`` scheme with Φ from each of the distances
-the pipeline can learn from the walks, beside ``sparse`` and ``oracle``, on the far-start mazes.
+the pipeline can learn from the walks, beside ``sparse`` and ``oracle``.
 
-    python -m studies.attribution --envs serpentine four_rooms_far umaze_far --seeds 0 1 2 3 4 \\
-        --out metrics/attribution.json
+    python -m studies.attribution --envs serpentine four_rooms_far umaze_far --seeds 0 1 2 3 4
+    python -m studies.attribution --envs antmaze \
+        --reuse antmaze:walker=models/antmaze/walker antmaze:walks=data/antmaze/trajectories.parquet
 
-The arms (:data:`ARMS`), each Φ = ``potential_scale · (1 − d / D)`` over the maze's cells:
+The arms of a maze (:data:`MAZE_ARMS`), each Φ = ``potential_scale · (1 − d / D)``:
 
 - ``z``: the paper's CPC embedding itself (``cpc.geodesic: null``);
 - ``temporal``: CPC + the head learnt by expectile TD over the walks (AntMaze's shipped block);
@@ -13,17 +14,25 @@ The arms (:data:`ARMS`), each Φ = ``potential_scale · (1 − d / D)`` over the
   block: what the pipeline's ``potential`` is on these mazes);
 - ``oracle`` (the true path distance) and ``sparse`` (no shaping), the ceiling and the floor.
 
-Per maze the walks are collected once (the env's own seed); per arm train_cpc runs with the arm's
-``cpc.geodesic`` (the env's own seed), then train_ppo for every seed, all with the pipeline's own
-stage CLIs and the env's shipped budgets. Per arm it measures Φ over every free cell against the
-true distance's Φ (``oracle``): Spearman, the largest |ΔΦ| (of ``potential_scale``), and the share
-of maze edges whose Φ does not rise towards the goal (a step the shaping pays for going the wrong
-way); and per seed the final success and that of the far third, with intervals and the probability
-of beating ``sparse`` and ``oracle`` (the pipeline's bootstrap, ``statistics`` in params.yaml).
+Where no state recurs (AntMaze, :data:`CONTINUOUS_ARMS`) the shipped temporal head against the walk
+graph joined by latent nearest neighbours, with ``sparse`` and ``oracle``.
 
-Writes ``--out`` (``metrics/attribution.json``); each arm's walks, CPC and runs stay in
-``--work/<env>/<arm>/``, and a rerun keeps the runs whose receipts still stand (train_ppo's rule:
-CPC is trained again, to the same bytes).
+Per env the walks are collected once (the env's own seed; a walker trained first where the kind
+steps with one), train_cpc runs for every arm that reads CPC with the arm's ``cpc.geodesic`` (two
+at a time), then train_ppo for every seed, all with the pipeline's own stage CLIs and the env's
+shipped budgets. Per arm it measures Φ against the true distance's Φ over every free cell (over
+walk states where the env cannot list its states): Spearman, the largest |ΔΦ| as a share of
+``potential_scale``, and the share of maze edges (walk steps) whose Φ does not rise towards the
+goal (a step the shaping pays for going the wrong way); and per seed the final success and that of
+the far third, with intervals and the probability of beating ``sparse`` and ``oracle`` (the
+pipeline's bootstrap, ``statistics`` in params.yaml).
+
+Writes ``--out`` (``metrics/attribution.json``). Each arm's CPC and policies go to
+``models/attribution-<env>-<arm>/``, its run metrics to ``metrics/attribution-<env>-<arm>/ppo``
+(both ignored by git), beside the pipeline's own folders: train_ppo keeps the runs whose receipts
+still stand on a rerun, and copies those the pipeline already ran with the same key (``sparse``,
+``oracle`` and the shipped head's ``potential`` when that env's pipeline ran in this workspace).
+CPC is trained again on a rerun, to the same bytes.
 """
 
 from __future__ import annotations
@@ -32,6 +41,7 @@ import argparse
 import json
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +52,7 @@ from scipy import stats
 from pcrl.analysis.statistics import improvement, score_intervals
 from pcrl.atomic import write_json
 from pcrl.data.trajectories import read_parquet
-from pcrl.envs import make_env
+from pcrl.envs import KINDS, kind_of, make_env
 from pcrl.params import Params
 from pcrl.representation.cpc import load_cpc
 from pcrl.rl.rewards.potential import embedding_distance, env_potential
@@ -51,8 +61,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 QRL = {"method": "qrl", "dimensions": 8, "fit_steps": 10000, "batch_size": 1024, "learning_rate": 3e-4, "margin": 0.05}
 """Quasimetric RL's settings (OGBench's: learning rate 3e-4, batch 1024, ε 0.05) with the graph
-head's 8 coordinates; 10,000 steps, as long as the temporal head's fit."""
-ARMS: dict[str, dict[str, Any]] = {
+head's 8 coordinates; 10,000 steps."""
+CONTINUOUS_GRAPH = {"method": "graph", "states": 8000, "neighbours": 8, "dimensions": 16, "fit_steps": 3000}
+"""The walk-graph head where states never recur (AntMaze): 8,000 nodes (the graph's distances are
+dense), joined also to their 8 nearest neighbours in the CPC latent (docs/latent-geometry.md), with
+the temporal head's 16 coordinates."""
+MAZE_ARMS: dict[str, dict[str, Any]] = {
     "sparse": {"scheme": "sparse"},
     "z": {"scheme": "potential", "geodesic": None},
     "temporal": {"scheme": "potential", "geodesic": "antmaze"},
@@ -62,6 +76,19 @@ ARMS: dict[str, dict[str, Any]] = {
 }
 """Arm -> the scheme it trains and its ``cpc.geodesic``: a block, null, ``shipped`` (the env's
 own) or the name of the env whose block it takes."""
+CONTINUOUS_ARMS: dict[str, dict[str, Any]] = {
+    "sparse": {"scheme": "sparse"},
+    "temporal": {"scheme": "potential", "geodesic": "shipped"},
+    "graph": {"scheme": "potential", "geodesic": CONTINUOUS_GRAPH},
+    "oracle": {"scheme": "oracle"},
+}
+"""AntMaze, where no state recurs: its shipped temporal head against the graph joined by latent
+nearest neighbours."""
+
+
+def arms_for(cfg) -> dict[str, dict[str, Any]]:
+    """The arms of an env: every one on a maze whose cells the walks cover, the continuous ones elsewhere."""
+    return MAZE_ARMS if KINDS[cfg.kind].family == "maze" else CONTINUOUS_ARMS
 
 
 def stage(name: str, params: Path, *args: str) -> None:
@@ -76,8 +103,9 @@ def arm_params(raw: dict[str, Any], env: str, arm: str, seeds: list[int]) -> dic
     out = json.loads(json.dumps(raw))
     out["env"], out["seeds"] = env, seeds
     block = out["envs"][env]
-    block["ppo"]["schemes"] = [ARMS[arm]["scheme"]]
-    geodesic = ARMS[arm].get("geodesic", "shipped")
+    spec = arms_for(Params.model_validate(out).active)[arm]
+    block["ppo"]["schemes"] = [spec["scheme"]]
+    geodesic = spec.get("geodesic", "shipped")
     if geodesic != "shipped":
         block["cpc"]["geodesic"] = out["envs"][geodesic]["cpc"]["geodesic"] if isinstance(geodesic, str) else geodesic
     return out
@@ -115,47 +143,77 @@ def shaping_measures(cfg, cpc: Path | None, walks: Path) -> dict[str, float]:
     }
 
 
-def run_env(env: str, seeds: list[int], work: Path, params_file: Path) -> dict[str, Any]:
+def run_env(env: str, seeds: list[int], work: Path, params_file: Path, reuse: dict[str, Path]) -> dict[str, Any]:
+    """Every arm of ``env`` (module doc); ``reuse``: a walker folder or walks file to take instead
+    of training or collecting them (``walker``, ``walks``)."""
     raw = yaml.safe_load(params_file.read_text())
-    shared = work / env / "walks"
-    shared.mkdir(parents=True, exist_ok=True)
-    walks = shared / "trajectories.parquet"
-    results: dict[str, Any] = {}
-    for arm in ARMS:
-        folder = work / env / arm
-        folder.mkdir(parents=True, exist_ok=True)
-        params = folder / "params.yaml"
+    arms = arms_for(Params.model_validate({**raw, "env": env}).active)
+    params, cfgs = {}, {}
+    for arm in arms:
         content = arm_params(raw, env, arm, seeds)
-        params.write_text(yaml.safe_dump(content, sort_keys=False))
-        cfg = Params.model_validate(content).active
-        if arm == next(iter(ARMS)):  # once per env (deterministic: the same bytes on a rerun)
-            stage("collect", params, "--out", str(shared), "--metrics", str(shared / "collect.json"))
-        cpc = folder / "cpc.pt" if ARMS[arm]["scheme"] == "potential" else None
-        if cpc is not None:  # deterministic: the same bytes again, so train_ppo keeps the runs it has
-            stage("train_cpc", params, "--data", str(walks), "--model", str(cpc), "--metrics",
-                  str(folder / "cpc.json"), "--curve", str(folder / "cpc_curve.tsv"))  # fmt: skip
+        params[arm] = _folder(work, env, arm) / "params.yaml"
+        params[arm].write_text(yaml.safe_dump(content, sort_keys=False))
+        cfgs[arm] = Params.model_validate(content).active
+    first = params[next(iter(arms))]
+    walker = reuse.get("walker", work / f"attribution-{env}" / "walker")
+    if kind_of(cfgs[next(iter(arms))]).needs_walker and "walker" not in reuse:
+        stage("train_walker", first, "--out", str(walker), "--metrics", str(walker.parent / "walker.json"))
+    walks = reuse.get("walks", work / f"attribution-{env}" / "trajectories.parquet")
+    if "walks" not in reuse:  # deterministic: the same bytes on a rerun
+        stage("collect", first, "--walker", str(walker), "--out", str(walks.parent),
+              "--metrics", str(walks.parent / "collect.json"))  # fmt: skip
+    cpc_arms = [arm for arm in arms if arms[arm]["scheme"] == "potential"]
+    with ThreadPoolExecutor(JOBS) as pool:  # each fit on one core; deterministic, so train_ppo keeps its runs
+        list(pool.map(lambda arm: stage("train_cpc", params[arm], "--data", str(walks), "--model",
+                                        str(_folder(work, env, arm) / "cpc.pt"), "--metrics",
+                                        str(_folder(work, env, arm) / "cpc.json"), "--curve",
+                                        str(_folder(work, env, arm) / "cpc_curve.tsv")), cpc_arms))  # fmt: skip
+    results: dict[str, Any] = {}
+    for arm, spec in arms.items():
+        folder = _folder(work, env, arm)
+        cpc = folder / "cpc.pt" if arm in cpc_arms else None
         print(f"{env} {arm}: seeds {seeds}", flush=True)
-        stage("train_ppo", params, "--clusters", str(folder / "none.json"), "--cpc", str(cpc or folder / "none.pt"),
-              "--walks", str(walks), "--models", str(folder / "models"), "--metrics", str(folder / "ppo"))  # fmt: skip
-        finals = [_final(folder / "ppo" / f"seed{s}" / f"{ARMS[arm]['scheme']}.json") for s in seeds]
+        stage("train_ppo", params[arm], "--clusters", str(folder / "none.json"), "--cpc", str(cpc or folder / "none.pt"),
+              "--walker", str(walker), "--walks", str(walks), "--models", str(folder / "ppo"),
+              "--metrics", str(_metrics(work, env, arm)))  # fmt: skip
+        finals = [_final(_metrics(work, env, arm) / f"seed{s}" / f"{spec['scheme']}.json") for s in seeds]
         results[arm] = {
-            "shaping": None if arm == "sparse" else shaping_measures(cfg, cpc, walks),
+            "shaping": None if arm == "sparse" else shaping_measures(cfgs[arm], cpc, walks),
             "per_seed": {str(s): f for s, f in zip(seeds, finals)},
         }
     stats_cfg = Params.model_validate(raw).statistics
-    for arm, result in results.items():
-        for column in ("success_rate", "success_far"):
+    for result in results.values():
+        for column in [c for c in COLUMNS if None not in [f[c] for f in result["per_seed"].values()]]:
             own = [f[column] for f in result["per_seed"].values()]
             result[column] = score_intervals(own, stats_cfg)
             for other in ("sparse", "oracle"):
                 theirs = [f[column] for f in results[other]["per_seed"].values()]
-                result[f"{column}_beats_{other}"] = None if arm == other else improvement(own, theirs, stats_cfg)
+                result[f"{column}_beats_{other}"] = None if result is results[other] else improvement(own, theirs, stats_cfg)
     return results
 
 
-def _final(path: Path) -> dict[str, float]:
+COLUMNS = ("success_rate", "success_far")
+JOBS = 2
+"""CPC fits at once (one core each)."""
+
+
+def _folder(work: Path, env: str, arm: str) -> Path:
+    """An arm's CPC and policies: ``<work>/attribution-<env>-<arm>/``, beside the pipeline's
+    ``models/<env>/``, so that train_ppo copies a run the pipeline already ran with the same key."""
+    folder = work / f"attribution-{env}-{arm}"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _metrics(work: Path, env: str, arm: str) -> Path:
+    """An arm's per-run metrics, ``metrics/attribution-<env>-<arm>/ppo`` beside the pipeline's
+    ``metrics/<env>/ppo`` when ``work`` is ``models`` (train_ppo's copies look there)."""
+    return work.parent / "metrics" / f"attribution-{env}-{arm}" / "ppo"
+
+
+def _final(path: Path) -> dict[str, float | None]:
     final = json.loads(path.read_text())["final"]
-    return {"success_rate": float(final["success_rate"]), "success_far": float(final["success_far"])}
+    return {c: None if final.get(c) is None else float(final[c]) for c in COLUMNS}
 
 
 def main() -> None:
@@ -164,12 +222,21 @@ def main() -> None:
     p.add_argument("--envs", nargs="+", default=["serpentine", "four_rooms_far", "umaze_far"])
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     p.add_argument("--out", default="metrics/attribution.json", help="output JSON (other envs in it are kept)")
-    p.add_argument("--work", default="models/attribution", help="each arm's walks, CPC and runs (kept: reruns resume)")
+    p.add_argument("--work", default="models", help="where each arm's folder goes (kept: reruns resume)")
+    p.add_argument("--reuse", nargs="+", default=[], metavar="ENV:walker=PATH|ENV:walks=PATH",
+                   help="take an env's walker folder or walks file instead of training or collecting them")  # fmt: skip
     args = p.parse_args()
+    reuse: dict[str, dict[str, Path]] = {}
+    for item in args.reuse:
+        env, _, rest = item.partition(":")
+        what, _, path = rest.partition("=")
+        if what not in ("walker", "walks") or not path:
+            raise SystemExit(f"--reuse {item}: expected ENV:walker=PATH or ENV:walks=PATH")
+        reuse.setdefault(env, {})[what] = Path(path)
     out = Path(args.out)
     record = json.loads(out.read_text()) if out.exists() else {}
     for env in args.envs:
-        record[env] = run_env(env, args.seeds, Path(args.work), Path(args.params))
+        record[env] = run_env(env, args.seeds, Path(args.work), Path(args.params), reuse.get(env, {}))
         write_json(out, dict(sorted(record.items())))
 
 

@@ -12,7 +12,7 @@ from studies import attribution
 
 def test_each_arm_trains_its_scheme_with_its_geodesic():
     raw = shipped_params()
-    for arm, spec in attribution.ARMS.items():
+    for arm, spec in attribution.MAZE_ARMS.items():
         block = attribution.arm_params(raw, "serpentine", arm, [0, 1])
         env = block["envs"]["serpentine"]
         assert block["env"] == "serpentine" and block["seeds"] == [0, 1]
@@ -27,6 +27,8 @@ def test_each_arm_trains_its_scheme_with_its_geodesic():
         else:
             assert geodesic == raw["envs"]["serpentine"]["cpc"]["geodesic"]
     assert raw["envs"]["serpentine"]["ppo"]["schemes"] != ["sparse"]  # the shipped params are left alone
+    antmaze = attribution.arm_params(raw, "antmaze", "graph", [0])["envs"]["antmaze"]["cpc"]["geodesic"]
+    assert antmaze == attribution.CONTINUOUS_GRAPH and antmaze["neighbours"] > 0  # no state recurs there
 
 
 @pytest.fixture
