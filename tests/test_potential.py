@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import TINY_MAZE, shipped
+from conftest import TINY_MAZE, collect_to, shipped
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from pcrl.config import PpoConfig
@@ -291,13 +291,15 @@ def test_a_potential_scheme_trains_on_a_maze(tiny_cfg, scheme):
 
 
 @pytest.mark.parametrize("scheme", ["oracle", "raw_potential"])
-def test_a_potential_scheme_trains_on_a_control_env(scheme):
+def test_a_potential_scheme_trains_on_a_control_env(scheme, tmp_path):
     from pcrl.envs.pendulum import PendulumEnv
 
     cfg = shipped(PendulumEnv)
     ppo = cfg.ppo.model_copy(update={"schemes": [scheme], "timesteps": 256, "eval_every": 128, "eval_episodes": 2,
                                      "n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1})  # fmt: skip
-    cfg = cfg.model_copy(update={"ppo": ppo})
-    result = train_run(RunSpec(cfg, ppo, scheme, 0, progress=False))
+    collect = cfg.collect.model_copy(update={"trajectories": 4, "steps": 50})
+    cfg = cfg.model_copy(update={"ppo": ppo, "collect": collect})
+    walks, _ = collect_to(cfg, tmp_path)  # Φ's range comes from the walks on a control env
+    result = train_run(RunSpec(cfg, ppo, scheme, 0, walks=walks, progress=False))
     assert [row["timesteps"] for row in result.curve] == [0, 128, 256]
     assert "success_far" not in result.final  # a control env has no start bands

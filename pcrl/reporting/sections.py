@@ -67,7 +67,10 @@ def section(name: str, folder: Path) -> str:
     try:
         return SECTIONS[name](folder)
     except FileNotFoundError as err:
-        return f"_Not run: `{err.filename}` is missing._"
+        missing = Path(err.filename)
+        if missing.is_relative_to(folder):  # named as the docs see it, wherever the metrics lie
+            missing = Path(folder.name) / missing.relative_to(folder)
+        return f"_Not run: `{missing}` is missing._"
 
 
 def render(folder: Path, names: Iterable[str] | None = None) -> dict[str, str]:
