@@ -18,8 +18,8 @@ Where no state recurs (AntMaze, :data:`CONTINUOUS_ARMS`) the shipped temporal he
 graph joined by latent nearest neighbours, with ``sparse`` and ``oracle``.
 
 Per env the walks are collected once (the env's own seed; a walker trained first where the kind
-steps with one), train_cpc runs for every arm that reads CPC with the arm's ``cpc.geodesic`` (two
-at a time), then train_ppo for every seed, all with the pipeline's own stage CLIs and the env's
+steps with one), each arm runs on one core, two arms at a time: train_cpc with the arm's ``cpc.geodesic``
+where it reads CPC, then train_ppo for every seed, all with the pipeline's own stage CLIs and the env's
 shipped budgets. Per arm it measures Φ against the true distance's Φ over every free cell (over
 walk states where the env cannot list its states): Spearman, the largest |ΔΦ| as a share of
 ``potential_scale``, and the share of maze edges (walk steps) whose Φ does not rise towards the
@@ -42,6 +42,7 @@ import json
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +106,7 @@ def arm_params(raw: dict[str, Any], env: str, arm: str, seeds: list[int]) -> dic
     block = out["envs"][env]
     spec = arms_for(Params.model_validate(out).active)[arm]
     block["ppo"]["schemes"] = [spec["scheme"]]
+    block["ppo"]["workers"] = 1  # the study runs JOBS arms side by side
     geodesic = spec.get("geodesic", "shipped")
     if geodesic != "shipped":
         block["cpc"]["geodesic"] = out["envs"][geodesic]["cpc"]["geodesic"] if isinstance(geodesic, str) else geodesic
@@ -143,58 +145,100 @@ def shaping_measures(cfg, cpc: Path | None, walks: Path) -> dict[str, float]:
     }
 
 
-def run_env(env: str, seeds: list[int], work: Path, params_file: Path, reuse: dict[str, Path]) -> dict[str, Any]:
-    """Every arm of ``env`` (module doc); ``reuse``: a walker folder or walks file to take instead
-    of training or collecting them (``walker``, ``walks``)."""
-    raw = yaml.safe_load(params_file.read_text())
-    arms = arms_for(Params.model_validate({**raw, "env": env}).active)
-    params, cfgs = {}, {}
-    for arm in arms:
-        content = arm_params(raw, env, arm, seeds)
-        params[arm] = _folder(work, env, arm) / "params.yaml"
-        params[arm].write_text(yaml.safe_dump(content, sort_keys=False))
-        cfgs[arm] = Params.model_validate(content).active
-    first = params[next(iter(arms))]
+@dataclass(frozen=True, eq=False)
+class Arm:
+    """One arm of one env, ready to run: its params file, config and the env's walker and walks."""
+
+    env: str
+    name: str
+    scheme: str
+    params: Path
+    cfg: Any
+    walker: Path
+    walks: Path
+    folder: Path
+    metrics: Path
+
+    @property
+    def reads_cpc(self) -> bool:
+        return self.scheme == "potential"
+
+    @property
+    def cost(self) -> int:
+        """Rough order of its wall time: CPC with the temporal head's long fit, then CPC, then PPO alone."""
+        geodesic = self.cfg.cpc.geodesic
+        return 2 if geodesic is not None and geodesic.method == "temporal" else int(self.reads_cpc)
+
+
+def prepare_env(env: str, seeds: list[int], work: Path, raw: dict[str, Any], reuse: dict[str, Path]) -> list[Arm]:
+    """Writes every arm's params, trains the env's walker where its kind steps with one and
+    collects its walks (or takes them from ``reuse``: ``walker``, ``walks``)."""
+    names = arms_for(Params.model_validate({**raw, "env": env}).active)
+    arms = []
     walker = reuse.get("walker", work / f"attribution-{env}" / "walker")
-    if kind_of(cfgs[next(iter(arms))]).needs_walker and "walker" not in reuse:
-        stage("train_walker", first, "--out", str(walker), "--metrics", str(walker.parent / "walker.json"))
     walks = reuse.get("walks", work / f"attribution-{env}" / "trajectories.parquet")
+    for name, spec in names.items():
+        content = arm_params(raw, env, name, seeds)
+        folder = _folder(work, env, name)
+        (folder / "params.yaml").write_text(yaml.safe_dump(content, sort_keys=False))
+        cfg = Params.model_validate(content).active
+        metrics = _metrics(work, env, name)
+        arms.append(Arm(env, name, spec["scheme"], folder / "params.yaml", cfg, walker, walks, folder, metrics))
+    if kind_of(arms[0].cfg).needs_walker and "walker" not in reuse:
+        stage("train_walker", arms[0].params, "--out", str(walker), "--metrics", str(walker.parent / "walker.json"))
     if "walks" not in reuse:  # deterministic: the same bytes on a rerun
-        stage("collect", first, "--walker", str(walker), "--out", str(walks.parent),
+        stage("collect", arms[0].params, "--walker", str(walker), "--out", str(walks.parent),
               "--metrics", str(walks.parent / "collect.json"))  # fmt: skip
-    cpc_arms = [arm for arm in arms if arms[arm]["scheme"] == "potential"]
-    with ThreadPoolExecutor(JOBS) as pool:  # each fit on one core; deterministic, so train_ppo keeps its runs
-        list(pool.map(lambda arm: stage("train_cpc", params[arm], "--data", str(walks), "--model",
-                                        str(_folder(work, env, arm) / "cpc.pt"), "--metrics",
-                                        str(_folder(work, env, arm) / "cpc.json"), "--curve",
-                                        str(_folder(work, env, arm) / "cpc_curve.tsv")), cpc_arms))  # fmt: skip
-    results: dict[str, Any] = {}
-    for arm, spec in arms.items():
-        folder = _folder(work, env, arm)
-        cpc = folder / "cpc.pt" if arm in cpc_arms else None
-        print(f"{env} {arm}: seeds {seeds}", flush=True)
-        stage("train_ppo", params[arm], "--clusters", str(folder / "none.json"), "--cpc", str(cpc or folder / "none.pt"),
-              "--walker", str(walker), "--walks", str(walks), "--models", str(folder / "ppo"),
-              "--metrics", str(_metrics(work, env, arm)))  # fmt: skip
-        finals = [_final(_metrics(work, env, arm) / f"seed{s}" / f"{spec['scheme']}.json") for s in seeds]
-        results[arm] = {
-            "shaping": None if arm == "sparse" else shaping_measures(cfgs[arm], cpc, walks),
-            "per_seed": {str(s): f for s, f in zip(seeds, finals)},
-        }
-    stats_cfg = Params.model_validate(raw).statistics
+    return arms
+
+
+def run_arm(arm: Arm, seeds: list[int]) -> dict[str, Any]:
+    """train_cpc where the arm reads CPC, then train_ppo for every seed; its shaping measures and finals."""
+    cpc = arm.folder / "cpc.pt" if arm.reads_cpc else None
+    if cpc is not None:
+        stage("train_cpc", arm.params, "--data", str(arm.walks), "--model", str(cpc), "--metrics",
+              str(arm.folder / "cpc.json"), "--curve", str(arm.folder / "cpc_curve.tsv"))  # fmt: skip
+    print(f"{arm.env} {arm.name}: seeds {seeds}", flush=True)
+    stage("train_ppo", arm.params, "--clusters", str(arm.folder / "none.json"),
+          "--cpc", str(cpc or arm.folder / "none.pt"), "--walker", str(arm.walker), "--walks", str(arm.walks),
+          "--models", str(arm.folder / "ppo"), "--metrics", str(arm.metrics))  # fmt: skip
+    finals = [_final(arm.metrics / f"seed{s}" / f"{arm.scheme}.json") for s in seeds]
+    print(f"{arm.env} {arm.name}: done", flush=True)
+    return {
+        "shaping": None if arm.name == "sparse" else shaping_measures(arm.cfg, cpc, arm.walks),
+        "per_seed": {str(s): f for s, f in zip(seeds, finals)},
+    }
+
+
+def intervals(results: dict[str, Any], stats_cfg) -> dict[str, Any]:
+    """Adds each arm's score intervals and its probability of beating ``sparse`` and ``oracle``."""
     for result in results.values():
         for column in [c for c in COLUMNS if None not in [f[c] for f in result["per_seed"].values()]]:
             own = [f[column] for f in result["per_seed"].values()]
             result[column] = score_intervals(own, stats_cfg)
             for other in ("sparse", "oracle"):
                 theirs = [f[column] for f in results[other]["per_seed"].values()]
-                result[f"{column}_beats_{other}"] = None if result is results[other] else improvement(own, theirs, stats_cfg)
+                beats = None if result is results[other] else improvement(own, theirs, stats_cfg)
+                result[f"{column}_beats_{other}"] = beats
     return results
+
+
+def run_study(envs: list[str], seeds: list[int], work: Path, params_file: Path,
+              reuse: dict[str, dict[str, Path]]) -> dict[str, dict[str, Any]]:  # fmt: skip
+    """Every arm of every env (module doc): the walks first, then the arms of all envs, :data:`JOBS`
+    at once, the slowest first."""
+    raw = yaml.safe_load(params_file.read_text())
+    arms = [arm for env in envs for arm in prepare_env(env, seeds, work, raw, reuse.get(env, {}))]
+    order = sorted(arms, key=lambda a: -a.cost)
+    with ThreadPoolExecutor(JOBS) as pool:  # each arm on one core; every stage deterministic
+        done = dict(zip(order, pool.map(lambda a: run_arm(a, seeds), order)))
+    stats_cfg = Params.model_validate(raw).statistics
+    return {env: intervals({a.name: done[a] for a in arms if a.env == env}, stats_cfg) for env in envs}
 
 
 COLUMNS = ("success_rate", "success_far")
 JOBS = 2
-"""CPC fits at once (one core each)."""
+"""Arms trained at once (one core each)."""
 
 
 def _folder(work: Path, env: str, arm: str) -> Path:
@@ -235,9 +279,8 @@ def main() -> None:
         reuse.setdefault(env, {})[what] = Path(path)
     out = Path(args.out)
     record = json.loads(out.read_text()) if out.exists() else {}
-    for env in args.envs:
-        record[env] = run_env(env, args.seeds, Path(args.work), Path(args.params), reuse.get(env, {}))
-        write_json(out, dict(sorted(record.items())))
+    record.update(run_study(args.envs, args.seeds, Path(args.work), Path(args.params), reuse))
+    write_json(out, dict(sorted(record.items())))
 
 
 if __name__ == "__main__":
