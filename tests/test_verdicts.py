@@ -46,3 +46,19 @@ def test_compare_checks_the_interval_of_the_probability_of_improvement(tmp_path,
 
 def test_a_claim_whose_metrics_are_missing_is_not_run(tmp_path):
     assert all("| not run |" in row for row in verdict_table(tmp_path).splitlines()[2:])
+
+
+@pytest.mark.parametrize(("low", "holds"), [(0.6, True), (0.4, False), (None, False)])
+def test_the_far_spawn_claim_asks_the_attribution_study_whether_cpc_z_alone_beats_sparse(tmp_path, low, holds):
+    """The check of predictive coding without a graph reads ``attribution.json``'s ``z`` arm on the
+    far third; no study (or no such arm) is no evidence."""
+    from pcrl.reporting.verdicts import CLAIMS
+
+    claim = next(c for c in CLAIMS if "far-away" in c.says)
+    check = next(c for c in claim.checks if c.says.startswith("serpentine:") and "CPC z" in c.says)
+    if low is not None:
+        beats = {"estimate": low + 0.1, "low": low, "high": low + 0.2}
+        arms = {"z": {"success_far_beats_sparse": beats}, "sparse": {"success_far_beats_sparse": None}}
+        (tmp_path / "attribution.json").write_text(json.dumps({"serpentine": arms}))
+    assert check.holds(tmp_path) is holds
+    assert any("walk-graph head" in c.says for c in claim.checks)  # the shipped potential says what it is made of

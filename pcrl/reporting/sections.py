@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 from pcrl.reporting.tables.antmaze import antmaze_measures, antmaze_profile, antmaze_runs
+from pcrl.reporting.tables.attribution import attribution_summary, attribution_table
 from pcrl.reporting.tables.control import control_runs, control_table, episode_end_table, raw_reward_table
 from pcrl.reporting.tables.encoders import cpc_table, features_inputs, features_runs, texture_table
 from pcrl.reporting.tables.gridworld import (
@@ -21,7 +22,6 @@ from pcrl.reporting.tables.gridworld import (
     matched_budget_table,
     results_table,
 )
-from pcrl.reporting.tables.attribution import attribution_table
 from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
 from pcrl.reporting.tables.provenance import provenance_line
 from pcrl.reporting.tables.shaping import shaping_table
@@ -36,6 +36,7 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "cluster_entry": cluster_entry_table,
     "shaping": shaping_table,
     "attribution": attribution_table,
+    "attribution_summary": attribution_summary,
     "control": control_table,
     "control_runs": control_runs,
     "halfcheetah_end": episode_end_table,

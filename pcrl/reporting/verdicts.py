@@ -15,6 +15,7 @@ from pcrl.reporting.checks import Check, compare, matched_beats, near_perfect, r
 from pcrl.reporting.formatting import fixed, scheme_mean, signed, table
 from pcrl.reporting.paper import PAPER_CLAIMS, PAPER_SUCCESS
 from pcrl.reporting.summaries import KEYS, read_json, read_schemes
+from pcrl.reporting.tables.attribution import DISTANCE_SOURCES, arm_beats, distance_source
 from pcrl.reporting.tables.encoders import TEXTURE_ENCODERS
 
 
@@ -133,24 +134,47 @@ FAR_MAZES = ("serpentine", "umaze_far", "four_rooms_far")
 
 
 def _far_spawn_claim() -> Claim:
-    """§5.1's argument for shaping: from far-away spawns the sparse reward is not enough. Checked
-    for the paper's ``cluster`` and for ``potential`` (shaping by the learned distance) on each maze."""
+    """§5.1's argument for shaping: from far-away spawns the sparse reward is not enough. Checked on
+    each maze for the paper's ``cluster``, for ``potential`` with the maze's shipped distance (the
+    walk-graph head: :func:`distance_source` names it), and, from the attribution study, for the
+    same potential with Φ from CPC's z alone: predictive coding without a graph."""
+
+    def label(maze: str, name: str) -> str:
+        return f"{name} [{distance_source(maze)}]" if name == "potential" else name
 
     def headline(folder: Path) -> str:
-        parts = []
+        parts, study = [], []
         for maze in FAR_MAZES:
             results = read_schemes(folder, maze)
             shown = [name for name in ("potential", "cluster", BASELINE) if name in results]
-            parts.append(f"{maze}: " + ", ".join(f"{name} {scheme_mean(results[name])}" for name in shown))
-        return "final success: " + "; ".join(parts)
+            parts.append(f"{maze}: " + ", ".join(f"{label(maze, name)} {scheme_mean(results[name])}" for name in shown))
+            z = arm_beats(folder, maze, "z", BASELINE)
+            if z is not None:
+                study.append(f"{maze} {ci(z)}")
+        line = "final success: " + "; ".join(parts)
+        if study:
+            line += f"; potential [{DISTANCE_SOURCES[None]}] beats sparse on the far third, P: " + ", ".join(study)
+        return line
 
-    def on(maze: str, check: Check) -> Check:
-        return Check(f"{maze}: {check.says}", check.holds)
+    def above_sparse(maze: str, scheme: str) -> Check:
+        check = compare("better", maze, scheme, BASELINE, "success_rate")
+        return Check(f"{maze}: {label(maze, scheme)} above sparse (final success)", check.holds)
+
+    def z_beats_sparse(maze: str) -> Check:
+        def holds(folder: Path) -> bool:
+            p = arm_beats(folder, maze, "z", BASELINE)
+            return p is not None and relation_of(p) == "better"
+
+        return Check(f"{maze}: potential [{DISTANCE_SOURCES[None]}] above sparse (far third, attribution study)", holds)
 
     checks = tuple(
-        on(maze, compare("better", maze, scheme, BASELINE, "success_rate"))
+        check
         for maze in FAR_MAZES
-        for scheme in ("cluster", "potential")
+        for check in (
+            above_sparse(maze, "cluster"),
+            above_sparse(maze, "potential"),
+            z_beats_sparse(maze),
+        )
     )
     says = "a shaped reward reaches the goal from far-away spawns, where sparse cannot"
     return Claim("§5.1", says, ", ".join(FAR_MAZES), headline, checks)

@@ -7,19 +7,44 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pcrl.analysis.summary import ci
-from pcrl.reporting.formatting import table
-from pcrl.reporting.summaries import Json, read_json
+import yaml
 
+from pcrl.analysis.summary import ci
+from pcrl.codebase import ROOT
+from pcrl.reporting.formatting import table
+from pcrl.reporting.summaries import Json, Stat, read_json
+
+DISTANCE_SOURCES = {
+    None: "CPC z",
+    "temporal": "CPC + temporal head",
+    "qrl": "CPC + QRL head",
+    "graph": "CPC + walk-graph head",
+}
+"""What a learned distance is made from, by ``cpc.geodesic.method`` (None: no head)."""
 ARM_LABELS = {
     "sparse": "`sparse` (no shaping)",
-    "z": "CPC z (the paper's embedding)",
-    "temporal": "CPC + temporal head (expectile TD, no graph)",
-    "qrl": "CPC + QRL head (no graph, no TD)",
-    "graph": "CPC + walk-graph head (shortest paths)",
+    "z": f"{DISTANCE_SOURCES[None]} (the paper's embedding)",
+    "temporal": f"{DISTANCE_SOURCES['temporal']} (expectile TD, no graph)",
+    "qrl": f"{DISTANCE_SOURCES['qrl']} (no graph, no TD)",
+    "graph": f"{DISTANCE_SOURCES['graph']} (shortest paths)",
     "oracle": "`oracle` (true path distance)",
 }
 """The study's arms, in its order, as the table names them."""
+
+
+def distance_source(env: str) -> str:
+    """What ``env``'s learned distance (``potential``'s and ``embedding``'s) is made from, by the
+    ``cpc.geodesic`` that ``params.yaml`` ships for it."""
+    geodesic = yaml.safe_load((ROOT / "params.yaml").read_text())["envs"][env]["cpc"]["geodesic"]
+    return DISTANCE_SOURCES[None if geodesic is None else geodesic["method"]]
+
+
+def arm_beats(folder: Path, env: str, arm: str, other: str, column: str = "success_far") -> Stat | None:
+    """P(a run of the study's ``arm`` beats a run of ``other``) on ``column``, None when the study
+    has no such env or arm (``metrics/attribution.json``)."""
+    path = folder / "attribution.json"
+    arms = read_json(path).get(env, {}) if path.exists() else {}
+    return arms[arm].get(f"{column}_beats_{other}") if arm in arms else None
 
 
 def _shaping(arm: Json) -> list[str]:
@@ -53,3 +78,28 @@ def attribution_table(folder: Path) -> str:
     header = ["maze", "Φ from", "Spearman vs true Φ", "largest |ΔΦ| / scale", "edges Φ falls towards the goal",
               "final success", "far third", "P(beats sparse), far", "P(beats oracle), far"]  # fmt: skip
     return table(header, rows)
+
+
+SUMMARY_ARMS = ("z", "temporal", "qrl", "graph", "oracle")
+"""The arms the one-line summary counts, from the paper's embedding to the true distance."""
+
+
+def attribution_summary(folder: Path) -> str:
+    """One sentence for the README: per arm, on how many of the study's GridWorld mazes its
+    potential is above ``sparse`` on the far third of the starts (the interval of P(beats sparse)
+    above 0.5)."""
+    data = read_json(folder / "attribution.json")
+    mazes = [env for env, arms in data.items() if "z" in arms]
+    if not mazes:
+        return "_Not run: `attribution.json` holds no GridWorld maze._"
+    seeds = len(next(iter(data[mazes[0]].values()))["per_seed"])
+    counts = []
+    for arm in SUMMARY_ARMS:
+        above = sum(
+            1 for env in mazes if (p := data[env][arm].get("success_far_beats_sparse")) is not None and p["low"] > 0.5
+        )
+        counts.append(f"{ARM_LABELS[arm]} on {above} of {len(mazes)}")
+    return (
+        f"`potential` above `sparse` on the far third of the starts ({', '.join(mazes)}; {seeds} seeds, "
+        f"the 95 % interval of P(beats sparse) above 0.5), by what Φ is made from: " + "; ".join(counts) + "."
+    )
