@@ -30,23 +30,28 @@ repro: $(VENV_STAMP)
 test: $(VENV_STAMP)
 	. .venv/bin/activate && python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder --durations=15
 
-# The whole paper: every env one after another in this workspace, `dvc repro` with params.yaml's
-# `env:` set to it (not `dvc exp run`, whose checkout of the baseline removes the outputs of every
-# env but dvc.lock's, so that the run keys could keep none of their PPO runs), each recording its
-# provenance and wall time; the default env last, so that dvc.lock is its own and params.yaml is
-# back as it was; then every results table into metrics/report.md, README.md and docs/.
+# The whole paper: every env whose committed results HEAD would not reproduce (provenance decides,
+# and says which before it starts), one after another in this workspace, `dvc repro` with
+# params.yaml's `env:` set to it (not `dvc exp run`, whose checkout of the baseline removes the
+# outputs of the other envs, so that the run keys could keep none of their PPO runs), each
+# recording its provenance and wall time; params.yaml back as it was; then every results table
+# into metrics/report.md, README.md and docs/. Rerun after an interruption, or in a new clone after
+# part of it was committed, it redoes only what is not current (within an env, PPO runs whose
+# run keys still stand are kept). ENVS="a b" runs those envs, current or not.
 # BACKEND=ray sends every env's PPO runs to Ray (RAY_ADDRESS).
-PAPER_ENVS := four_rooms block_maze serpentine umaze_far four_rooms_far pendulum reacher reacher_features halfcheetah antmaze umaze
+ENVS ?=
 BACKEND ?= local
 paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
-	cp params.yaml .params.yaml.paper
-	. .venv/bin/activate && for env in $(PAPER_ENVS); do start=$$(date +%s); \
+	@. .venv/bin/activate && envs="$(ENVS)"; [ -n "$$envs" ] || envs=$$(python -m pcrl.reporting.provenance --stale-envs) || exit 1; \
+	  echo "make paper: envs to run: $${envs:-none}"; \
+	  cp params.yaml .params.yaml.paper; \
+	  for env in $$envs; do start=$$(date +%s); \
 	  sed -e "s/^env: .*/env: $$env/" -e "/^  $$env:$$/,/^  [a-z_]*:$$/ s/^\(      backend:\).*/\1 $(BACKEND)/" \
 	    .params.yaml.paper > params.yaml; \
 	  dvc repro || { cp .params.yaml.paper params.yaml; exit 1; }; \
 	  python -m pcrl.reporting.provenance --record $$env || { cp .params.yaml.paper params.yaml; exit 1; }; \
-	  echo "make paper: $$env took $$(( $$(date +%s) - start )) s"; done
-	mv .params.yaml.paper params.yaml
+	  echo "make paper: $$env took $$(( $$(date +%s) - start )) s"; done; \
+	  mv .params.yaml.paper params.yaml
 	. .venv/bin/activate && python -m pcrl.reporting.report > metrics/report.md && python -m pcrl.reporting.report --write
 
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed

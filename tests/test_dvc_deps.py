@@ -13,6 +13,7 @@ from pydantic import BaseModel
 
 from pcrl.codebase import PACKAGES, transitive_files
 from pcrl.params import load_params
+from pcrl.reporting import provenance
 
 PROJECT = PACKAGES
 
@@ -30,7 +31,7 @@ def declared_code_deps(deps: list[str], root: Path = ROOT) -> set[str]:
 
 
 def stages(dvc_yaml: Path = ROOT / "dvc.yaml") -> dict[str, dict]:
-    return yaml.safe_load(dvc_yaml.read_text())["stages"]
+    return provenance.stages(dvc_yaml.parent)
 
 
 def declared_params(dvc_yaml: Path = ROOT / "dvc.yaml") -> dict[str, list[str]]:
@@ -121,7 +122,7 @@ def test_every_uncached_output_of_an_env_with_committed_results_is_committed():
     envs = sorted(path.split("/")[1] for path in tracked if path.endswith("/summary.json") and path.count("/") == 2)
     assert "umaze" in envs and "antmaze" in envs
     missing = []
-    for name, stage in yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].items():
+    for name, stage in stages().items():
         for kind in ("outs", "metrics", "plots"):
             for out in stage.get(kind) or []:
                 path, options = next(iter(out.items())) if isinstance(out, dict) else (out, {})

@@ -15,6 +15,7 @@ from test_dvc_deps import declared_params, uncovered_reads, unused_params
 
 from pcrl.envs.maze import Maze
 from pcrl.params_trace import TRACE_ENV
+from pcrl.reporting import provenance
 
 pytestmark = pytest.mark.xdist_group("pipeline")  # a module fixture: one worker runs the file
 
@@ -229,6 +230,7 @@ def test_provenance_names_what_differs_from_what_produced_the_results(repo):
     sh(*PROVENANCE, "--record", "umaze", cwd=repo)
     current = findings(sh(*PROVENANCE, "umaze", "--check", cwd=repo).stdout)
     assert {state for state, _ in current.values()} == {"current"} and "run sparse@0,1" in current
+    assert sh(*PROVENANCE, "--stale-envs", "umaze", cwd=repo).stdout == "\n"  # make paper skips it
     sparse, params = repo / "pcrl/rl/rewards/sparse.py", repo / "params.yaml"
     summary = repo / "metrics/umaze/summary.json"
     originals = {path: path.read_bytes() for path in (sparse, params, summary)}
@@ -247,6 +249,7 @@ def test_provenance_names_what_differs_from_what_produced_the_results(repo):
         assert rows["run sparse@0,1"] == ("stale", "code pcrl/rl/rewards/sparse.py")
         assert rows["run cluster@0,1"] == ("stale", "it reads the outputs of stale stage cluster")
         assert "committed outputs differ from what it wrote: metrics/umaze/summary.json" in rows["stage aggregate"][1]
+        assert sh(*PROVENANCE, "--stale-envs", "umaze", cwd=repo).stdout == "umaze\n"  # make paper reruns it
     finally:
         for path, data in originals.items():
             path.write_bytes(data)
@@ -277,9 +280,8 @@ def test_a_new_seed_trains_only_its_own_runs_and_an_edit_no_run_executes_keeps_t
 
 def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:
     """Each stage's command line from ``dvc.yaml``, templated on ``env``."""
-    stages = yaml.safe_load((repo / "dvc.yaml").read_text())["stages"]
     commands = {}
-    for name, stage in stages.items():
+    for name, stage in provenance.stages(repo).items():
         cmd = stage["cmd"].replace("${env}", env).split()
         assert cmd[:2] == ["python", "-m"], cmd
         commands[name] = [sys.executable, *cmd[1:]]
@@ -298,7 +300,7 @@ def test_unknown_env_fails_before_any_work(repo):
         params.write_text(original.replace("env: umaze", "env: nosuch", 1))
         env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
         result = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True, timeout=120)
-        assert result.returncode != 0 and re.findall(r"Running stage '(\w+)'", result.stdout) == ["check_params"]
+        assert result.returncode != 0 and re.findall(r"Running stage '(\w+)@nosuch'", result.stdout) == ["check_params"]
         assert f"check_params: error: params.yaml: env: unknown environment 'nosuch'; known: {known}" in result.stderr
         for stage, cmd in stage_commands(repo, "nosuch").items():
             result = subprocess.run(cmd, cwd=repo, capture_output=True, text=True, timeout=300)
@@ -329,8 +331,9 @@ def test_exp_run_switches_the_pipeline_to_another_maze(repo):
     for seed in (0, 1):
         assert (repo / "models" / "four_rooms" / "ppo" / f"seed{seed}" / "cluster_to_goal.zip").is_file()
     lock = yaml.safe_load((repo / "dvc.lock").read_text())["stages"]
-    assert "data/four_rooms" in lock["collect"]["cmd"]
-    assert lock["collect"]["params"]["params.yaml"]["env"] == "four_rooms"
+    assert "data/four_rooms" in lock["collect@four_rooms"]["cmd"]
+    assert lock["collect@four_rooms"]["params"]["params.yaml"]["env"] == "four_rooms"
+    assert "data/umaze" in lock["collect@umaze"]["cmd"]  # one lock for every env: umaze's entries stay
     assert (repo / "metrics" / "umaze" / "summary.json").read_bytes() == umaze_summary
 
 

@@ -63,7 +63,11 @@ class Finding:
 
 # What the pipeline declares ---------------------------------------------------------------------
 def stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
-    return yaml.safe_load((root / "dvc.yaml").read_text())["stages"]
+    """``dvc.yaml``'s stages as one env's: each is a ``foreach`` over the one env ``params.yaml``
+    sets (so that ``dvc.lock`` keeps an entry per env: ``collect@umaze``), read as its ``do`` body
+    with ``${item}`` written ``${env}``."""
+    text = (root / "dvc.yaml").read_text().replace("${item}", "${env}")
+    return {name: stage.get("do", stage) for name, stage in yaml.safe_load(text)["stages"].items()}
 
 
 def _paths(entries: list[Any], env: str) -> list[str]:
@@ -367,6 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
                    help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
+    p.add_argument("--stale-envs", action="store_true",
+                   help="print only the envs (given, or every env) with a stage or run not current, for `make paper`")  # fmt: skip
     args = p.parse_args(argv)
     try:
         if args.record is not None:
@@ -387,6 +393,13 @@ def main(argv: list[str] | None = None) -> int:
     except PipelineError as err:
         print(f"provenance: error: {err}", file=sys.stderr)
         return 1
+    if args.stale_envs:
+        envs = list(dict.fromkeys(f.env for f in findings))
+        late = [env for env in envs if any(f.env == env and f.state != "current" for f in findings)]
+        print(f"provenance: {len(envs) - len(late)} of {len(envs)} envs current; not yet: {', '.join(late) or 'none'}",
+              file=sys.stderr)  # fmt: skip
+        print(" ".join(late))
+        return 0
     print(table(findings))
     stale = [f for f in findings if f.state != "current"]
     print(f"\n{len(findings) - len(stale)} current, {len(stale)} stale or unknown")
