@@ -39,7 +39,8 @@ def train(args: argparse.Namespace, params: Params) -> None:
     elif settings is not None:  # steps between states learnt from the walks, by TD or by QRL's objective
         z = embed(result.model, data.obs, local=True)
         fit = fit_temporal if settings.method == "temporal" else fit_qrl
-        geodesic = asdict(fit(result.model.geodesic, z, data.episode, settings, cfg.seed, progress=not args.no_progress))
+        fitted = fit(result.model.geodesic, z, data.episode, settings, cfg.seed, progress=not args.no_progress)
+        geodesic = asdict(fitted)
     with atomic_path(args.model) as tmp:
         save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
     write_tsv(args.curve, result.curve)

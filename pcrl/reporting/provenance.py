@@ -372,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
     p.add_argument("--stale-envs", action="store_true",
-                   help="print only the envs (given, or every env) with a stage or run not current, for `make paper`")  # fmt: skip
+                   help="print only the envs (given, or all) not current, for `make paper`")  # fmt: skip
     args = p.parse_args(argv)
     try:
         if args.record is not None:
