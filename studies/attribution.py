@@ -32,7 +32,8 @@ Writes ``--out`` (``metrics/attribution.json``). Each arm's CPC and policies go 
 (both ignored by git), beside the pipeline's own folders: train_ppo keeps the runs whose receipts
 still stand on a rerun, and copies those the pipeline already ran with the same key (``sparse``,
 ``oracle`` and the shipped head's ``potential`` when that env's pipeline ran in this workspace).
-CPC is trained again on a rerun, to the same bytes.
+A rerun keeps an arm's CPC when the code, the arm's params and the walks it was made from are the
+ones it would be made from now (``cpc.inputs`` beside it).
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ from scipy import stats
 
 from pcrl.analysis.statistics import improvement, score_intervals
 from pcrl.atomic import write_json
+from pcrl.codebase import digest, files_digest, transitive_files
 from pcrl.data.trajectories import read_parquet
 from pcrl.envs import KINDS, kind_of, make_env
 from pcrl.params import Params
@@ -192,12 +194,30 @@ def prepare_env(env: str, seeds: list[int], work: Path, raw: dict[str, Any], reu
     return arms
 
 
+STAMP = "cpc.inputs"
+"""Beside an arm's ``cpc.pt``: the digest of what train_cpc made it from, so that a rerun keeps it."""
+
+
+def cpc_inputs(arm: Arm) -> str:
+    """A digest of the code, the arm's params and the walks that train_cpc's output depends on."""
+    modules = transitive_files(("stages.train_cpc",), ROOT, discover=False)
+    parts = [files_digest(modules, ROOT), digest(arm.params.read_bytes()), digest(arm.walks.read_bytes())]
+    return digest("\n".join(parts).encode())
+
+
+def cpc_stands(arm: Arm) -> bool:
+    """The arm's CPC outputs are there and were made from what it would be made from now."""
+    made = [arm.folder / name for name in ("cpc.pt", "cpc.json", "cpc_curve.tsv", STAMP)]
+    return all(p.is_file() for p in made) and (arm.folder / STAMP).read_text() == cpc_inputs(arm)
+
+
 def run_arm(arm: Arm, seeds: list[int]) -> dict[str, Any]:
     """train_cpc where the arm reads CPC, then train_ppo for every seed; its shaping measures and finals."""
     cpc = arm.folder / "cpc.pt" if arm.reads_cpc else None
-    if cpc is not None:
+    if cpc is not None and not cpc_stands(arm):
         stage("train_cpc", arm.params, "--data", str(arm.walks), "--model", str(cpc), "--metrics",
               str(arm.folder / "cpc.json"), "--curve", str(arm.folder / "cpc_curve.tsv"))  # fmt: skip
+        (arm.folder / STAMP).write_text(cpc_inputs(arm))
     print(f"{arm.env} {arm.name}: seeds {seeds}", flush=True)
     stage("train_ppo", arm.params, "--clusters", str(arm.folder / "none.json"),
           "--cpc", str(cpc or arm.folder / "none.pt"), "--walker", str(arm.walker), "--walks", str(arm.walks),
