@@ -58,3 +58,23 @@ def test_a_learnt_distance_is_measured_against_the_true_one(maze_cfg, monkeypatc
     assert m["spearman"] == pytest.approx(-1.0 if flip else 1.0)
     assert m["largest_gap"] == pytest.approx(1.0 if flip else 0.0)
     assert np.isfinite(m["edges"])
+
+
+def test_a_rerun_keeps_an_arms_cpc_only_while_its_params_and_walks_are_the_ones_it_was_made_from(tmp_path):
+    params, walks = tmp_path / "params.yaml", tmp_path / "walks.parquet"
+    params.write_text("seed: 0\n")
+    walks.write_bytes(b"walks")
+    arm = attribution.Arm("serpentine", "z", "potential", params, None, tmp_path / "walker", walks, tmp_path, tmp_path)
+    for name in ("cpc.pt", "cpc.json", "cpc_curve.tsv"):
+        (tmp_path / name).write_bytes(b"x")
+    assert not attribution.cpc_stands(arm)  # no record of what it was made from
+    (tmp_path / attribution.STAMP).write_text(attribution.cpc_inputs(arm))
+    assert attribution.cpc_stands(arm)
+    params.write_text("seed: 1\n")
+    assert not attribution.cpc_stands(arm)
+    params.write_text("seed: 0\n")
+    walks.write_bytes(b"other walks")
+    assert not attribution.cpc_stands(arm)
+    walks.write_bytes(b"walks")
+    (tmp_path / "cpc.json").unlink()
+    assert not attribution.cpc_stands(arm)
