@@ -600,6 +600,33 @@ def test_the_aggregate_stage_names_a_metrics_file_with_a_wrong_field(aggregate_i
     assert_one_line(err.value, path)
 
 
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), 5.0, -3.0])
+def test_the_aggregate_stage_refuses_a_success_rate_that_is_no_share_of_episodes(aggregate_inputs, value):
+    """NaN, inf, 5 or −3 as a run's final success would reach headline.json, a DVC metric."""
+    args, params, files = aggregate_inputs
+    path = next(f for f in files if f.suffix == ".json" and f.parent.name.startswith("seed"))
+    run = json.loads(path.read_text())
+    run["final"]["success_rate"] = value
+    path.write_text(json.dumps(run))  # json writes NaN and Infinity, and reads them back
+    with pytest.raises(PipelineError) as err:
+        aggregate(args, params)
+    assert_one_line(err.value, path)
+    assert not (Path(args.headline)).exists()
+
+
+@pytest.mark.parametrize("cell", ["1.5", "-0.25", "", "inf"])
+def test_the_aggregate_stage_refuses_a_curve_whose_success_is_no_share_of_episodes(aggregate_inputs, cell):
+    args, params, files = aggregate_inputs
+    path = next(f for f in files if f.name.endswith("_curve.tsv"))
+    header, first, *rest = path.read_text().splitlines()
+    cells = first.split("\t")
+    cells[header.split("\t").index("success_rate")] = cell
+    path.write_text("\n".join([header, "\t".join(cells), *rest]) + "\n")
+    with pytest.raises(PipelineError) as err:
+        aggregate(args, params)
+    assert_one_line(err.value, path)
+
+
 # 4. Checkpoints: models/<env>/cpc.pt, the texture study's autoencoder.pt ------------------------
 CPC_CFG = shipped(CpcConfig, hidden_dim=16, embedding_dim=8, context_dim=16, context_length=4, predict_length=3,
                   epochs=1, batch_size=8)  # fmt: skip

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,9 @@ from pcrl.config import StatisticsConfig
 from pcrl.errors import DataError, first_line
 
 CURVE_COLUMNS = ("timesteps", "success_rate")
+RATES = ("success_rate", "success_near", "success_middle", "success_far")
+"""The shares of evaluation episodes in a run's record and curve: each from 0 to 1 (a band's may be
+null or empty: no evaluation episode started in it)."""
 """The columns of every learning curve (train_ppo's of a seed, the aggregate's mean)."""
 
 
@@ -46,6 +50,10 @@ def read_curve(path: Path) -> dict[str, np.ndarray]:
         raise DataError(f"{path}: malformed learning curve ({first_line(err)})") from None
     if not np.isfinite(curve["timesteps"]).all():
         raise DataError(f"{path}: malformed learning curve (a timesteps cell is empty or not finite)")
+    for rate in (r for r in RATES if r in curve):  # a band's NaN: no evaluation episode started in it
+        values = curve[rate] if rate != "success_rate" else np.nan_to_num(curve[rate], nan=-1.0)
+        if ((values < 0) | (values > 1)).any():
+            raise DataError(f"{path}: malformed learning curve (a {rate} cell is empty or not a share from 0 to 1)")
     return curve
 
 
@@ -79,8 +87,14 @@ def run_problem(run: Any, scheme: str) -> str | None:
     final = run.get("final")
     if not isinstance(final, dict) or not all(_is_number(final.get(k)) for k in FINAL):
         return f"no final {', '.join(FINAL)} numbers"
-    if "steps_to_goal" not in final or not (final["steps_to_goal"] is None or _is_number(final["steps_to_goal"])):
-        return "no final steps_to_goal (a number, or null)"
+    if not all(math.isfinite(final[k]) for k in FINAL):
+        return f"a final {', '.join(FINAL)} number that is not finite"
+    for rate in RATES:
+        if rate in final and final[rate] is not None and not (_is_number(final[rate]) and 0 <= final[rate] <= 1):
+            return f"final {rate} {final[rate]} is not a share of episodes (0 to 1)"
+    steps = final.get("steps_to_goal", "missing")
+    if not (steps is None or (_is_number(steps) and math.isfinite(steps) and steps >= 0)):
+        return "no final steps_to_goal (a number of steps, or null)"
     return None
 
 
