@@ -365,9 +365,11 @@ class PpoConfig(Block):
     """What the policy and value networks see: the env's ``observation`` as it is (the paper), or
     (maze kinds) the map ``centred``: minus its mean over the free cells, so that the constant wall
     and goal layers are 0 and the agent's cell is what varies (``pcrl.rl.ppo.policy_input``)."""
-    potential_scale: PositiveFloat
+    potential_scale: Annotated[float, Field(gt=0, le=1000)]
     """Φ at the goal of the ``potential`` and ``oracle`` schemes: Φ falls linearly with the
-    distance to the goal from this to 0 at the farthest state (``pcrl.rl.rewards.potential``)."""
+    distance to the goal from this to 0 at the farthest state (``pcrl.rl.rewards.potential``). At
+    most 1,000, a thousand times the goal's reward (10 ships): far beyond that the value loss
+    overflows (1e25 made it inf)."""
     value_loss: Literal["sb3", "ppo2"]
     """The value term of the loss (:mod:`pcrl.rl.ppo2`): ``sb3``, SB3's squared error of the
     (clipped) prediction; ``ppo2``, stable-baselines' PPO2: half the larger of the clipped and

@@ -273,3 +273,19 @@ def test_a_seed_listed_twice_is_refused_and_no_seed_folder_goes(tmp_path):
     result = train_ppo(tmp_path, "twice", [0, 0])
     assert_one_line_error(result, "train_ppo: error:", "seeds: 0 listed more than once")
     assert all(folder.is_dir() for folder in kept)
+
+
+def test_a_ray_task_is_shipped_every_file_its_run_reads(tmp_path):
+    """A control env's potential reads the collected walks besides the CPC checkpoint: a Ray task on
+    another node gets both, each as bytes it writes into its own folder."""
+    from pcrl.params import load_params
+    from pcrl.rl.backends import INPUTS, input_files
+    from pcrl.rl.sweep import Inputs, run_spec
+
+    cpc, walks = tmp_path / "cpc.pt", tmp_path / "trajectories.parquet"
+    cpc.write_bytes(b"cpc")
+    walks.write_bytes(b"walks")
+    cfg = load_params(ROOT / "params.yaml").envs["pendulum"]
+    spec = run_spec(cfg, "potential", 0, Inputs(None, cpc, None, walks), progress=False)
+    assert {name for name in INPUTS if getattr(spec, name) is not None} == {"cpc", "walks"}
+    assert input_files([spec]) == {str(cpc): {"": b"cpc"}, str(walks): {"": b"walks"}}

@@ -50,6 +50,39 @@ def test_logger_writes_one_row_per_update_over_chunked_learn_calls(tiny_cfg):
     assert rows[0]["learning_rate"] == pytest.approx(tiny_cfg.ppo.learning_rate)
 
 
+@pytest.mark.parametrize("key", ["value_loss", "loss", "approx_kl"])
+@pytest.mark.parametrize("value", [float("inf"), float("nan")])
+def test_a_non_finite_loss_stops_the_run_in_one_line_naming_it(key, value):
+    """A diverged update (e.g. a huge ``potential_scale``) stops the run instead of training on NaN."""
+    from pcrl.errors import TrainingError
+
+    rows: list[dict] = []
+    logger = Logger(folder=None, output_formats=[RowWriter(rows, "potential", lambda: 4096, "potential seed 3")])
+    logger.record("train/n_updates", 10)
+    logger.record("train/explained_variance", float("nan"))  # no loss: an untrained critic may have this
+    logger.dump(step=2048)
+    assert len(rows) == 1
+    logger.record("train/n_updates", 20)
+    logger.record(f"train/{key}", value)
+    with pytest.raises(TrainingError) as err:
+        logger.dump(step=4096)
+    text = str(err.value)
+    assert len(text.splitlines()) == 1 and text.startswith(f"potential seed 3: PPO's {key} is {value}")
+    assert "ppo.potential_scale" in text and len(rows) == 1
+
+
+def test_potential_scale_is_bounded():
+    from pydantic import ValidationError
+
+    from pcrl.config import PpoConfig
+
+    block = shipped_params()["envs"]["umaze"]["ppo"]
+    PpoConfig.model_validate({**block, "potential_scale": 1000.0})
+    for wrong in (1.0e25, float("inf"), 0.0):
+        with pytest.raises(ValidationError):
+            PpoConfig.model_validate({**block, "potential_scale": wrong})
+
+
 def test_writer_drops_sb3s_wall_clock_keys():
     rows: list[dict] = []
     logger = Logger(folder=None, output_formats=[RowWriter(rows, "sparse", lambda: 7)])

@@ -140,12 +140,16 @@ def reachable(address: str) -> None:
         raise ConfigError(f"{RAY_ADDRESS}={address}: no Ray cluster answers there ({reason})") from None
 
 
+INPUTS = ("cpc", "walker", "walks")
+"""The :class:`RunSpec` fields that name input files: a Ray task ships each to its node."""
+
+
 def input_files(specs: Sequence[RunSpec]) -> dict[str, dict[str, bytes]]:
     """The files the runs read, by their path here: a file as ``{"": bytes}``, a folder as
     ``{relative path: bytes}``."""
     files: dict[str, dict[str, bytes]] = {}
     for spec in specs:
-        for path in (spec.cpc, spec.walker):
+        for path in (getattr(spec, name) for name in INPUTS):
             if path is not None and str(path) not in files:
                 path = Path(path)
                 if path.is_dir():
@@ -167,7 +171,7 @@ def _remote_run(spec: RunSpec, files: dict[str, dict[str, bytes]]) -> RunResult:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 target.write_bytes(data)
             local[name] = root
-        moved = {f: local[str(getattr(spec, f))] for f in ("cpc", "walker") if getattr(spec, f) is not None}
+        moved = {f: local[str(getattr(spec, f))] for f in INPUTS if getattr(spec, f) is not None}
         return train_run(dataclasses.replace(spec, **moved))
 
 

@@ -39,7 +39,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import KVWriter, Logger
 
-from pcrl.errors import DataError, first_line
+from pcrl.errors import DataError, TrainingError, first_line
 
 DIAGNOSTICS = (
     "approx_kl",
@@ -53,6 +53,10 @@ DIAGNOSTICS = (
     "clip_range",
 )
 """SB3's ``train/*`` keys, in the order of the columns (and of the figure's panels)."""
+
+LOSSES = ("loss", "policy_gradient_loss", "value_loss", "entropy_loss", "approx_kl")
+"""The update's numbers that stop the run when one is not finite: the update has diverged, and
+every later one would train on NaN."""
 
 PANELS = (*DIAGNOSTICS[:6], "learning_rate", "std")
 """What the figure shows, one panel each (``std``: Gaussian policies only)."""
@@ -77,10 +81,15 @@ def _number(value: Any) -> Any:
 
 
 class RowWriter(KVWriter):
-    """Appends one row per logger dump to ``rows``: the index columns, then SB3's ``train/*`` values."""
+    """Appends one row per logger dump to ``rows``: the index columns, then SB3's ``train/*`` values.
 
-    def __init__(self, rows: list[dict[str, Any]], learner: str, run_steps: Callable[[], int]) -> None:
-        self.rows, self.learner, self.run_steps = rows, learner, run_steps
+    Raises:
+        TrainingError: one of :data:`LOSSES` is not finite (names the run, the update and the keys
+            to look at).
+    """
+
+    def __init__(self, rows: list[dict[str, Any]], learner: str, run_steps: Callable[[], int], run: str = "") -> None:
+        self.rows, self.learner, self.run_steps, self.run = rows, learner, run_steps, run or learner
 
     def write(self, key_values: dict[str, Any], key_excluded: dict[str, tuple[str, ...]], step: int = 0) -> None:
         values = {
@@ -91,6 +100,11 @@ class RowWriter(KVWriter):
         if not values:
             return
         n_updates = values.pop("n_updates", None)
+        if diverged := [k for k in LOSSES if k in values and not np.isfinite(values[k])]:
+            raise TrainingError(
+                f"{self.run}: PPO's {diverged[0]} is {values[diverged[0]]} after {step:,} steps of {self.learner}: "
+                "the update diverged (look at ppo.potential_scale, ppo.learning_rate, ppo.normalize_reward)"
+            )
         ordered = {k: values.pop(k) for k in DIAGNOSTICS if k in values}
         self.rows.append(
             {
@@ -126,11 +140,12 @@ class DumpAfterUpdate(BaseCallback):
 
 
 def record_diagnostics(
-    model: BaseAlgorithm, learner: str, rows: list[dict[str, Any]], run_steps: Callable[[], int]
+    model: BaseAlgorithm, learner: str, rows: list[dict[str, Any]], run_steps: Callable[[], int], run: str = ""
 ) -> BaseCallback:
     """Gives ``model`` a logger that appends its updates to ``rows``; returns the callback that each
-    of its ``learn`` calls needs (with :data:`LEARN_KWARGS`). ``run_steps()``: the run's steps so far."""
-    model.set_logger(Logger(folder=None, output_formats=[RowWriter(rows, learner, run_steps)]))
+    of its ``learn`` calls needs (with :data:`LEARN_KWARGS`). ``run_steps()``: the run's steps so far;
+    ``run``: how a divergence names it (:class:`RowWriter`)."""
+    model.set_logger(Logger(folder=None, output_formats=[RowWriter(rows, learner, run_steps, run)]))
     return DumpAfterUpdate()
 
 

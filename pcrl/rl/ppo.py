@@ -349,7 +349,8 @@ def train_run(spec: RunSpec) -> RunResult:
     )
     callbacks: dict[str, BaseCallback] = {learner.name: ProgressCallback(bar) for learner in learners}
     for learner in learners:  # SB3's logger, one row per update into result.diagnostics
-        dump = record_diagnostics(learner.model, learner.name, result.diagnostics, run_steps)
+        run = f"{spec.scheme} seed {spec.seed}"
+        dump = record_diagnostics(learner.model, learner.name, result.diagnostics, run_steps, run)
         callbacks[learner.name] = CallbackList([callbacks[learner.name], dump])
     if cfg.learning_rate_decay:
         budgets = learner_steps(cfg.timesteps, shares, cfg.rollout)
