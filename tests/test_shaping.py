@@ -66,3 +66,15 @@ def test_cluster_bonus_is_paid_once_per_episode_on_top_of_the_task_reward():
     assert env.step(1)[1] == 0.25  # a new episode pays again
     env.reset(seed=0, options={"cell": (1, 4)})  # starts inside the cluster: no bonus at all
     assert [env.step(a)[1] for a in (3, 1)] == [0.0, 0.0]
+
+
+def test_the_first_policy_starts_only_where_the_task_starts_and_never_silently_elsewhere():
+    """``task.spawn: far`` with the far cells all in the goal's cluster: an error naming cluster.k,
+    not a first policy trained from starts the task never uses."""
+    from pcrl.errors import ConfigError
+    from pcrl.rl.rewards.cluster import first_policy_starts
+
+    outside = [(1, 1), (1, 2), (2, 2)]
+    assert first_policy_starts(outside, {(1, 2), (3, 3)}) == [(1, 2)]
+    with pytest.raises(ConfigError, match=r"^cluster\.k: every start of the task"):
+        first_policy_starts(outside, {(3, 3)})

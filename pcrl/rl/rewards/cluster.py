@@ -8,8 +8,9 @@ evaluated on the original task. The switch is one-way: switching back whenever t
 out of the cluster lets the two policies hand the agent back and forth across the border forever.
 
 The run's budget is split between the two policies by ``ppo.cluster_first_fraction`` (by default in
-proportion to the cells each one starts from): the first starts anywhere outside the goal's cluster,
-the second anywhere inside it except on the goal.
+proportion to the cells each one starts from): the first starts from the task's starts
+(``task.spawn``) outside the goal's cluster (none is an error: it would never act), the second
+anywhere inside it except on the goal.
 """
 
 from __future__ import annotations
@@ -125,6 +126,22 @@ def spawn_partition(cell_cluster: Mapping[Cell, int], goal_cluster: int, goal: C
     return outside, inside
 
 
+def first_policy_starts(outside: Sequence[Cell], starts: set[Cell]) -> list[Cell]:
+    """The task's starts (``task.spawn``) outside the goal's cluster: where the first policy starts.
+
+    Raises:
+        ConfigError: none of the task's starts lies outside the goal's cluster (e.g. every far start
+            of ``task.spawn: far`` inside it): the first policy would never act on the task.
+    """
+    own = [c for c in outside if c in starts]
+    if not own:
+        raise ConfigError(
+            "cluster.k: every start of the task (task.spawn) lies in the goal's cluster, so the two-step "
+            "policy's first one would never act; raise k for a smaller goal cluster"
+        )
+    return own
+
+
 def build(trainer: Trainer) -> SchemeRun:
     if trainer.clusters is None:
         raise DataError("the cluster scheme needs the cluster stage's output (models/<env>/clusters.json)")
@@ -132,8 +149,7 @@ def build(trainer: Trainer) -> SchemeRun:
     cc, goal = trainer.clusters.cell_cluster, trainer.clusters.goal_cluster
     task = make_env(cfg)
     outside, inside = spawn_partition(cc, goal, tuple(task.maze.goal))
-    starts = set(task.spawn_cells)  # the task's starts (``task.spawn``): the first policy starts there
-    outside = [c for c in outside if c in starts] or outside
+    outside = first_policy_starts(outside, set(task.spawn_cells))
     to_cluster = trainer.learner(lambda: GoalClusterReward(make_env(cfg, spawn_cells=outside), cc, goal), trainer.seed)
     to_goal = trainer.learner(lambda: make_env(cfg, spawn_cells=inside), trainer.seed + SECOND_SEED_OFFSET)
     policy = TwoStepPolicy(trainer.greedy(to_cluster), trainer.greedy(to_goal))
