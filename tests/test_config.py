@@ -7,6 +7,7 @@ from conftest import ROOT, shipped_params
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from pcrl.envs import KINDS
 from pcrl.errors import ConfigError
 from pcrl.params import load_params
 
@@ -37,7 +38,8 @@ def test_shipped_params_are_valid():
     committed = subprocess.run(["git", "show", "HEAD:params.yaml"], cwd=ROOT, capture_output=True, text=True)
     assert committed.returncode != 0 or yaml.safe_load(committed.stdout)["env"] == "umaze"  # the default env
     assert set(params.envs) >= {"umaze", "four_rooms", "block_maze", "pendulum", "reacher", "halfcheetah"}
-    assert {params.envs[e].kind for e in params.envs} == {"gridworld", "pendulum", "reacher", "halfcheetah", "antmaze"}
+    kinds = {params.envs[e].kind for e in params.envs}
+    assert kinds >= {"gridworld", "pendulum", "reacher", "halfcheetah", "antmaze"} and kinds <= set(KINDS)
 
 
 TEMPORAL = {"method": "temporal", "dimensions": 16, "fit_steps": 60000, "batch_size": 512, "learning_rate": 3e-4,

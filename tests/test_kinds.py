@@ -126,8 +126,12 @@ def toy(tmp_path_factory) -> Path:
     return repo
 
 
+SHIPPED_KINDS = {"antmaze", "gridworld", "halfcheetah", "pendulum", "reacher"}
+
+
 def test_the_shipped_kinds_are_found_by_themselves():
-    assert sorted(KINDS) == ["antmaze", "gridworld", "halfcheetah", "pendulum", "reacher"]
+    """Each shipped kind is found from its module alone; a user's own kind beside them is welcome."""
+    assert set(KINDS) >= SHIPPED_KINDS
     assert all(isinstance(k, Kind) and k.family in FAMILIES for k in KINDS.values())
 
 
@@ -181,3 +185,15 @@ def test_a_module_that_is_not_a_complete_kind_stops_every_stage_in_one_line(tmp_
     result = stage(repo, "collect", "--walker", "w", "--out", str(tmp_path / "out"), "--metrics", str(tmp_path / "c"))
     assert_one_line_error(result, message)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_users_new_kind_leaves_the_registry_tests_green(toy):
+    """The tests that check the shipped kinds and params pass in a copy that holds one more kind
+    (and an env block of it): they ask for the shipped ones, not for them alone."""
+    shutil.copytree(ROOT / "tests", toy / "tests", ignore=shutil.ignore_patterns("__pycache__"), dirs_exist_ok=True)
+    checks = ["tests/test_kinds.py::test_the_shipped_kinds_are_found_by_themselves",
+              "tests/test_config.py::test_shipped_params_are_valid"]  # fmt: skip
+    done = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:xdist", "-p", "no:cacheprovider", "-q", *checks],
+                          cwd=toy, capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert "2 passed" in done.stdout
