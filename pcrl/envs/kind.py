@@ -144,6 +144,12 @@ class Kind:
         """The walls to draw under states seen from above, and the figure's limits (none: ``((), None)``)."""
         return (), None
 
+    def missing(self) -> list[str]:
+        """What the kind lacks beyond :data:`REQUIRED` and :meth:`make_env` (:func:`check_kind`
+        refuses it when the registry loads), e.g. a :class:`~pcrl.envs.task.ControlKind`'s env
+        class or a method of it; none by default."""
+        return []
+
 
 THIRDS = ("near", "middle", "far")
 """The start bands: the thirds of the largest path distance to the goal."""
@@ -169,10 +175,12 @@ def check_kind(kind: Any, module: str) -> None:
     known = {n for base in type(kind).__mro__[1:] for n in (*vars(base), *vars(base).get("__annotations__", {}))}
     unknown = sorted(n for n in vars(type(kind)) if not n.startswith("_") and n not in known)
     if unknown:
-        hooks = ", ".join(sorted(n for n in (*vars(Kind), *Kind.__annotations__) if not n.startswith("_")))
+        hooks = ", ".join(sorted(n for n in known if not n.startswith("_") and n != "missing"))
         raise ValueError(f"{module}: kind {kind.name!r}: unknown hook {', '.join(map(repr, unknown))} (hooks: {hooks})")
     if type(kind).make_env is Kind.make_env:
         raise ValueError(f"{module}: kind {kind.name!r} lacks the hook 'make_env' (see pcrl/envs/kind.py)")
+    if lacks := kind.missing():
+        raise ValueError(f"{module}: kind {kind.name!r} lacks {', '.join(lacks)}")
     if kind.family not in FAMILIES:
         raise ValueError(f"{module}: kind {kind.name!r}: family {kind.family!r} is not one of {FAMILIES}")
     if not (isinstance(kind.config, type) and issubclass(kind.config, EnvBlock)):

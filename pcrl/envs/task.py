@@ -101,11 +101,26 @@ def angle_of(cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
     return np.arctan2(sin, cos)
 
 
+TASK_METHODS = ("at_goal", "truth", "goal_states", "hand_reward", "goal_distance")
+"""What a :class:`SparseGoalTask` subclass must define (the base raises NotImplementedError)."""
+
+
 class ControlKind(Kind):
     """A kind whose env is a :class:`SparseGoalTask` built from its task block's settings."""
 
     family = "control"
     env_class: ClassVar[type[SparseGoalTask]]
+
+    def missing(self) -> list[str]:
+        """The env class, and what of a :class:`SparseGoalTask` it leaves undefined."""
+        env = getattr(self, "env_class", None)
+        if not (isinstance(env, type) and issubclass(env, SparseGoalTask)):
+            return ["the hook 'env_class' (a SparseGoalTask subclass; see pcrl/envs/task.py)"]
+        lacks = [f"env_class.{name}" for name in ("env_id", "truth_fields") if not hasattr(env, name)]
+        lacks += [
+            f"env_class.{name}()" for name in TASK_METHODS if getattr(env, name) is getattr(SparseGoalTask, name)
+        ]
+        return lacks
 
     def make_env(self, cfg: Any, walker: Any = None, **overrides: Any) -> SparseGoalTask:
         return self.env_class(**{**cfg.task.model_dump(), **overrides})
