@@ -31,6 +31,10 @@ HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*$", re.M)
 PROJECT_PATH = re.compile(r"`((?:pcrl|stages|studies|bench|tests)/[\w./-]*)`")
 
 
+
+FIX = " (python -m pcrl.reporting.report --write fills it)"
+"""What a stale section's line says to do."""
+
 def test_readme_is_short():
     assert (ROOT / "README.md").stat().st_size < README_LIMIT
 
@@ -98,7 +102,7 @@ def _edit_a_number(path: Path, name: str) -> None:
 def test_check_names_the_file_and_section_edited_by_hand(tmp_path, file, name):
     files = _copy(tmp_path)
     _edit_a_number(tmp_path / file, name)
-    assert sections.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale"]
+    assert sections.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale{FIX}"]
     assert sections.write(files, tmp_path / "metrics") == [tmp_path / file]  # --write puts it back
     assert sections.check(files, tmp_path / "metrics") == []
 
@@ -112,7 +116,7 @@ def test_check_command_exits_1_with_one_line_per_stale_section(tmp_path, capsys)
     with pytest.raises(SystemExit) as exit_:
         report.main(args)
     assert exit_.value.code == 1
-    assert capsys.readouterr().out.splitlines() == [f"{tmp_path / 'README.md'}: section verdicts is stale"]
+    assert capsys.readouterr().out.splitlines() == [f"{tmp_path / 'README.md'}: section verdicts is stale{FIX}"]
 
 
 @pytest.mark.parametrize(

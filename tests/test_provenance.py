@@ -47,7 +47,12 @@ def test_without_a_record_the_env_is_unknown_and_its_summary_params_are_compared
     assert finding.why.endswith("its summary.json was made with other params: cluster.k, seeds")
 
 
-@pytest.mark.parametrize("content", ["{not json", "[]", '{"stages": {}}'])
+@pytest.mark.parametrize(
+    "content",
+    ["{not json", "[]", '{"stages": {}}', "[" * 100_000 + "]" * 100_000,
+     '{"stages": {"collect": "collect"}, "runs": {}, "files": {}}',
+     '{"stages": {"collect": {"outs": 3}}, "runs": {"sparse": {"keys": []}}, "files": {}}'],
+)  # fmt: skip
 def test_a_damaged_record_is_one_error_naming_the_file(project, content):
     (project / "metrics" / "umaze" / RECORD).write_text(content)
     with pytest.raises(DataError, match=r"metrics/umaze/provenance.json: not a provenance record"):

@@ -31,7 +31,7 @@ import yaml
 from pcrl.atomic import write_json
 from pcrl.codebase import PACKAGES, ROOT, digest, transitive_files
 from pcrl.config import PpoConfig
-from pcrl.errors import DataError, PipelineError
+from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params, load_params
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
@@ -222,13 +222,29 @@ def read_record(path: Path) -> dict[str, Any] | None:
         data = json.loads(path.read_text())
         if not all(isinstance(data.get(k), dict) for k in ("stages", "runs", "files")):
             raise ValueError("expected stages, runs and files")
+        for part in ("stages", "runs"):
+            if wrong := next((k for k, v in data[part].items() if not isinstance(v, dict)), None):
+                raise ValueError(f"{part}.{wrong} is no mapping")
         return data
-    except (ValueError, AttributeError) as err:
-        raise DataError(f"{path}: not a provenance record ({err}); run --record again") from None
+    except (ValueError, AttributeError, RecursionError) as err:
+        raise DataError(f"{path}: not a provenance record ({first_line(err)}); run --record again") from None
 
 
 def check(env: str, root: Path = ROOT, params: Params | None = None) -> list[Finding]:
-    """Per stage and run of ``env``: is what produced its committed files what HEAD would run?"""
+    """Per stage and run of ``env``: is what produced its committed files what HEAD would run?
+
+    Raises:
+        DataError: the env's record is damaged (names it).
+    """
+    try:
+        return _check(env, root, params)
+    except (KeyError, TypeError, AttributeError) as err:  # a record whose parts have the wrong shape
+        path = root / "metrics" / env / RECORD
+        raise DataError(f"{path}: not a provenance record ({type(err).__name__}: {first_line(err)}); "
+                        "run --record again") from None  # fmt: skip
+
+
+def _check(env: str, root: Path, params: Params | None) -> list[Finding]:
     params = params if params is not None else load_params(root / "params.yaml")
     recorded = read_record(root / "metrics" / env / RECORD)
     if recorded is None:

@@ -20,9 +20,11 @@ metrics by the rules of ``pcrl.reporting.checks``: ``reproduced`` when every che
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from pcrl.errors import PipelineError
 from pcrl.reporting.sections import SECTIONS, block, check, doc_files, render, write
 
 
@@ -53,6 +55,14 @@ def _write_and_check(names: Sequence[str], folder: Path, *, write_first: bool) -
 def main(argv: Sequence[str] | None = None) -> None:
     """The command line (module docstring); exits 1 when ``--write`` or ``--check`` leaves a problem."""
     args = _parser().parse_args(argv)
+    try:
+        _run(args)
+    except PipelineError as err:
+        print(f"report: error: {err}", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
+def _run(args: argparse.Namespace) -> None:
     folder = Path(args.metrics)
     if args.write is not None:
         _write_and_check(args.write, folder, write_first=True)

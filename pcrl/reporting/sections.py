@@ -11,6 +11,7 @@ import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
+from pcrl.errors import DataError, first_line
 from pcrl.reporting.tables.antmaze import antmaze_measures, antmaze_profile, antmaze_runs
 from pcrl.reporting.tables.attribution import attribution_summary, attribution_table
 from pcrl.reporting.tables.control import control_runs, control_table, episode_end_table, raw_reward_table
@@ -64,9 +65,16 @@ DOC_FILES = ("README.md", "docs/*.md")
 
 
 def section(name: str, folder: Path) -> str:
-    """Section ``name`` from the metrics in ``folder``; a note instead when a file it reads is missing."""
+    """Section ``name`` from the metrics in ``folder``; a note instead when a file it reads is missing.
+
+    Raises:
+        DataError: a file it reads is damaged: no JSON (names it), or JSON of another shape.
+    """
     try:
         return SECTIONS[name](folder)
+    except (KeyError, TypeError, IndexError, AttributeError) as err:  # JSON, but not what the table reads
+        raise DataError(f"section {name}: a metrics file under {folder} it reads is damaged "
+                        f"({type(err).__name__}: {first_line(err)})") from None  # fmt: skip
     except FileNotFoundError as err:
         missing = Path(err.filename)
         if missing.is_relative_to(folder):  # named as the docs see it, wherever the metrics lie
@@ -98,7 +106,7 @@ def problems(path: Path, text: str, sections: Mapping[str, str]) -> list[str]:
         if m["name"] not in sections:
             lines.append(f"{path}: section {m['name']}: not a report section (known: {', '.join(SECTIONS)})")
         elif m["body"] != sections[m["name"]] + "\n":
-            lines.append(f"{path}: section {m['name']} is stale")
+            lines.append(f"{path}: section {m['name']} is stale (python -m pcrl.reporting.report --write fills it)")
     lines += [
         f"{path}: section {m['name']}: no closing marker <!-- /report:{m['name']} -->"
         for m in OPENING.finditer(text)

@@ -14,6 +14,7 @@ import yaml
 from pcrl.analysis.summary import area_under_curve
 from pcrl.codebase import ROOT
 from pcrl.config import StatisticsConfig
+from pcrl.errors import DataError, first_line
 
 Json = dict[str, Any]
 Stat = dict[str, float]
@@ -27,8 +28,16 @@ REPORT_STATISTICS = StatisticsConfig.model_validate(yaml.safe_load((ROOT / "para
 
 
 def read_json(path: Path) -> Json:
-    """The contents of the JSON file ``path``."""
-    return json.loads(path.read_text())
+    """The contents of the JSON file ``path``.
+
+    Raises:
+        FileNotFoundError: there is none (the report prints "_Not run_" for its section).
+        DataError: it is no JSON (truncated, or nested too deep), naming it.
+    """
+    try:
+        return json.loads(path.read_text())
+    except (ValueError, RecursionError) as err:
+        raise DataError(f"{path}: not valid JSON ({first_line(err)})") from None
 
 
 def read_schemes(folder: Path, env: str) -> Json:
