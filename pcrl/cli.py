@@ -27,6 +27,7 @@ def run(stage: Callable[[argparse.Namespace, Any], None], args: argparse.Namespa
     one line and exits 130."""
     name = Path(sys.argv[0]).stem  # under `python -m stages.collect`, argv[0] is that module's file
     params = None
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # the starting handler's work is done
     signal.signal(signal.SIGTERM, _interrupt)
     try:
         params = load(args.params)

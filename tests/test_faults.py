@@ -254,3 +254,19 @@ def test_ctrl_c_during_train_ppo_is_one_line_exit_130_and_no_workers_left(tmp_pa
     assert not (models / "seed0").exists() and not (metrics / "seed0").exists()
     assert not any(alive(p) for p in workers), "workers outlived the interrupted stage"
     assert backend == "ray" or workers, "no worker process was seen"
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
+def test_a_signal_while_a_stage_is_still_importing_is_one_line_and_exit_130(tmp_path, name):
+    """Ctrl-C or SIGTERM in a stage's first second, while torch and the rest still import: no
+    KeyboardInterrupt traceback, no death by the signal; the stage's line, exit 130, no output."""
+    from stages import SIGNAL_AT_START
+
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "stages.collect", "--out", str(out), "--metrics", str(out / "c.json")],
+                          cwd=ROOT, env={**os.environ, SIGNAL_AT_START: name}, capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 130, done.stderr
+    assert lines == ["collect: interrupted while starting (nothing was written: run it again)"]
+    assert not out.exists()
