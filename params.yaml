@@ -1,15 +1,22 @@
 # Parameters of every stage. `env` picks the environment; `dvc exp run -S env=four_rooms` switches
 # the whole pipeline. Budgets live in each env block, e.g. `-S envs.umaze.ppo.timesteps=5000`.
 env: umaze
-seeds: [0, 1, 2, 3, 4]  # PPO seeds of every env: train_ppo trains the runs of new ones, keeps the others
+seeds:  # PPO seeds of every env: train_ppo trains the runs of new ones, keeps the others
+- 0
+- 1
+- 2
+- 3
+- 4
 statistics:  # bootstrap confidence intervals over seeds in aggregate (pcrl/analysis/statistics.py)
   resamples: 10000
   confidence: 0.95
   seed: 0
-  success_levels: [0.8, 0.9]  # steps to first reach these success rates, per scheme
-# Named PPO settings an env block takes with `ppo.preset` (they replace the block's own), e.g.
-# `dvc exp run -S envs.umaze.ppo.preset=ppo2`.
+  success_levels:  # steps to first reach these success rates, per scheme
+  - 0.8
+  - 0.9
 ppo_presets:
+  # Named PPO settings an env block takes with `ppo.preset` (they replace the block's own), e.g.
+  # `dvc exp run -S envs.umaze.ppo.preset=ppo2`.
   ppo2:  # stable-baselines (v2) PPO2's defaults, the library the paper trains with
     n_steps: 128
     batch_size: 256  # nminibatches 4: n_steps * n_envs / 4 at n_envs 8
@@ -28,8 +35,8 @@ envs:
   umaze:
     kind: gridworld
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       spawn: all  # or far: episodes start only in the far third of the path distance to the goal
@@ -87,11 +94,13 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      preset:  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster]
+      schemes:
+      - sparse
+      - cluster
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -106,7 +115,7 @@ envs:
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -115,12 +124,14 @@ envs:
       n_steps: 128
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
   four_rooms:
     kind: gridworld
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       spawn: all  # or far: episodes start only in the far third of the path distance to the goal
@@ -178,11 +189,13 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      preset:  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster]
+      schemes:
+      - sparse
+      - cluster
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -197,7 +210,7 @@ envs:
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -206,12 +219,14 @@ envs:
       n_steps: 128
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
   block_maze:
     kind: gridworld
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       spawn: all  # or far: episodes start only in the far third of the path distance to the goal
@@ -269,11 +284,13 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      preset:  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster]
+      schemes:
+      - sparse
+      - cluster
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -288,7 +305,7 @@ envs:
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -297,12 +314,14 @@ envs:
       n_steps: 128
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
   serpentine:  # a long winding corridor: shortest paths up to ~8x a 100-step walk's reach
     kind: gridworld
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 300  # the far end is ~127 moves from the goal
       spawn: all  # or far: episodes start only in the far third of the path distance to the goal
@@ -360,11 +379,16 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      preset:  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - cluster
+      - embedding
+      - potential
+      - oracle
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -379,7 +403,7 @@ envs:
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: centred  # minus its mean over the free cells (the raw map, `observation`, is the paper's: docs/results.md)
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -388,12 +412,14 @@ envs:
       n_steps: 128
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
   umaze_far:  # U-Maze, every episode starting in the far third of the path distance to the goal
     kind: gridworld
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       spawn: far  # episodes start only in the far third of the path distance to the goal
@@ -451,11 +477,16 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      preset:  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - cluster
+      - embedding
+      - potential
+      - oracle
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -470,7 +501,7 @@ envs:
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: centred  # minus its mean over the free cells (the raw map, `observation`, is the paper's: docs/results.md)
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -479,12 +510,14 @@ envs:
       n_steps: 128
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
   four_rooms_far:  # Four-Rooms, every episode starting in the far third of the path distance to the goal
     kind: gridworld
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 100
       spawn: far  # episodes start only in the far third of the path distance to the goal
@@ -542,11 +575,16 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
+      preset:  # or ppo2: stable-baselines' PPO2 defaults, the paper's PPO (ppo_presets)
       log_std_init: 0.0
       normalize_reward: false
       learning_rate_decay: false
-      schemes: [sparse, cluster, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - cluster
+      - embedding
+      - potential
+      - oracle
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100
@@ -561,7 +599,7 @@ envs:
       ent_coef: 0.01
       learning_rate: 0.00025
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: centred  # minus its mean over the free cells (the raw map, `observation`, is the paper's: docs/results.md)
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -570,11 +608,13 @@ envs:
       n_steps: 128
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
   pendulum:
     kind: pendulum
     seed: 0
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 200
       goal_angle: 0.1
@@ -601,7 +641,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 5
-      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      geodesic:  # the CPC embedding itself (the paper); docs/latent-geometry.md
       held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
@@ -612,10 +652,16 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null
+      preset:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - hand
+      - raw
+      - embedding
+      - potential
+      - oracle
       timesteps: 204800
       eval_every: 10240
       eval_episodes: 50
@@ -629,7 +675,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: true  # docs/design.md, the control envs
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -638,12 +684,17 @@ envs:
       n_steps: 256
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
       normalize_reward: true
       log_std_init: 0.0
     textures:  # §6.2 (stages collect_frames, train_frames, texture): frames over 3 families, wood held out
       size: 64
-      train: [bricks, sand, cloth]
+      train:
+      - bricks
+      - sand
+      - cloth
       held_out: wood
       collect:
         trajectories: 200
@@ -663,10 +714,12 @@ envs:
         negatives: batch  # the paper's in-batch InfoNCE; textures.negatives sets each CPC's
         learning_rate: 0.001
         window_stride: 10
-        geodesic: null
+        geodesic:
         held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
         min_accuracy_ratio: 3.0
-      negatives: [batch, walk]  # one CPC each: negatives from the batch (the paper's), or from the window's walk
+      negatives:  # one CPC each: negatives from the batch (the paper's), or from the window's walk
+      - batch
+      - walk
       probe:
         states: 1000
         instances: 8
@@ -676,8 +729,8 @@ envs:
   reacher:
     kind: reacher
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 50
       goal_radius: 0.02
@@ -702,7 +755,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 10
-      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      geodesic:  # the CPC embedding itself (the paper); docs/latent-geometry.md
       held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
@@ -713,10 +766,16 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null
+      preset:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - hand
+      - raw
+      - embedding
+      - potential
+      - oracle
       timesteps: 1003520  # the paper: near-perfect embedding performance by 750k
       eval_every: 20480
       eval_episodes: 100
@@ -730,7 +789,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -739,14 +798,16 @@ envs:
       n_steps: 256
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
       normalize_reward: true
       log_std_init: 0.0
   reacher_features:  # §6.1: the embedding as the policy's input (features) against as its reward
     kind: reacher
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 50
       goal_radius: 0.02
@@ -771,7 +832,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 10
-      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      geodesic:  # the CPC embedding itself (the paper); docs/latent-geometry.md
       held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
@@ -782,10 +843,13 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null
+      preset:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, features, embedding]
+      schemes:
+      - sparse
+      - features
+      - embedding
       timesteps: 1003520  # reacher's: its sparse and embedding runs, to the bit
       eval_every: 20480
       eval_episodes: 100
@@ -799,7 +863,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -808,14 +872,16 @@ envs:
       n_steps: 256
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
       normalize_reward: true
       log_std_init: 0.0
   halfcheetah:
     kind: halfcheetah
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
-    walker: null  # only antmaze drives its agent with a pre-trained walker
+    textures:  # only pendulum has the texture study (§6.2)
+    walker:  # only antmaze drives its agent with a pre-trained walker
     task:
       max_steps: 1000
       goal_x: 10.0
@@ -840,7 +906,7 @@ envs:
       negatives: batch  # the paper's in-batch InfoNCE
       learning_rate: 0.001
       window_stride: 20
-      geodesic: null  # the CPC embedding itself (the paper); docs/latent-geometry.md
+      geodesic:  # the CPC embedding itself (the paper); docs/latent-geometry.md
       held_out: 0.1  # share of the walks CPC never trains on: the quality gate's windows
       min_accuracy_ratio: 3.0
     cluster:
@@ -851,10 +917,17 @@ envs:
       bands: 10
       pairs: 2000
     ppo:
-      preset: null
+      preset:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, raw_potential, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - hand
+      - raw
+      - raw_potential
+      - embedding
+      - potential
+      - oracle
       timesteps: 409600
       eval_every: 20480
       eval_episodes: 10
@@ -868,7 +941,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -877,13 +950,15 @@ envs:
       n_steps: 256
       n_epochs: 5
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
       normalize_reward: true
       log_std_init: 0.0
   antmaze:
     kind: antmaze
     seed: 0
-    textures: null  # only pendulum has the texture study (§6.2)
+    textures:  # only pendulum has the texture study (§6.2)
     task:
       # HIRO's U at its 8 m scale; G the goal cell (its centre is (0, 0), the goal the 2 m square
       # around it), S the start cell. A thin wall replaces the U's inner wall: it leaves a passage at
@@ -893,7 +968,11 @@ envs:
         #S..#
         #G..#
         #####
-      thin_walls: [[[-4.0, 4.0], [12.0, 4.0]]]
+      thin_walls:  # segments [[x0, y0], [x1, y1]]
+      - - - -4.0
+          - 4.0
+        - - 12.0
+          - 4.0
       cell_size: 8.0
       thin_wall_thickness: 0.2
       goal_size: 2.0
@@ -921,7 +1000,9 @@ envs:
       ent_coef: 0.0
       max_grad_norm: 0.5
       log_std_init: -0.5
-      net_arch: [256, 256]
+      net_arch:
+      - 256
+      - 256
       norm_obs: true
       norm_reward: true
       clip_obs: 10.0
@@ -929,7 +1010,9 @@ envs:
       episode_steps: 1000
       ctrl_cost: 0.5
       healthy_reward: 1.0
-      healthy_z: [0.2, 1.0]
+      healthy_z:
+      - 0.2
+      - 1.0
       min_up: 0.0
       quality_steps: 1000
       quality_switch_every: 10
@@ -974,10 +1057,16 @@ envs:
       pairs: 2000
       bands: 10
     ppo:
-      preset: null
+      preset:
       cluster_first_fraction: 0.5
       cluster_bonus: 1.0
-      schemes: [sparse, hand, raw, embedding, potential, oracle]
+      schemes:
+      - sparse
+      - hand
+      - raw
+      - embedding
+      - potential
+      - oracle
       timesteps: 49152  # hand and embedding pilots reach 100 % by 20k, sparse 0 % to 61k (docs/design.md, AntMaze)
       eval_every: 8192  # 7 evaluations; each simulates up to 10 × 600 steps (docs/design.md, AntMaze)
       eval_episodes: 10
@@ -991,7 +1080,7 @@ envs:
       learning_rate: 0.001
       learning_rate_decay: false
       clip_range: 0.2
-      clip_range_vf: null  # no value clipping (SB3); the ppo2 preset clips at 0.2
+      clip_range_vf:  # no value clipping (SB3); the ppo2 preset clips at 0.2
       input: observation  # the env's observation (the paper); centred (mazes): minus its mean over the free cells
       potential_scale: 10.0  # potential and oracle schemes: Φ at the goal, falling linearly to 0 at the farthest state
       value_loss: sb3  # SB3's value loss; ppo2: stable-baselines' PPO2's (pcrl/rl/ppo2.py)
@@ -1000,6 +1089,8 @@ envs:
       n_steps: 256
       n_epochs: 10
       gae_lambda: 0.95
-      net_arch: [64, 64]
+      net_arch:
+      - 64
+      - 64
       normalize_reward: true
       log_std_init: 0.0

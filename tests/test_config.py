@@ -225,3 +225,18 @@ def test_a_stage_error_naming_a_key_of_the_env_block_gets_its_whole_path(tmp_pat
     params = load_params(write(tmp_path, with_change("env", "four_rooms")))
     assert qualified(message, params) == (reported or message)
     assert qualified(message, None) == message
+
+
+def test_a_dvc_round_trip_of_the_shipped_params_changes_nothing_and_one_value_one_line(tmp_path):
+    """``dvc exp run -S key=value`` rewrites params.yaml through DVC's YAML writer: the shipped file is
+    already in its form, so a value set by ``-S`` changes that line only."""
+    from dvc.utils.hydra import apply_overrides
+
+    copy = tmp_path / "params.yaml"
+    shipped = (ROOT / "params.yaml").read_text()
+    copy.write_text(shipped)
+    apply_overrides(copy, ["env=umaze"])
+    assert copy.read_text() == shipped
+    apply_overrides(copy, ["envs.umaze.ppo.timesteps=20480"])
+    changed = [(a, b) for a, b in zip(shipped.splitlines(), copy.read_text().splitlines(), strict=True) if a != b]
+    assert changed == [("      timesteps: 153600", "      timesteps: 20480")]

@@ -102,7 +102,7 @@ def test_a_record_is_dirty_for_a_params_edit_but_not_for_the_env_it_records(proj
     assert other != text
     params.write_text(other)
     assert commit(project) == head
-    params.write_text(text.replace("seeds: [0, 1, 2, 3, 4]", "seeds: [0, 1]", 1))
+    params.write_text(re.sub(r"^(seeds:.*\n- 0\n- 1\n)(- \d+\n)+", r"\1", text, count=1, flags=re.M))
     assert text != params.read_text() and commit(project) == head + "+dirty"
     params.write_text(text)
     (project / "pcrl" / "errors.py").write_text("# edited\n")
