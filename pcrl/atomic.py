@@ -11,15 +11,18 @@ moment the writer chooses, not after a guessed sleep. Never set it outside tests
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
 import signal
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
+
+from pcrl.errors import first_line
 
 KILL_BEFORE_RENAME = "PCRL_TEST_KILL_BEFORE_RENAME"
 """Test hook: the environment variable naming the output at whose rename the process kills itself."""
@@ -89,11 +92,25 @@ def _umask() -> int:
 
 
 @contextmanager
-def atomic_paths(*targets: str | Path) -> Iterator[list[Path]]:
-    """Several outputs that appear together: all are renamed only once every one is written."""
+def atomic_paths(*targets: str | Path, folders: Sequence[str | Path] = ()) -> Iterator[list[Path]]:
+    """Several outputs that appear together: a temporary path for each file of ``targets``, then a
+    staging folder for each of ``folders``; all are renamed only once every one is written, and
+    none if the writing fails (a full disk, a read-only folder) or the process is killed first."""
     with ExitStack() as stack:
-        yield [stack.enter_context(atomic_path(t)) for t in targets]
-        die_if_asked(*targets)  # all written, none renamed yet: the moment a kill must leave no output
+        staged = [stack.enter_context(atomic_path(t)) for t in targets]
+        yield staged + [stack.enter_context(atomic_dir(f)) for f in folders]
+        die_if_asked(*targets, *folders)  # all written, none renamed yet: the moment a kill must leave no output
+
+
+def torch_save(obj: Any, path: str | Path) -> None:
+    """``torch.save``, with a failed write (a full disk, the file-size limit: torch raises a
+    RuntimeError from its C++ stream) raised as the OSError it is, naming ``path``."""
+    import torch
+
+    try:
+        torch.save(obj, path)
+    except RuntimeError as err:
+        raise OSError(errno.EIO, f"the write failed ({first_line(err)})", str(path)) from None
 
 
 def write_json(target: str | Path, data: Any, sort_keys: bool = True) -> None:

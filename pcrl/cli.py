@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pcrl.errors import PipelineError
+from pcrl.errors import PipelineError, first_line
 from pcrl.params_trace import traced
 
 
@@ -23,8 +23,8 @@ def parser(doc: str | None) -> argparse.ArgumentParser:
 
 def run(stage: Callable[[argparse.Namespace, Any], None], args: argparse.Namespace, load: Callable[[str], Any]) -> None:
     """Reads params with ``load`` (``pcrl.params.load_params``, or a stage's own narrower reader),
-    runs the stage; an expected failure prints one line and exits 1, an interrupt (Ctrl-C, SIGTERM)
-    one line and exits 130."""
+    runs the stage; an expected failure or a failed write prints one line and exits 1, an interrupt
+    (Ctrl-C, SIGTERM) one line and exits 130."""
     name = Path(sys.argv[0]).stem  # under `python -m stages.collect`, argv[0] is that module's file
     params = None
     signal.signal(signal.SIGINT, signal.default_int_handler)  # the starting handler's work is done
@@ -38,6 +38,9 @@ def run(stage: Callable[[argparse.Namespace, Any], None], args: argparse.Namespa
     except KeyboardInterrupt:
         print(f"{name}: interrupted (outputs are written whole or not at all: run it again to go on)", file=sys.stderr)
         sys.exit(130)
+    except OSError as err:  # a failed write: a read-only folder, a full disk, the file-size limit
+        print(f"{name}: error: {err.filename or 'an output'}: {err.strerror or first_line(err)}", file=sys.stderr)
+        sys.exit(1)
 
 
 def qualified(message: str, params: Any) -> str:

@@ -64,6 +64,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from pcrl.atomic import torch_save
 from pcrl.config import WalkerSettings
 from pcrl.errors import DataError, first_line
 
@@ -433,7 +434,7 @@ def save_walker(path: str | Path, model: Any, vecnormalize: Any, meta: dict[str,
     }
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(blob, tmp)
+    torch_save(blob, tmp)
     os.replace(tmp, path)
 
 

@@ -28,6 +28,7 @@ def _interrupted_while_starting(signum: int, frame: object) -> None:
 
 for _signal in (signal.SIGINT, signal.SIGTERM):
     signal.signal(_signal, _interrupted_while_starting)
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past the file-size limit a write fails (an OSError), not the process
 if os.environ.get(SIGNAL_AT_START):
     os.kill(os.getpid(), getattr(signal, os.environ[SIGNAL_AT_START]))
 

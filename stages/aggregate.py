@@ -35,7 +35,7 @@ from pcrl.analysis.summary import (
     summarize,
     tracked_columns,
 )
-from pcrl.atomic import write_json, write_text, write_tsv
+from pcrl.atomic import atomic_paths, write_json, write_text, write_tsv
 from pcrl.config import PpoConfig
 from pcrl.errors import DataError, first_line
 from pcrl.params import Params, load_params
@@ -54,15 +54,12 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
     runs = {s: [r for r in runs[s] if r[1]["seed"] in params.seeds] for s in params.active.ppo.schemes}
     diagnostics = seed_means(Path(args.runs), params.active.ppo.schemes, params.seeds)  # read before any write
     summary = summarize(runs, params.statistics)
-    write_json(
-        args.summary,
-        {
-            "env": params.env,
-            "params": params.active.model_dump(exclude={"ppo": set(PpoConfig.EXECUTION)}),
-            "seeds": params.seeds,
-            "schemes": summary,
-        },
-    )
+    record = {
+        "env": params.env,
+        "params": params.active.model_dump(exclude={"ppo": set(PpoConfig.EXECUTION)}),
+        "seeds": params.seeds,
+        "schemes": summary,
+    }
     cpc, distance = read_json(Path(args.cpc_metrics)), read_json(Path(args.distance_metrics))
     walker = read_json(Path(args.walker_metrics))
     try:
@@ -72,21 +69,30 @@ def aggregate(args: argparse.Namespace, params: Params) -> None:
             f"{args.cpc_metrics}, {args.distance_metrics} or {args.walker_metrics}: missing or malformed field "
             f"({first_line(err)})"
         ) from None
-    write_json(args.headline, numbers, sort_keys=False)  # in the order a reader compares them
-    write_text(args.table, markdown_table(params.env, summary))
-    for scheme, items in runs.items():
-        c = mean_curve(items, params.statistics)
-        rows = [
-            {"timesteps": int(t), "success_rate": m, "success_std": s, "success_low": lo, "success_high": hi}
-            for t, m, s, lo, hi in zip(c["timesteps"], c["mean"], c["std"], c["low"], c["high"])
-        ]
-        for column in tracked_columns(items):  # e.g. end_x, end_x_low, end_x_high
-            t = mean_curve(items, params.statistics, column)
-            for row, m, lo, hi in zip(rows, t["mean"], t["low"], t["high"]):
-                row |= {column: m, f"{column}_low": lo, f"{column}_high": hi}
-        write_tsv(Path(args.curves) / f"{scheme}.tsv", rows)
-    for learner, rows in diagnostics.items():
-        write_tsv(Path(args.diagnostics) / f"{learner}.tsv", rows)
+    outputs = (args.summary, args.headline, args.table)
+    with atomic_paths(*outputs, folders=(args.curves, args.diagnostics)) as staged:  # all or none
+        summary_file, headline_file, table, curves, diagnostics_folder = staged
+        write_json(summary_file, record)
+        write_json(headline_file, numbers, sort_keys=False)  # in the order a reader compares them
+        write_text(table, markdown_table(params.env, summary))
+        for scheme, items in runs.items():
+            write_tsv(curves / f"{scheme}.tsv", curve_rows(items, params.statistics))
+        for learner, rows in diagnostics.items():
+            write_tsv(diagnostics_folder / f"{learner}.tsv", rows)
+
+
+def curve_rows(items: list, statistics) -> list[dict]:
+    """A scheme's mean success curve over seeds with its interval, and the tracked columns' (e.g. end_x)."""
+    c = mean_curve(items, statistics)
+    rows = [
+        {"timesteps": int(t), "success_rate": m, "success_std": s, "success_low": lo, "success_high": hi}
+        for t, m, s, lo, hi in zip(c["timesteps"], c["mean"], c["std"], c["low"], c["high"])
+    ]
+    for column in tracked_columns(items):  # e.g. end_x, end_x_low, end_x_high
+        t = mean_curve(items, statistics, column)
+        for row, m, lo, hi in zip(rows, t["mean"], t["low"], t["high"]):
+            row |= {column: m, f"{column}_low": lo, f"{column}_high": hi}
+    return rows
 
 
 def main() -> None:

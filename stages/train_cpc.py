@@ -17,7 +17,7 @@ from dataclasses import asdict
 import torch
 
 from pcrl import cli
-from pcrl.atomic import atomic_path, write_json, write_tsv
+from pcrl.atomic import atomic_paths, write_json, write_tsv
 from pcrl.data.trajectories import read_parquet
 from pcrl.params import Params, load_params
 from pcrl.representation.cpc import check_quality, embed, save_cpc, train_cpc
@@ -41,26 +41,24 @@ def train(args: argparse.Namespace, params: Params) -> None:
         fit = fit_temporal if settings.method == "temporal" else fit_qrl
         fitted = fit(result.model.geodesic, z, data.episode, settings, cfg.seed, progress=not args.no_progress)
         geodesic = asdict(fitted)
-    with atomic_path(args.model) as tmp:
-        save_cpc(result.model, cfg.cpc, str(tmp), extra={"env": params.env, "seed": cfg.seed})
-    write_tsv(args.curve, result.curve)
-    write_json(
-        args.metrics,
-        {
-            "loss": result.loss,
-            "accuracy_mean": result.mean_accuracy(held_out=False),
-            "accuracy_per_k": per_k(result.accuracy),
-            "held_out_loss": result.held_out_loss,
-            "held_out_accuracy_mean": result.mean_accuracy(),
-            "held_out_accuracy_per_k": per_k(result.held_out_accuracy),
-            "chance_accuracy": result.chance,
-            "windows": result.windows,
-            "held_out_windows": result.held_out_windows,
-            "held_out_trajectories": result.held_out_trajectories,
-            "steps": result.curve[-1]["step"],
-            "geodesic": geodesic,
-        },
-    )
+    metrics = {
+        "loss": result.loss,
+        "accuracy_mean": result.mean_accuracy(held_out=False),
+        "accuracy_per_k": per_k(result.accuracy),
+        "held_out_loss": result.held_out_loss,
+        "held_out_accuracy_mean": result.mean_accuracy(),
+        "held_out_accuracy_per_k": per_k(result.held_out_accuracy),
+        "chance_accuracy": result.chance,
+        "windows": result.windows,
+        "held_out_windows": result.held_out_windows,
+        "held_out_trajectories": result.held_out_trajectories,
+        "steps": result.curve[-1]["step"],
+        "geodesic": geodesic,
+    }
+    with atomic_paths(args.model, args.curve, args.metrics) as (model, curve, metrics_file):  # all or none
+        save_cpc(result.model, cfg.cpc, str(model), extra={"env": params.env, "seed": cfg.seed})
+        write_tsv(curve, result.curve)
+        write_json(metrics_file, metrics)
 
 
 def per_k(accuracy: list[float]) -> dict[str, float]:

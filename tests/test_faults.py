@@ -3,6 +3,7 @@
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -103,10 +104,9 @@ def test_killed_train_cpc_leaves_no_half_written_output(tmp_path, output):
     args = [*cpc_args(params, data, out), "--no-progress"]
     run_killed_before_rename(args, out / output)
     assert_no_output_left(out / output)
-    if output == "cpc.pt":  # the first output: nothing at all under a real name
-        assert [p.name for p in out.iterdir() if not p.name.startswith(".tmp-")] == []
-        (leftover,) = temporaries(out)
-        assert "state_dict" in torch.load(leftover, weights_only=True)  # killed after a complete write
+    assert [p.name for p in out.iterdir() if not p.name.startswith(".tmp-")] == []  # the three appear together
+    (leftover,) = [t for t in temporaries(out) if t.name.startswith(".tmp-cpc.pt.")]
+    assert "state_dict" in torch.load(leftover, weights_only=True)  # killed after every write was complete
     run_to_end(args)
     assert {p.name for p in out.iterdir()} == {"cpc.pt", "cpc.json", "c.tsv"}  # rerun completes, sweeps
 
@@ -270,3 +270,50 @@ def test_a_signal_while_a_stage_is_still_importing_is_one_line_and_exit_130(tmp_
     assert done.returncode == 130, done.stderr
     assert lines == ["collect: interrupted while starting (nothing was written: run it again)"]
     assert not out.exists()
+
+
+def file_size_limit(limit: int):
+    """``ulimit -f``: the child's writes past ``limit`` bytes fail (with SIGXFSZ ignored, as a stage does)."""
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+def test_a_failed_write_of_train_cpc_is_one_line_and_keeps_the_old_outputs_together(tmp_path):
+    """Past the file-size limit (a full disk alike) the checkpoint's write fails: one line naming the
+    path, exit 1, and the previous run's three outputs stay as they were, none replaced."""
+    params = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=1,
+                         envs__umaze__cpc__min_accuracy_ratio=1.0)  # fmt: skip
+    data, out = tmp_path / "data", tmp_path / "models"
+    run_to_end([*collect_args(params, data), "--no-progress"])
+    args = [*cpc_args(params, data, out), "--no-progress"]
+    run_to_end(args)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    (out / "cpc.json").write_text('{"old": true}')  # so that a replaced one would show
+    before["cpc.json"] = (out / "cpc.json").read_bytes()
+    limit = len(before["cpc.pt"]) // 2
+    done = subprocess.run([sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                          preexec_fn=file_size_limit(limit))  # fmt: skip
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 1 and len(lines) == 1, done.stderr
+    assert lines[0].startswith(f"train_cpc: error: {out}/") and "the write failed" in lines[0], lines[0]
+    assert {p.name: p.read_bytes() for p in out.iterdir() if not p.name.startswith(".tmp-")} == before
+
+
+def test_a_failed_write_of_aggregate_leaves_no_output(tmp_path):
+    """aggregate's five outputs appear together: when its last one cannot be written (its folder's
+    parent is a file), the other four are not left behind either; one line naming the path."""
+    from test_stages import aggregate_args
+
+    runs = tmp_path / "ppo"
+    shutil.copytree(ROOT / "metrics" / "umaze" / "ppo", runs)
+    args, outputs = aggregate_args(tmp_path, runs)
+    blocker = tmp_path / "out" / "blocker"
+    blocker.parent.mkdir()
+    blocker.write_text("a file where a folder should be")
+    args[args.index("--diagnostics") + 1] = str(blocker / "diagnostics")
+    done = subprocess.run([sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 1 and len(lines) == 1, done.stderr
+    assert lines[0].startswith(f"aggregate: error: {blocker}"), lines[0]
+    assert not any(o.exists() for o in outputs[:-1])

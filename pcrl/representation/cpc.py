@@ -24,6 +24,7 @@ from pydantic import ValidationError
 from torch import nn
 from tqdm.auto import tqdm
 
+from pcrl.atomic import torch_save
 from pcrl.config import CpcConfig
 from pcrl.errors import ConfigError, DataError, TrainingError, first_line
 from pcrl.representation.geodesic import make_head
@@ -409,7 +410,7 @@ def usable_embeddings(z: np.ndarray, source: str, distinct: bool = True) -> np.n
 def save_cpc(model: nn.Module, cfg: CpcConfig, path: str | Path, extra: dict | None = None) -> None:
     """Saves weights with the config that built them (so ``load_cpc`` needs nothing else); any
     model built from ``(obs_shape, CpcConfig)`` (the autoencoder too)."""
-    torch.save(
+    torch_save(
         {
             "state_dict": model.state_dict(),
             "obs_shape": model.obs_shape,
