@@ -335,10 +335,10 @@ class PpoConfig(Block):
     eval_deterministic: bool
     """Evaluate the most likely action (SB3's convention) rather than a sampled one."""
     n_envs: PositiveInt
-    workers: PositiveInt
+    workers: Annotated[int, Field(ge=1, le=256)]
     """Runs trained at once on this machine, one torch thread each: worker processes (``local``),
     or the CPUs of the Ray the stage starts (``ray`` without ``RAY_ADDRESS``: ``workers ×
-    ray_cpus``)."""
+    ray_cpus``). At most 256 (a process each: more than any one machine has cores for)."""
     backend: Literal["local", "ray"]
     """Where the runs execute (``pcrl.rl.backends``): ``local`` worker processes, or ``ray``: one Ray
     task per (scheme, seed) on the cluster ``RAY_ADDRESS`` names, or on a Ray started here when it

@@ -18,12 +18,16 @@ from pcrl.config import GEODESIC_METHODS, Block, StatisticsConfig
 from pcrl.envs import BROKEN, KINDS, EnvConfig
 from pcrl.errors import ConfigError, first_line
 
+MAX_SEEDS = 100
+"""The most seeds a params file may list (the paper uses 5; intervals over 100 seeds are tight)."""
+
 
 class Params(Block):
     env: str
     """The environment the pipeline runs on: a key of ``envs``."""
-    seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
-    """PPO seeds; ``train_ppo`` trains every (scheme, seed) run and keeps those whose receipts stand."""
+    seeds: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1, max_length=MAX_SEEDS)]
+    """PPO seeds; ``train_ppo`` trains every (scheme, seed) run and keeps those whose receipts stand.
+    At most :data:`MAX_SEEDS`: a thousand seeds are thousands of runs, which nobody means."""
     statistics: StatisticsConfig
     ppo_presets: dict[str, dict[str, Any]]
     """Named sets of ``ppo`` settings an env block takes with ``ppo.preset``."""
