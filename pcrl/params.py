@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
-from pcrl.config import GEODESIC_METHODS, Block, StatisticsConfig
+from pcrl.config import GEODESIC_METHODS, Block, PpoConfig, StatisticsConfig
 from pcrl.envs import BROKEN, KINDS, EnvConfig
 from pcrl.errors import ConfigError, first_line
 
@@ -40,6 +40,9 @@ class Params(Block):
         if not isinstance(raw, dict) or not isinstance(raw.get("envs"), dict):
             return raw
         presets = raw.get("ppo_presets") or {}
+        if isinstance(presets, dict):
+            for name, preset in presets.items():
+                _check_preset(name, preset)
         envs = {}
         for name, env in raw["envs"].items():
             ppo = env.get("ppo") if isinstance(env, dict) else None
@@ -65,6 +68,22 @@ class Params(Block):
     @property
     def active(self) -> Any:
         return self.envs[self.env]
+
+
+def _check_preset(name: str, preset: Any) -> None:
+    """Raises ValueError naming ``ppo_presets.<name>.<key>`` unless every key of the preset is a
+    ``ppo`` setting and its value one that setting takes, whether or not an env uses the preset."""
+    if not isinstance(preset, dict):
+        raise ValueError(f"ppo_presets.{name}: expected a mapping of ppo settings")
+    for key, value in preset.items():
+        field = PpoConfig.model_fields.get(key)
+        if field is None or key in ("preset", "schemes"):
+            raise ValueError(f"ppo_presets.{name}.{key}: not a ppo setting a preset can set")
+        try:
+            kind = Annotated[field.annotation, *field.metadata] if field.metadata else field.annotation
+            TypeAdapter(kind).validate_python(value)
+        except ValidationError as err:
+            raise ValueError(f"ppo_presets.{name}.{key}: {err.errors()[0]['msg']} (got {value!r})") from None
 
 
 def load_params(path: str | Path = "params.yaml") -> Params:

@@ -72,6 +72,9 @@ NOT_WHOLE = "is not a whole number of rollouts"
         ("seeds", [0, 0], "seeds: 0 listed more than once"),
         ("seeds", [3, 1, 3, 1, 2], "seeds: 1, 3 listed more than once"),
         ("seeds", list(range(1000)), "seeds: .*at most 100"),
+        ("ppo_presets.ppo2.n_epochs", "four", r"ppo_presets.ppo2.n_epochs: .*integer \(got 'four'\)"),
+        ("ppo_presets.spare", {"gama": 0.9}, "ppo_presets.spare.gama: not a ppo setting"),
+        ("ppo_presets.spare", {"gamma": 1.5}, r"ppo_presets.spare.gamma: .*1"),
         ("envs.umaze.ppo.workers", 1000, "envs.umaze.ppo.workers: .*less than or equal to 256"),
         ("envs.umaze.ppo.potential_scale", 1.0e25, "envs.umaze.ppo.potential_scale: .*less than or equal to 1000"),
         ("envs.umaze.ppo.schemes", [], "envs.umaze.ppo.schemes: .*at least 1"),
@@ -174,8 +177,8 @@ def test_a_ppo_preset_replaces_the_blocks_settings_and_runs_record_them(tmp_path
     assert (umaze.n_epochs, umaze.batch_size, umaze.clip_range_vf) == (4, 256, 0.2)  # PPO2's, not the block's
     assert umaze.timesteps == PARAMS["envs"]["umaze"]["ppo"]["timesteps"]  # what the preset leaves alone
     assert load_params(ROOT / "params.yaml").envs["umaze"].ppo.n_epochs == PARAMS["envs"]["umaze"]["ppo"]["n_epochs"]
-    raw["ppo_presets"]["ppo2"]["n_epochs"] = 0  # a bad preset value is refused where a block takes it
-    with pytest.raises(ConfigError, match=r"envs\.umaze\.ppo\.n_epochs: .*greater than 0"):
+    raw["ppo_presets"]["ppo2"]["n_epochs"] = 0  # a bad preset value is refused, named in the preset
+    with pytest.raises(ConfigError, match=r"ppo_presets\.ppo2\.n_epochs: .*greater than 0"):
         load_params(write(tmp_path, raw))
 
 
