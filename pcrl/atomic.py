@@ -22,10 +22,26 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
-from pcrl.errors import first_line
+from pcrl.errors import DataError, first_line
 
 KILL_BEFORE_RENAME = "PCRL_TEST_KILL_BEFORE_RENAME"
 """Test hook: the environment variable naming the output at whose rename the process kills itself."""
+
+
+def no_link_on_the_way(target: str | Path) -> None:
+    """Raises DataError naming the link when a folder on the way to ``target`` inside the workspace
+    (the working directory DVC runs the stage in) is a symbolic link: the output would land
+    outside the workspace, where DVC neither sees nor caches it."""
+    target = Path(target)
+    cwd = Path.cwd()
+    inside = target.relative_to(cwd) if target.is_absolute() and target.is_relative_to(cwd) else target
+    if inside.is_absolute():
+        return  # an output outside the workspace: where it lies is the caller's choice
+    here = cwd
+    for part in inside.parts[:-1]:
+        here = here / part
+        if here.is_symlink():
+            raise DataError(f"{here.relative_to(cwd)}: a symbolic link; outputs are written inside the workspace")
 
 
 def die_if_asked(*targets: str | Path) -> None:
@@ -52,6 +68,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     'done'
     """
     target = Path(target)
+    no_link_on_the_way(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     for stale in target.parent.glob(f".tmp-{target.name}.*"):  # left by a killed earlier run
         stale.unlink(missing_ok=True)
@@ -71,6 +88,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
 def atomic_dir(target: str | Path) -> Iterator[Path]:
     """Yields a staging folder next to ``target``; on success it replaces ``target`` whole."""
     target = Path(target)
+    no_link_on_the_way(target / "x")  # the folder itself may not be a link either
     target.parent.mkdir(parents=True, exist_ok=True)
     for stale in target.parent.glob(f".tmp-{target.name}.*"):
         shutil.rmtree(stale, ignore_errors=True)

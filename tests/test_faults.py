@@ -317,3 +317,23 @@ def test_a_failed_write_of_aggregate_leaves_no_output(tmp_path):
     assert done.returncode == 1 and len(lines) == 1, done.stderr
     assert lines[0].startswith(f"aggregate: error: {blocker}"), lines[0]
     assert not any(o.exists() for o in outputs[:-1])
+
+
+@pytest.mark.parametrize("link", ["data", "data/umaze"])
+def test_an_output_folder_that_is_a_symbolic_link_is_refused_in_one_line(tmp_path, link):
+    """``data/umaze`` (or ``data``) linked to a folder outside the workspace: collect refuses to
+    write through it (DVC would neither see nor cache what lands there) and writes nothing."""
+    from test_stages import params_with
+
+    workspace, elsewhere = tmp_path / "workspace", tmp_path / "elsewhere"
+    (workspace / link).parent.mkdir(parents=True, exist_ok=True)
+    elsewhere.mkdir()
+    (workspace / link).symlink_to(elsewhere, target_is_directory=True)
+    params = params_with(tmp_path, envs__umaze__collect__trajectories=4)
+    args = ["stages.collect", "--params", str(params), "--out", "data/umaze", "--metrics", "metrics/umaze/c.json"]
+    done = subprocess.run([sys.executable, "-m", *args], cwd=workspace, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})  # fmt: skip
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 1 and lines == [f"collect: error: {link}: a symbolic link; outputs are written "
+                                              "inside the workspace"], done.stderr  # fmt: skip
+    assert list(elsewhere.rglob("*")) == []
