@@ -23,8 +23,9 @@ $(RAY_STAMP): $(VENV_STAMP) requirements-ray.lock
 	$(PY) -m pip install --quiet -r requirements-ray.lock
 	touch $@
 
+# params.yaml is checked before DVC reads it: DVC expands a YAML alias bomb until memory runs out.
 repro: $(VENV_STAMP)
-	. .venv/bin/activate && dvc repro && python -m pcrl.reporting.provenance --record
+	. .venv/bin/activate && python -m pcrl.params && dvc repro && python -m pcrl.reporting.provenance --record
 
 # two workers, one per core; each file with a module fixture on one worker (tests/conftest.py)
 test: $(VENV_STAMP)
@@ -42,7 +43,7 @@ test: $(VENV_STAMP)
 ENVS ?=
 BACKEND ?= local
 paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
-	@. .venv/bin/activate && envs="$(ENVS)"; [ -n "$$envs" ] || envs=$$(python -m pcrl.reporting.provenance --stale-envs) || exit 1; \
+	@. .venv/bin/activate && { python -m pcrl.params || exit 1; }; envs="$(ENVS)"; [ -n "$$envs" ] || envs=$$(python -m pcrl.reporting.provenance --stale-envs) || exit 1; \
 	  echo "make paper: envs to run: $${envs:-none}"; \
 	  cp params.yaml .params.yaml.paper; \
 	  for env in $$envs; do start=$$(date +%s); \

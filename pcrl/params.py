@@ -96,7 +96,12 @@ def load_params(path: str | Path = "params.yaml") -> Params:
     if BROKEN:
         raise ConfigError(BROKEN[0])
     try:
-        raw = yaml.safe_load(path.read_text())
+        text = path.read_text()
+        alias = next((e for e in yaml.parse(text) if isinstance(e, yaml.AliasEvent)), None)
+        if alias is not None:  # a billion-laughs file would exhaust DVC's memory before any stage
+            line = alias.start_mark.line + 1
+            raise ConfigError(f"{path}: line {line}: YAML aliases (*{alias.anchor}) are not allowed; write values out")
+        raw = yaml.safe_load(text)
     except (OSError, yaml.YAMLError) as err:
         raise ConfigError(f"{path}: cannot read params: {first_line(err)}") from None
     if not isinstance(raw, dict):
@@ -136,3 +141,20 @@ def _first_problem(err: ValidationError, raw: dict[str, Any]) -> str:
     ):
         msg += f" (got {problem['input']!r})"
     return f"{'.'.join(loc)}: {msg}"
+
+
+def main() -> None:
+    """``python -m pcrl.params [FILE]``: validates a params file (``params.yaml`` by default) before
+    DVC reads it (``make repro`` and ``make paper`` run it first); one line and exit 1 on a problem."""
+    import sys
+
+    path = sys.argv[1] if len(sys.argv) > 1 else "params.yaml"
+    try:
+        load_params(path)
+    except ConfigError as err:
+        print(f"params: error: {err}", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
+if __name__ == "__main__":
+    main()

@@ -1,4 +1,5 @@
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -246,3 +247,16 @@ def test_a_dvc_round_trip_of_the_shipped_params_changes_nothing_and_one_value_on
     apply_overrides(copy, ["envs.umaze.ppo.timesteps=20480"])
     changed = [(a, b) for a, b in zip(shipped.splitlines(), copy.read_text().splitlines(), strict=True) if a != b]
     assert changed == [("      timesteps: 153600", "      timesteps: 20480")]
+
+
+def test_a_yaml_alias_bomb_is_refused_at_once_before_dvc_reads_it(tmp_path):
+    """Nine levels of nine aliases (9⁹ values once expanded): one line naming the line, in the
+    loader (and so in ``python -m pcrl.params``, which ``make repro`` runs before ``dvc repro``)."""
+    text = "a0: &a0 [x, x, x, x, x, x, x, x, x]\n"
+    text += "".join(f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]\n" for i in range(1, 10))
+    bomb = tmp_path / "params.yaml"
+    bomb.write_text(text)
+    with pytest.raises(ConfigError, match=r"params\.yaml: line 2: YAML aliases \(\*a0\) are not allowed"):
+        load_params(bomb)
+    done = subprocess.run([sys.executable, "-m", "pcrl.params", str(bomb)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and done.stderr.startswith("params: error: ") and len(done.stderr.splitlines()) == 1
