@@ -93,11 +93,12 @@ def test_killed_collect_leaves_no_trajectory_files(tmp_path):
 @pytest.mark.parametrize("output", ["cpc.pt", "cpc.json"])
 def test_killed_train_cpc_leaves_no_half_written_output(tmp_path, output):
     """Killed with the model (``torch.save``) or the metrics JSON complete in its temporary file."""
-    params = params_with(  # one epoch on 30 walks: the quality gate is not what this is about
+    params = params_with(  # one epoch on 30 walks, no head: the encoder's quality is not what this is about
         tmp_path,
         envs__umaze__collect__trajectories=30,
         envs__umaze__cpc__epochs=1,
         envs__umaze__cpc__min_accuracy_ratio=1.0,
+        envs__umaze__cpc__geodesic=None,
     )
     data, out = tmp_path / "data", tmp_path / "models"
     run_to_end([*collect_args(params, data), "--no-progress"])
@@ -283,7 +284,7 @@ def test_a_failed_write_of_train_cpc_is_one_line_and_keeps_the_old_outputs_toget
     """Past the file-size limit (a full disk alike) the checkpoint's write fails: one line naming the
     path, exit 1, and the previous run's three outputs stay as they were, none replaced."""
     params = params_with(tmp_path, envs__umaze__collect__trajectories=30, envs__umaze__cpc__epochs=1,
-                         envs__umaze__cpc__min_accuracy_ratio=1.0)  # fmt: skip
+                         envs__umaze__cpc__min_accuracy_ratio=1.0, envs__umaze__cpc__geodesic=None)  # fmt: skip
     data, out = tmp_path / "data", tmp_path / "models"
     run_to_end([*collect_args(params, data), "--no-progress"])
     args = [*cpc_args(params, data, out), "--no-progress"]
