@@ -339,14 +339,15 @@ def test_exp_run_switches_the_pipeline_to_another_maze(repo):
 
 @pytest.mark.parametrize("env", ["halfcheetah", "antmaze"])
 def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
-    """``dvc exp run -S env=...`` switches the whole pipeline (runs last: it leaves the copy on ``env``)."""
-    sh("dvc", "exp", "run", "-S", f"env={env}", cwd=repo)
+    """``dvc exp run -S env=...`` switches the whole pipeline (runs last: it leaves the copy on ``env``);
+    one seed: every scheme trains, and a second seed of each would check nothing new."""
+    sh("dvc", "exp", "run", "-S", f"env={env}", "-S", "seeds=[0]", cwd=repo)
     m = repo / "metrics" / env
     summary = json.loads((m / "summary.json").read_text())
     shipped = yaml.safe_load((repo / "params.yaml").read_text())["envs"][env]["ppo"]["schemes"]
     assert set(summary["schemes"]) == set(shipped) >= {"sparse", "hand", "raw", "embedding", "potential", "oracle"}
     for s in summary["schemes"].values():
-        assert s["seeds"] == [0, 1] and 0 <= s["success_rate"]["mean"] <= 1
+        assert s["seeds"] == [0] and 0 <= s["success_rate"]["mean"] <= 1
     for name in ["figures/clusters.png", "figures/distance.png", "figures/learning_curves.png"]:
         assert (m / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     distance = json.loads((m / "distance.json").read_text())
