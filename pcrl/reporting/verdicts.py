@@ -149,10 +149,9 @@ def _far_spawn_claim() -> Claim:
             shown = [name for name in ("potential", "cluster", BASELINE) if name in results]
             parts.append(f"{maze}: " + ", ".join(f"{label(maze, name)} {scheme_mean(results[name])}" for name in shown))
             z = arm_beats(folder, maze, "z", BASELINE)
-            if z is not None:
-                study.append(f"{maze} {ci(z)}")
+            study.append(f"{maze} {ci(z)}" if z is not None else f"{maze} not run (its check fails)")
         line = "final success: " + "; ".join(parts)
-        if study:
+        if any("not run" not in part for part in study):
             line += f"; potential [{DISTANCE_SOURCES[None]}] beats sparse on the far third, P: " + ", ".join(study)
         return line
 
