@@ -101,10 +101,11 @@ def _edit_a_number(path: Path, name: str) -> None:
 )
 def test_check_names_the_file_and_section_edited_by_hand(tmp_path, file, name):
     files = _copy(tmp_path)
+    current = (tmp_path / file).read_text()  # what the report prints (test_generated_sections_are_...)
     _edit_a_number(tmp_path / file, name)
     assert sections.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale{FIX}"]
     assert sections.write(files, tmp_path / "metrics") == [tmp_path / file]  # --write puts it back
-    assert sections.check(files, tmp_path / "metrics") == []
+    assert (tmp_path / file).read_text() == current
 
 
 def test_check_command_exits_1_with_one_line_per_stale_section(tmp_path, capsys):

@@ -39,7 +39,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 from torch import nn
 
-from pcrl.analysis.summary import area_under_curve, read_curve
+from pcrl.analysis.summary import RATES, area_under_curve, read_curve
 from pcrl.codebase import digest
 from pcrl.config import CpcConfig, ExploreConfig
 from pcrl.data.trajectories import read_mcap, read_parquet
@@ -408,13 +408,20 @@ def number(cell: str, whole: bool = False) -> float | None:
 
 
 def expected_curve(content: bytes) -> dict[str, np.ndarray] | None:
-    """The columns of a learning curve: numbers, at least one row, ``timesteps`` (finite) and ``success_rate``."""
+    """The columns of a learning curve: numbers, at least one row, ``timesteps`` (finite) and
+    ``success_rate`` (every cell a share from 0 to 1); a band's success (``success_far``, …) a
+    share or empty."""
     table = parsed_table(content)
     if table is None or not table[1] or not {"timesteps", "success_rate"} <= set(table[0]):
         return None
     columns = {k: [number(r[i]) for r in table[1]] for i, k in enumerate(table[0])}
     if any(None in v for v in columns.values()) or not np.isfinite(columns["timesteps"]).all():
         return None
+    for rate in (k for k in RATES if k in columns):
+        values = np.array(columns[rate], dtype=float)
+        empty_ok = rate != "success_rate"
+        if ((values < 0) | (values > 1)).any() or (not empty_ok and np.isnan(values).any()):
+            return None
     return {k: np.array(v) for k, v in columns.items()}
 
 
