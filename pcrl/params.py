@@ -86,6 +86,20 @@ def _check_preset(name: str, preset: Any) -> None:
             raise ValueError(f"ppo_presets.{name}.{key}: {err.errors()[0]['msg']} (got {value!r})") from None
 
 
+class _NoAliasLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing an alias where it meets one: a file of nested aliases (a
+    "billion laughs") would exhaust DVC's memory before any stage runs."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            alias = self.peek_event()
+            raise ConfigError(
+                f"{self.name}: line {alias.start_mark.line + 1}: YAML aliases (*{alias.anchor}) are not allowed; "
+                "write values out"
+            )
+        return super().compose_node(parent, index)
+
+
 def load_params(path: str | Path = "params.yaml") -> Params:
     """Reads and validates ``params.yaml``.
 
@@ -96,12 +110,8 @@ def load_params(path: str | Path = "params.yaml") -> Params:
     if BROKEN:
         raise ConfigError(BROKEN[0])
     try:
-        text = path.read_text()
-        alias = next((e for e in yaml.parse(text) if isinstance(e, yaml.AliasEvent)), None)
-        if alias is not None:  # a billion-laughs file would exhaust DVC's memory before any stage
-            line = alias.start_mark.line + 1
-            raise ConfigError(f"{path}: line {line}: YAML aliases (*{alias.anchor}) are not allowed; write values out")
-        raw = yaml.safe_load(text)
+        with open(path, encoding="utf-8") as stream:  # the stream's name is the path the errors give
+            raw = yaml.load(stream, Loader=_NoAliasLoader)  # noqa: S506 (a SafeLoader)
     except (OSError, yaml.YAMLError) as err:
         raise ConfigError(f"{path}: cannot read params: {first_line(err)}") from None
     if not isinstance(raw, dict):

@@ -101,6 +101,17 @@ def _u_walks(arm: int, walks: int, steps: int, seed: int) -> tuple[np.ndarray, n
     return path[at].astype(np.float32), np.array(episode), at
 
 
+def _head_against_steps(head, z: np.ndarray, at: np.ndarray):
+    """The head's distances between the walks' distinct points, their true distances in steps
+    along the U, the pairs' upper-triangle indices, and each point's first row."""
+    points, first = np.unique(at, return_index=True)
+    with torch.no_grad():
+        y = head(torch.from_numpy(z[first])).numpy()
+    learnt = np.linalg.norm(y[:, None] - y[None], axis=-1)
+    steps = np.abs(points[:, None] - points[None]).astype(float)
+    return learnt, steps, np.triu_indices(len(points), 1), first
+
+
 def test_the_temporal_head_learns_steps_along_the_walks_not_the_inputs_geometry():
     z, episode, at = _u_walks(arm=12, walks=150, steps=60, seed=0)
     cfg = shipped(TemporalConfig, 
@@ -108,13 +119,8 @@ def test_the_temporal_head_learns_steps_along_the_walks_not_the_inputs_geometry(
     )
     head = make_head(z.shape[1], cfg)
     fit = fit_temporal(head, z, episode, cfg, seed=0, progress=False)
-    points, first = np.unique(at, return_index=True)
-    with torch.no_grad():
-        y = head(torch.from_numpy(z[first])).numpy()
-    learnt = np.linalg.norm(y[:, None] - y[None], axis=-1)
+    learnt, steps, iu, first = _head_against_steps(head, z, at)
     plane = np.linalg.norm(z[first][:, None] - z[first][None], axis=-1)
-    steps = np.abs(points[:, None] - points[None]).astype(float)
-    iu = np.triu_indices(len(points), 1)
     assert stats.spearmanr(plane[iu], steps[iu]).statistic < 0.5  # the input's geometry misleads
     assert stats.spearmanr(learnt[iu], steps[iu]).statistic > 0.9
     assert np.isclose(learnt.max(), 2.0, rtol=1e-4)  # every collected state measured: diameter exactly 2
@@ -140,12 +146,7 @@ def test_the_qrl_head_learns_steps_along_the_walks_without_a_graph_or_td():
     cfg = QrlConfig(**QRL)
     head = make_head(z.shape[1], cfg)
     fit = fit_qrl(head, z, episode, cfg, seed=0, progress=False)
-    points, first = np.unique(at, return_index=True)
-    with torch.no_grad():
-        y = head(torch.from_numpy(z[first])).numpy()
-    learnt = np.linalg.norm(y[:, None] - y[None], axis=-1)
-    steps = np.abs(points[:, None] - points[None]).astype(float)
-    iu = np.triu_indices(len(points), 1)
+    learnt, steps, iu, _ = _head_against_steps(head, z, at)
     assert stats.spearmanr(learnt[iu], steps[iu]).statistic > 0.9
     assert np.isclose(learnt.max(), 2.0, rtol=1e-4)
     assert 18 < fit.diameter < 60 and fit.multiplier > 1  # 23 steps end to end; the constraint was active

@@ -215,6 +215,37 @@ def _distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return ((a - b).square().sum(dim=-1) + 1e-6).sqrt()  # smooth at a == b
 
 
+def _walk_rows(
+    head: nn.Module, z: np.ndarray, episode: np.ndarray, method: str
+) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+    """What a fit over the walks starts from: each row's last row of its walk, the rows with a next
+    step, and ``z`` as a tensor; the head's input normaliser set to ``z``'s mean and spread.
+
+    Raises:
+        ConfigError: no walk has two steps.
+    """
+    last = walk_ends(episode)
+    movers = np.flatnonzero(np.arange(len(z)) < last)  # rows with a next step in their walk
+    if len(movers) == 0:
+        raise ConfigError(f"cpc.geodesic: the {method} fit needs walks of at least two steps")
+    x = torch.from_numpy(z.astype(np.float32))
+    with torch.no_grad():
+        head[0].mean.copy_(x.mean(dim=0))
+        head[0].scale.copy_(1 / (x.std(dim=0) + 1e-6))
+    return last, movers, x
+
+
+def _scale_to_diameter_two(head: nn.Module, x: torch.Tensor, rng: np.random.Generator) -> float:
+    """Scales the head's output so that :data:`DIAMETER_SAMPLE` collected states span a diameter
+    of 2; returns the diameter before, in the fit's own units (steps)."""
+    with torch.no_grad():
+        y = head(x[rng.permutation(len(x))[:DIAMETER_SAMPLE]])
+        diameter = float(torch.cdist(y, y).max())
+        head[-1].weight.mul_(2 / diameter)
+        head[-1].bias.mul_(2 / diameter)
+    return diameter
+
+
 def fit_temporal(
     head: nn.Module, z: np.ndarray, episode: np.ndarray, cfg: TemporalConfig, seed: int, progress: bool = True
 ) -> TemporalFit:
@@ -225,14 +256,7 @@ def fit_temporal(
     Raises:
         ConfigError: no walk has two steps.
     """
-    last = walk_ends(episode)
-    movers = np.flatnonzero(np.arange(len(z)) < last)  # rows with a next step in their walk
-    if len(movers) == 0:
-        raise ConfigError("cpc.geodesic: the temporal fit needs walks of at least two steps")
-    x = torch.from_numpy(z.astype(np.float32))
-    with torch.no_grad():
-        head[0].mean.copy_(x.mean(dim=0))
-        head[0].scale.copy_(1 / (x.std(dim=0) + 1e-6))
+    last, movers, x = _walk_rows(head, z, episode, "temporal")
     target = copy.deepcopy(head).requires_grad_(False)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -257,11 +281,7 @@ def fit_temporal(
         with torch.no_grad():
             for p, q in zip(head.parameters(), target.parameters()):
                 q.lerp_(p, cfg.target_rate)
-    with torch.no_grad():
-        y = head(x[rng.permutation(len(x))[:DIAMETER_SAMPLE]])
-        diameter = float(torch.cdist(y, y).max())
-        head[-1].weight.mul_(2 / diameter)
-        head[-1].bias.mul_(2 / diameter)
+    diameter = _scale_to_diameter_two(head, x, rng)
     return TemporalFit(diameter=diameter, loss=float(np.mean(losses[-max(1, len(losses) // 100) :])))
 
 
@@ -293,14 +313,7 @@ def fit_qrl(
     Raises:
         ConfigError: no walk has two steps.
     """
-    last = walk_ends(episode)
-    movers = np.flatnonzero(np.arange(len(z)) < last)
-    if len(movers) == 0:
-        raise ConfigError("cpc.geodesic: the qrl fit needs walks of at least two steps")
-    x = torch.from_numpy(z.astype(np.float32))
-    with torch.no_grad():
-        head[0].mean.copy_(x.mean(dim=0))
-        head[0].scale.copy_(1 / (x.std(dim=0) + 1e-6))
+    last, movers, x = _walk_rows(head, z, episode, "qrl")
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     log_multiplier = torch.zeros((), requires_grad=True)
@@ -319,10 +332,6 @@ def fit_qrl(
         loss.backward()
         optimizer.step()
         steps.append(step.mean().item())
-    with torch.no_grad():
-        y = head(x[rng.permutation(len(x))[:DIAMETER_SAMPLE]])
-        diameter = float(torch.cdist(y, y).max())
-        head[-1].weight.mul_(2 / diameter)
-        head[-1].bias.mul_(2 / diameter)
+    diameter = _scale_to_diameter_two(head, x, rng)
     step = float(np.mean(steps[-max(1, len(steps) // 100) :]))
     return QrlFit(diameter=diameter, step=step, multiplier=float(log_multiplier.detach().exp()))
