@@ -77,6 +77,7 @@ stages:
         - pcrl/params.py
         - pcrl/params_trace.py
         - pcrl/walker.py
+        - pcrl/workers.py
         - stages/__init__.py
         - stages/collect.py
         - models/${item}/walker
@@ -236,6 +237,7 @@ stages:
         - pcrl/params.py
         - pcrl/params_trace.py
         - pcrl/walker.py
+        - pcrl/workers.py
         - stages/__init__.py
         - stages/collect_frames.py
         - models/${item}/params.ok
@@ -344,6 +346,7 @@ stages:
         - pcrl/representation/geodesic.py
         - pcrl/rl
         - pcrl/walker.py
+        - pcrl/workers.py
         - stages/__init__.py
         - stages/train_ppo.py
         - data/${item}/trajectories.parquet

@@ -100,6 +100,19 @@ class _NoAliasLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+class _NoAliasDumper(yaml.SafeDumper):
+    """PyYAML's safe dumper, writing a value that appears twice out twice instead of as an alias."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def dump_params(raw: dict[str, Any]) -> str:
+    """``raw`` as a params file :func:`load_params` reads back: keys in their order, no aliases
+    (a block copied into two envs is written out in both)."""
+    return yaml.dump(raw, Dumper=_NoAliasDumper, sort_keys=False)
+
+
 def load_params(path: str | Path = "params.yaml") -> Params:
     """Reads and validates ``params.yaml``.
 

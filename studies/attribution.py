@@ -56,7 +56,7 @@ from pcrl.atomic import write_json
 from pcrl.codebase import digest, files_digest, transitive_files
 from pcrl.data.trajectories import read_parquet
 from pcrl.envs import KINDS, kind_of, make_env
-from pcrl.params import Params
+from pcrl.params import Params, dump_params
 from pcrl.representation.cpc import load_cpc
 from pcrl.rl.rewards.potential import embedding_distance, env_potential
 
@@ -182,7 +182,7 @@ def prepare_env(env: str, seeds: list[int], work: Path, raw: dict[str, Any], reu
     for name, spec in names.items():
         content = arm_params(raw, env, name, seeds)
         folder = _folder(work, env, name)
-        (folder / "params.yaml").write_text(yaml.safe_dump(content, sort_keys=False))
+        (folder / "params.yaml").write_text(dump_params(content))
         cfg = Params.model_validate(content).active
         metrics = _metrics(work, env, name)
         arms.append(Arm(env, name, spec["scheme"], folder / "params.yaml", cfg, walker, walks, folder, metrics))

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import yaml
 
+from pcrl.params import dump_params
 from pcrl.reporting.tables.gridworld import matched_budget_table, results_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +53,7 @@ def run_env(env: str, seeds: list[int], out: Path, presets: list[str], schemes: 
         folder = out / preset_name / env
         folder.mkdir(parents=True, exist_ok=True)
         params = folder / "params.yaml"
-        params.write_text(yaml.safe_dump(raw, sort_keys=False))
+        params.write_text(dump_params(raw))
         data, cpc, clusters = shared / "trajectories.parquet", shared / "cpc.pt", shared / "clusters.json"
         if not clusters.exists():  # the embedding does not depend on the PPO preset
             stage("collect", params, "--out", str(shared), "--metrics", str(shared / "collect.json"))

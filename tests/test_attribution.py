@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import shipped_params
 
+from pcrl.params import load_params
 from studies import attribution
 
 
@@ -29,6 +30,16 @@ def test_each_arm_trains_its_scheme_with_its_geodesic():
     assert raw["envs"]["serpentine"]["ppo"]["schemes"] != ["sparse"]  # the shipped params are left alone
     antmaze = attribution.arm_params(raw, "antmaze", "graph", [0])["envs"]["antmaze"]["cpc"]["geodesic"]
     assert antmaze == attribution.CONTINUOUS_GRAPH and antmaze["neighbours"] > 0  # no state recurs there
+
+
+@pytest.mark.parametrize("env", ["serpentine", "antmaze"])
+def test_every_arms_params_file_is_one_the_stages_read(tmp_path, env):
+    """As the study writes them: the temporal arm copies AntMaze's head block into the maze's."""
+    reuse = {"walker": tmp_path / "walker", "walks": tmp_path / "trajectories.parquet"}  # nothing is collected
+    arms = attribution.prepare_env(env, [0, 1], tmp_path, shipped_params(), reuse)
+    assert {arm.name for arm in arms} == set(attribution.arms_for(load_params(arms[0].params).active))
+    for arm in arms:
+        assert load_params(arm.params).active == arm.cfg
 
 
 @pytest.fixture

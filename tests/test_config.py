@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from pcrl.envs import KINDS
 from pcrl.errors import ConfigError
-from pcrl.params import load_params
+from pcrl.params import dump_params, load_params
 
 PARAMS = shipped_params()
 
@@ -260,3 +260,15 @@ def test_a_yaml_alias_bomb_is_refused_at_once_before_dvc_reads_it(tmp_path):
         load_params(bomb)
     done = subprocess.run([sys.executable, "-m", "pcrl.params", str(bomb)], capture_output=True, text=True, timeout=60)
     assert done.returncode == 1 and done.stderr.startswith("params: error: ") and len(done.stderr.splitlines()) == 1
+
+
+def test_params_with_one_block_in_two_places_are_written_out_and_read_back(tmp_path):
+    """A block copied into two envs (as the studies copy AntMaze's head into a maze) is the same
+    object twice: PyYAML's dumper would write an alias, which the loader refuses."""
+    params = yaml.safe_load(yaml.safe_dump(PARAMS))
+    params["envs"]["umaze"]["cpc"]["geodesic"] = params["envs"]["antmaze"]["cpc"]["geodesic"]
+    path = tmp_path / "params.yaml"
+    path.write_text(dump_params(params))
+    loaded = load_params(path)
+    assert loaded.envs["umaze"].cpc.geodesic == loaded.envs["antmaze"].cpc.geodesic
+    assert list(yaml.safe_load(path.read_text())) == list(params)  # the keys keep their order

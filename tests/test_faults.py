@@ -19,6 +19,10 @@ from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.envs.maze import Maze
 from pcrl.rl.ppo import MARK_RUN
 
+STAGE = {"cwd": ROOT, "capture_output": True, "text": True, "timeout": 240}
+"""How these tests run a stage: its output captured, and 240 s at most (each takes well under a
+minute): below the test's own timeout, so that a stage that hangs fails with its command and output."""
+
 RAY_FIRST_RUN = re.compile(r"authentication_token_loader\.cc:\d+: Generated new authentication token")
 """Ray's own line on the first Ray started on a machine (it writes ~/.ray/auth_token): not the
 stage's output, and seen only when no earlier test started a Ray."""
@@ -45,9 +49,7 @@ def temporaries(folder: Path) -> list[Path]:
 
 
 def run_to_end(args: list[str]) -> None:
-    result = subprocess.run(
-        [sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=600
-    )
+    result = subprocess.run([sys.executable, "-m", *args], **STAGE)
     assert result.returncode == 0, result.stderr
 
 
@@ -55,9 +57,7 @@ def run_killed_before_rename(args: list[str], output: Path) -> None:
     """Runs ``python -m args`` with the atomic writer's test hook aimed at ``output``: the process
     SIGKILLs itself once ``output``'s temporary file is complete, before it is renamed."""
     env = {**os.environ, KILL_BEFORE_RENAME: str(output)}
-    result = subprocess.run(
-        [sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600
-    )
+    result = subprocess.run([sys.executable, "-m", *args], env=env, **STAGE)
     assert result.returncode == -signal.SIGKILL, f"not killed at the hook (rc {result.returncode}): {result.stderr}"
 
 
@@ -293,8 +293,7 @@ def test_a_failed_write_of_train_cpc_is_one_line_and_keeps_the_old_outputs_toget
     (out / "cpc.json").write_text('{"old": true}')  # so that a replaced one would show
     before["cpc.json"] = (out / "cpc.json").read_bytes()
     limit = len(before["cpc.pt"]) // 2
-    done = subprocess.run([sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
-                          preexec_fn=file_size_limit(limit))  # fmt: skip
+    done = subprocess.run([sys.executable, "-m", *args], preexec_fn=file_size_limit(limit), **STAGE)
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     assert done.returncode == 1 and len(lines) == 1, done.stderr
     assert lines[0].startswith(f"train_cpc: error: {out}/") and "the write failed" in lines[0], lines[0]
@@ -313,7 +312,7 @@ def test_a_failed_write_of_aggregate_leaves_no_output(tmp_path):
     blocker.parent.mkdir()
     blocker.write_text("a file where a folder should be")
     args[args.index("--diagnostics") + 1] = str(blocker / "diagnostics")
-    done = subprocess.run([sys.executable, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-m", *args], **STAGE)
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     assert done.returncode == 1 and len(lines) == 1, done.stderr
     assert lines[0].startswith(f"aggregate: error: {blocker}"), lines[0]

@@ -9,8 +9,6 @@ among ``workers`` processes: the data set is the same bytes whatever the number 
 
 from __future__ import annotations
 
-import multiprocessing
-import signal
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +19,7 @@ from tqdm.auto import tqdm
 
 from pcrl.data.trajectories import TrajectoryWriter
 from pcrl.envs.kind import StepMany, step_each
+from pcrl.workers import worker_pool
 
 GroundTruth = Callable[[dict[str, Any]], dict[str, Any]]
 
@@ -118,8 +117,7 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(*args: Any) -> None:
-    """A worker ignores Ctrl-C (the main process stops the pool) and keeps what builds its envs."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """A worker keeps what builds its envs."""
     _WORKER["args"] = args
 
 
@@ -196,12 +194,6 @@ def _from_workers(
     groups: list[tuple[int, int]],
     workers: int,
 ) -> Iterator[list[Walk]]:
-    """Each group's walks, in group order, from ``workers`` spawned processes."""
-    context = multiprocessing.get_context("spawn")  # a clean interpreter: pcrl pins its kernels first
-    pool = context.Pool(min(workers, len(groups)), _init_worker, (make_env, stepper, lockstep, walk))
-    try:
-        yield from pool.imap(_walk_in_worker, groups)
-        pool.close()
-    finally:
-        pool.terminate()
-        pool.join()
+    """Each group's walks, in group order, from ``workers`` processes (:mod:`pcrl.workers`)."""
+    with worker_pool(min(workers, len(groups)), _init_worker, (make_env, stepper, lockstep, walk)) as pool:
+        yield from pool.map(_walk_in_worker, groups)

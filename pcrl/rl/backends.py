@@ -16,26 +16,20 @@ not depend on where a run went.
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import logging
-import multiprocessing
 import os
-import signal
 import socket
-import sys
 import tempfile
-import threading
 from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from pathlib import Path
 from typing import Any
-
-from tqdm.auto import tqdm
 
 from pcrl import kernels
 from pcrl.errors import ConfigError, PipelineError, TrainingError, first_line
 from pcrl.rl.ppo import RunResult, RunSpec, train_run
+from pcrl.workers import worker_pool
 
 RAY_ADDRESS = "RAY_ADDRESS"
 """The environment variable naming the Ray cluster (Ray's own convention)."""
@@ -56,36 +50,12 @@ def local_runs(specs: Sequence[RunSpec], workers: int) -> Iterator[RunResult]:
         for spec in specs:
             yield train_run(spec)
         return
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(specs)), mp_context=ctx, initializer=_die_with_parent, initargs=(os.getpid(),)
-    )
-    finished = False
-    try:
+    with worker_pool(min(workers, len(specs))) as pool:
         pending = {pool.submit(train_run, spec) for spec in specs}
-        while pending:
+        while pending:  # an error leaves the block early: the other runs' results are not wanted
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 yield future.result()
-        finished = True
-    finally:
-        if not finished:  # the stage stops early on an error: the other runs' results are not wanted
-            for process in list((pool._processes or {}).values()):
-                process.kill()
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _die_with_parent(parent: int) -> None:
-    """Linux: a worker gets SIGKILL when the stage process dies (e.g. killed), instead of running on.
-    A worker ignores Ctrl-C, which the terminal sends to the stage and its workers alike: the stage
-    stops them itself (:func:`local_runs`). Its progress bars lock with a thread lock: tqdm's
-    default, a process-shared semaphore, would outlive a killed worker (and Python warn of it)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    tqdm.set_lock(threading.RLock())
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # the stage died while this worker was still starting
-        os._exit(1)
 
 
 # ray --------------------------------------------------------------------------------------------
