@@ -344,6 +344,7 @@ stages:
         - pcrl/representation/cpc.py
         - pcrl/representation/frozen.py
         - pcrl/representation/geodesic.py
+        - pcrl/representation/online.py
         - pcrl/rl
         - pcrl/walker.py
         - pcrl/workers.py
@@ -358,6 +359,8 @@ stages:
         - seeds
         - envs.${item}.kind
         - envs.${item}.task
+        - envs.${item}.cpc  # the online schemes learn CPC themselves
+        - envs.${item}.online
         - envs.${item}.ppo
         - ppo_presets
       outs:
@@ -394,6 +397,7 @@ stages:
         - pcrl/representation/cpc.py
         - pcrl/representation/frozen.py
         - pcrl/representation/geodesic.py
+        - pcrl/representation/online.py
         - pcrl/rl/__init__.py
         - pcrl/rl/diagnostics.py
         - pcrl/rl/evaluation.py
@@ -451,6 +455,7 @@ stages:
         - pcrl/representation/cpc.py
         - pcrl/representation/frozen.py
         - pcrl/representation/geodesic.py
+        - pcrl/representation/online.py
         - pcrl/rl/__init__.py
         - pcrl/rl/diagnostics.py
         - pcrl/rl/evaluation.py

@@ -35,6 +35,7 @@ envs:
   umaze:
     kind: gridworld
     seed: 0
+    online:  # no online scheme listed (pcrl/representation/online.py)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -130,6 +131,7 @@ envs:
   four_rooms:
     kind: gridworld
     seed: 0
+    online:  # no online scheme listed (pcrl/representation/online.py)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -225,6 +227,7 @@ envs:
   block_maze:
     kind: gridworld
     seed: 0
+    online:  # no online scheme listed (pcrl/representation/online.py)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -320,6 +323,11 @@ envs:
   serpentine:  # a long winding corridor: shortest paths up to ~8x a 100-step walk's reach
     kind: gridworld
     seed: 0
+    online:  # the online schemes' rounds (pcrl/representation/online.py)
+      every: 4  # PPO rollouts between two rounds
+      steps: 100  # CPC batches per round
+      episodes: 200  # the agent's latest finished episodes a round trains on
+      held_out: 0.1  # every 10th finished episode: the quality gate's windows
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -418,6 +426,7 @@ envs:
   umaze_far:  # U-Maze, every episode starting in the far third of the path distance to the goal
     kind: gridworld
     seed: 0
+    online:  # no online scheme listed (pcrl/representation/online.py)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -516,6 +525,11 @@ envs:
   four_rooms_far:  # Four-Rooms, every episode starting in the far third of the path distance to the goal
     kind: gridworld
     seed: 0
+    online:  # the online schemes' rounds (pcrl/representation/online.py)
+      every: 4  # PPO rollouts between two rounds
+      steps: 100  # CPC batches per round
+      episodes: 200  # the agent's latest finished episodes a round trains on
+      held_out: 0.1  # every 10th finished episode: the quality gate's windows
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -689,6 +703,11 @@ envs:
       - 64
       normalize_reward: true
       log_std_init: 0.0
+    online:  # the online schemes' rounds (pcrl/representation/online.py)
+      every: 2  # PPO rollouts between two rounds
+      steps: 100  # CPC batches per round
+      episodes: 100  # the agent's latest finished episodes a round trains on
+      held_out: 0.1  # every 10th finished episode: the quality gate's windows
     textures:  # §6.2 (stages collect_frames, train_frames, texture): frames over 3 families, wood held out
       size: 64
       train:
@@ -729,6 +748,11 @@ envs:
   reacher:
     kind: reacher
     seed: 0
+    online:  # the online schemes' rounds (pcrl/representation/online.py)
+      every: 2  # PPO rollouts between two rounds
+      steps: 100  # CPC batches per round
+      episodes: 100  # the agent's latest finished episodes a round trains on
+      held_out: 0.1  # every 10th finished episode: the quality gate's windows
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -806,6 +830,7 @@ envs:
   reacher_features:  # §6.1: the embedding as the policy's input (features) against as its reward
     kind: reacher
     seed: 0
+    online:  # no online scheme listed (pcrl/representation/online.py)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -880,6 +905,7 @@ envs:
   halfcheetah:
     kind: halfcheetah
     seed: 0
+    online:  # no online scheme listed (pcrl/representation/online.py)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -958,6 +984,11 @@ envs:
   antmaze:
     kind: antmaze
     seed: 0
+    online:  # the online schemes' rounds (pcrl/representation/online.py)
+      every: 1  # PPO rollouts between two rounds
+      steps: 100  # CPC batches per round
+      episodes: 100  # the agent's latest finished episodes a round trains on
+      held_out: 0.1  # every 10th finished episode: the quality gate's windows
     textures:  # only pendulum has the texture study (§6.2)
     task:
       # HIRO's U at its 8 m scale; G the goal cell (its centre is (0, 0), the goal the 2 m square

@@ -257,6 +257,20 @@ class DistanceConfig(Block):
     to the goal state is averaged (``goal.profile`` in distance.json, the figure's third panel)."""
 
 
+class OnlineConfig(Block):
+    """The online schemes (``embedding_online``, ``potential_online``): CPC, with the env's ``cpc``
+    settings, trained on the agent's own episodes while PPO learns (:mod:`pcrl.representation.online`)."""
+
+    every: PositiveInt
+    """PPO rollouts between two training rounds."""
+    steps: PositiveInt
+    """CPC batches per round."""
+    episodes: Annotated[int, Field(ge=2)]
+    """The agent's most recent finished episodes a round trains on and measures with."""
+    held_out: Annotated[float, Field(gt=0, le=0.5)]
+    """Share of the finished episodes (every ``1 / held_out``-th) held out for the quality gate."""
+
+
 TEXTURE_FAMILIES = ("bricks", "sand", "cloth", "wood")
 """The background families ``pcrl.envs.textures`` draws, in the order of their ``texture`` index."""
 
@@ -436,6 +450,8 @@ class EnvBlock(Block):
     cluster: ClusterConfig
     distance: DistanceConfig
     ppo: PpoConfig
+    online: OnlineConfig | None
+    """The online schemes' rounds; ``null`` where no online scheme is listed."""
     textures: TexturesConfig | None
     """§6.2's texture study (the collect_frames, train_frames and texture stages); pendulum only."""
 

@@ -13,24 +13,28 @@ from pcrl.params import load_params
 from pcrl.rl.rewards import SCHEMES, check_schemes, colours, schemes_for
 
 PARAMS = load_params(ROOT / "params.yaml")
+SHIPPED = ("cluster", "cluster_bonus", "cluster_potential", "embedding", "embedding_online", "features", "hand",
+           "oracle", "potential", "potential_online", "raw", "raw_potential", "sparse")  # fmt: skip
 
 
 def test_every_module_with_a_scheme_is_registered_under_its_own_name():
     modules = [m.name for m in pkgutil.iter_modules(pcrl.rl.rewards.__path__)]
     with_scheme = [m for m in modules if hasattr(importlib.import_module(f"pcrl.rl.rewards.{m}"), "SCHEME")]
-    shipped = ["cluster", "cluster_bonus", "cluster_potential", "embedding", "features", "hand", "oracle",
-               "potential", "raw", "raw_potential", "sparse"]  # fmt: skip
-    assert sorted(SCHEMES) == sorted(with_scheme) == shipped
+    assert sorted(SCHEMES) == sorted(with_scheme) and set(SHIPPED) <= set(SCHEMES)  # a user's own scheme may join
     assert all(name == scheme.name for name, scheme in SCHEMES.items())
     assert all(set(scheme.families) <= set(FAMILIES) for scheme in SCHEMES.values())
 
 
 def test_schemes_per_kind_in_table_order():
-    assert schemes_for("gridworld") == ["sparse", "cluster", "cluster_bonus", "cluster_potential", "embedding",
-                                        "potential", "oracle"]  # fmt: skip
+    def shipped_for(kind: str) -> list[str]:
+        return [s for s in schemes_for(kind) if s in SHIPPED]
+
+    online = ["embedding_online", "potential_online"]
+    assert shipped_for("gridworld") == ["sparse", "cluster", "cluster_bonus", "cluster_potential", "embedding",
+                                        "potential", "oracle", *online]  # fmt: skip
     for kind in ("pendulum", "reacher", "halfcheetah", "antmaze"):
-        assert schemes_for(kind) == ["sparse", "hand", "raw", "features", "embedding", "potential", "oracle",
-                                     "raw_potential"]  # fmt: skip
+        assert shipped_for(kind) == ["sparse", "hand", "raw", "features", "embedding", "potential", "oracle",
+                                     *online, "raw_potential"]  # fmt: skip
     assert set(colours()) == set(SCHEMES)
 
 

@@ -35,7 +35,7 @@ from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params, load_params
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
-from pcrl.rl.rewards import NEEDS_CLUSTERS
+from pcrl.rl.rewards import NEEDS_CLUSTERS, NEEDS_ONLINE
 from pcrl.rl.sweep import Inputs, run_spec
 
 INPUT_FILES = {
@@ -135,7 +135,10 @@ def upstream(declared: dict[str, dict[str, Any]], env: str) -> dict[str, set[str
 def run_settings(spec: RunSpec) -> dict[str, Any]:
     """What a run reads of the params (its key's settings)."""
     ppo = {k: v for k, v in spec.ppo.recorded().items() if k != "schemes"}
-    return {"kind": spec.env.kind, "task": spec.env.task.model_dump(), "ppo": ppo}
+    settings = {"kind": spec.env.kind, "task": spec.env.task.model_dump(), "ppo": ppo}
+    if spec.scheme in NEEDS_ONLINE:
+        settings["online"] = {"cpc": spec.env.cpc.model_dump(), "online": spec.env.online.model_dump()}
+    return settings
 
 
 # Recording --------------------------------------------------------------------------------------
@@ -354,6 +357,7 @@ def _run_differences(
     if old != new:
         keys = sorted(k for k in {*old.get("ppo", {}), *new["ppo"]} if old.get("ppo", {}).get(k) != new["ppo"].get(k))
         what = [f"ppo.{k}" for k in keys] + ([] if old.get("task") == new["task"] else ["task"])
+        what += [] if old.get("online") == new.get("online") else ["cpc or online"]
         why.append(f"settings {', '.join(what) or 'kind'}")
     return why
 

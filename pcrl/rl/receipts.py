@@ -33,7 +33,7 @@ from typing import Any
 from pcrl.codebase import PACKAGES, ROOT, digest, files_digest, transitive_files
 from pcrl.envs import KINDS
 from pcrl.rl.ppo import Clusters, RunSpec
-from pcrl.rl.rewards import SCHEMES
+from pcrl.rl.rewards import NEEDS_ONLINE, SCHEMES
 
 RECEIPT = "runs.json"
 """In each ``models/<env>/ppo/seed<N>/`` folder."""
@@ -90,6 +90,8 @@ def run_key(spec: RunSpec) -> str:
         "ppo": {k: v for k, v in spec.ppo.recorded().items() if k != "schemes"},
         "inputs": inputs,
     }
+    if spec.scheme in NEEDS_ONLINE:  # it learns CPC itself, from the env's cpc and online blocks
+        run["online"] = {"cpc": spec.env.cpc.model_dump(), "online": spec.env.online.model_dump()}
     return digest(json.dumps(run, sort_keys=True, default=str).encode())
 
 

@@ -15,11 +15,13 @@ from pcrl.reporting.formatting import scheme_mean, table
 from pcrl.reporting.paper import PAPER_CLAIMS
 from pcrl.reporting.summaries import Json, present, read_json, read_schemes
 from pcrl.reporting.tables.runs import runs_table
-from pcrl.rl.rewards import in_table_order, schemes_for
+from pcrl.rl.rewards import NEEDS_ONLINE, in_table_order, schemes_for
 
-CONTROL_SCHEMES = tuple(s for s in schemes_for("pendulum") if s != "features")
+CONTROL_SCHEMES = tuple(s for s in schemes_for("pendulum") if s != "features" and s not in NEEDS_ONLINE)
 """The control tables' columns: the schemes of a control env, from the registry; not §6.1's
-``features``, which only ``reacher_features`` trains (its table is the ``features`` section)."""
+``features``, which only ``reacher_features`` trains (its table is the ``features`` section), nor
+the online schemes, whose comparison with these must count the steps of the walks these learn
+from (a table of their own)."""
 CONTROL_ENVS = ("pendulum", "reacher", "halfcheetah")
 """The control envs of §5.2 and Appendix A.5–A.6 whose runs share one table (AntMaze has its own)."""
 

@@ -12,6 +12,8 @@
 | ``embedding`` | every env | ``-‖z - z_g‖²`` in the CPC embedding (+ the task's control penalty) |
 | ``potential`` | every env | the sparse reward + ``γΦ(s') − Φ(s)``, Φ falling with ``‖z - z_g‖`` (shaping) |
 | ``oracle`` | every env | ``potential`` with Φ from the task's true distance to the goal: the ceiling |
+| ``embedding_online`` | every env | ``embedding``, CPC learnt during the run: sparse until its gate opens |
+| ``potential_online`` | every env | ``potential`` likewise (:mod:`pcrl.rl.rewards.online`) |
 
 A scheme module defines ``SCHEME``, a :class:`Scheme`: its name, the env kinds it applies to, its
 plot colour, and ``build``, which turns a :class:`Trainer` (what a run has: params, seed, the
@@ -117,10 +119,12 @@ def _discover() -> dict[str, Scheme]:
 SCHEMES: dict[str, Scheme] = _discover()
 """Every scheme, by name (in module-name order)."""
 ORDER = ("sparse", "cluster", "cluster_bonus", "cluster_potential", "hand", "raw", "features", "embedding")
-ORDER += ("potential", "oracle")
+ORDER += ("potential", "oracle", "embedding_online", "potential_online")
 """The order of the shipped schemes in tables (others follow in name order)."""
 NEEDS_CPC = frozenset({"features", "embedding", "potential"})
 """The schemes that read the CPC encoder."""
+NEEDS_ONLINE = frozenset({"embedding_online", "potential_online"})
+"""The schemes that learn CPC during the run: they read the env's ``cpc`` and ``online`` blocks."""
 NEEDS_CLUSTERS = frozenset({"cluster", "cluster_bonus", "cluster_potential"})
 """The schemes that read the cluster stage's table."""
 NEEDS_WALKS = frozenset({"potential", "oracle", "raw_potential"})
@@ -162,6 +166,9 @@ def check_schemes(env: str, cfg: EnvConfig) -> None:
             f"{key}: {', '.join(wrong)} not available for kind {cfg.kind!r}"
             f" (choose from {', '.join(schemes_for(cfg.kind))})"
         )
+    if cfg.online is None and NEEDS_ONLINE & set(cfg.ppo.schemes):
+        online = ", ".join(sorted(NEEDS_ONLINE & set(cfg.ppo.schemes)))
+        raise ConfigError(f"envs.{env}.online: {online} needs an online block (every, steps, episodes, held_out)")
     if len(set(cfg.ppo.schemes)) != len(cfg.ppo.schemes):
         raise ConfigError(f"{key}: a scheme is listed twice")
     if cfg.ppo.input == "centred" and KINDS[cfg.kind].family != "maze":

@@ -1,0 +1,164 @@
+"""CPC learnt online, from the agent's own trajectories while PPO trains (the paper's future work).
+
+The paper's method "relies on the quality of trajectories collected at the beginning"; its last
+section proposes to train the embeddings during training instead, the agent relying on the
+environment's reward alone until the embeddings "reach a certain quality mark (for CPC, this could
+be checked by the InfoNCE loss)". Here:
+
+- :class:`AgentWalks` keeps the agent's most recent finished episodes (``ppo.online.episodes`` of
+  them), each with its real last state (SB3's ``terminal_observation``);
+- :class:`OnlineCpc` is one CPC model (the env's ``cpc`` block: encoder, lengths, batch, learning
+  rate) trained further at every round on windows of those episodes (``ppo.online.steps``
+  batches), with one Adam state throughout; its input statistics are fitted once, on the episodes
+  of the first round, so that later rounds refine one embedding instead of moving it;
+- the **quality gate** of a round: the mean top-1 accuracy over every window of the held-out
+  episodes (every ``1 / ppo.online.held_out``-th finished episode, never trained on) must reach
+  ``cpc.min_accuracy_ratio`` × chance, the offline gate's mark. Until one round passes, the
+  reward is the sparse one (:mod:`pcrl.rl.rewards.online`); a round with too few windows for one
+  batch on either side does not pass.
+
+Randomness: the model's initial weights and every round's draws come from the run's seed through
+generators of their own (:func:`torch.random.fork_rng` around every torch call that draws), so
+PPO's own random stream is the one it would be without CPC, and the run is the same bytes for the
+same seed.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from pcrl.config import CpcConfig, OnlineConfig
+from pcrl.errors import TrainingError
+from pcrl.representation.cpc import (
+    CPC,
+    batches,
+    eval_starts,
+    evaluate_cpc,
+    fit_input_statistics,
+    gather_windows,
+    info_nce,
+    window_starts,
+)
+
+
+class AgentWalks:
+    """The last ``episodes`` finished episodes of ``n_envs`` parallel envs, as a collected data set.
+
+    Feed it what the vector env returns: :meth:`reset` the first observations, :meth:`step` each
+    step's observations, ``dones`` and ``infos`` (an ended env's real last state is its
+    ``terminal_observation``; ``obs`` holds the first state of its next episode).
+
+    >>> walks = AgentWalks(n_envs=1, episodes=2)
+    >>> walks.reset(np.array([[0.0]]))
+    >>> for t in (1, 2, 3):
+    ...     walks.step(np.array([[float(t)]]), np.array([t == 2]), [{"terminal_observation": np.array([9.0])}])
+    >>> obs, episode = walks.data()
+    >>> obs[:, 0].tolist(), episode.tolist(), walks.finished
+    ([0.0, 1.0, 9.0], [0, 0, 0], 1)
+    """
+
+    def __init__(self, n_envs: int, episodes: int) -> None:
+        self.open: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
+        self.closed: deque[tuple[int, np.ndarray]] = deque(maxlen=episodes)
+        self.finished = 0
+        """Episodes finished so far (each one's index in the run)."""
+
+    def reset(self, obs: np.ndarray) -> None:
+        self.open = [[np.array(o, dtype=np.float32)] for o in obs]
+
+    def step(self, obs: np.ndarray, dones: np.ndarray, infos: list[dict]) -> None:
+        for i, (o, done) in enumerate(zip(obs, dones, strict=True)):
+            if done:
+                self.open[i].append(np.asarray(infos[i]["terminal_observation"], dtype=np.float32))
+                self.closed.append((self.finished, np.stack(self.open[i])))
+                self.finished += 1
+                self.open[i] = []
+            self.open[i].append(np.array(o, dtype=np.float32))
+
+    def data(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kept episodes' states ``(N, *obs_shape)`` and each row's episode index ``(N,)``."""
+        if not self.closed:
+            return np.zeros((0,), dtype=np.float32), np.zeros((0,), dtype=np.int64)
+        obs = np.concatenate([states for _, states in self.closed])
+        episode = np.concatenate([np.full(len(states), index) for index, states in self.closed])
+        return obs, episode
+
+
+@dataclass(frozen=True)
+class Round:
+    """What one training round measured on the held-out episodes."""
+
+    accuracy: float | None
+    """Mean top-1 accuracy over every held-out window (mean over k); None: too few windows yet."""
+    chance: float
+    passed: bool
+    """Whether the accuracy reached the gate's mark."""
+    trained_windows: int
+    held_out_windows: int
+
+
+class OnlineCpc:
+    """One CPC model trained round after round on :class:`AgentWalks` (module doc)."""
+
+    def __init__(self, obs_shape: tuple[int, ...], cfg: CpcConfig, online: OnlineConfig, seed: int) -> None:
+        self.cfg, self.online, self.seed = cfg, online, seed
+        with torch.random.fork_rng():
+            torch.manual_seed(seed)
+            self.model = CPC(obs_shape, cfg)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate)
+        self.rng = np.random.default_rng([seed, 45])
+        self.fitted = False
+        self.rounds = 0
+
+    @property
+    def every_held_out(self) -> int:
+        """Every this-many-th finished episode is held out."""
+        return max(2, round(1 / self.online.held_out))
+
+    def _batches(self, train: np.ndarray, episode: np.ndarray):
+        """``ppo.online.steps`` batches of training windows: as many passes over them as that takes."""
+        done, per_pass = 0, max(1, len(train) // self.cfg.batch_size)
+        while done < self.online.steps:
+            n = min(self.online.steps - done, per_pass)
+            yield from batches(train, episode, self.cfg.batch_size, n, self.rng, self.cfg.negatives)
+            done += n
+
+    def round(self, walks: AgentWalks) -> Round:
+        """Trains ``ppo.online.steps`` batches on the training episodes' windows, then measures the
+        held-out ones (module doc)."""
+        self.rounds += 1
+        cfg, batch = self.cfg, self.cfg.batch_size
+        obs, episode = walks.data()
+        starts = window_starts(episode, cfg.context_length) if len(episode) else episode
+        held = episode[starts] % self.every_held_out == 0
+        train, held_out = starts[~held], starts[held]
+        if len(train) < batch or len(held_out) < batch:
+            return Round(None, 1 / batch, False, len(train), len(held_out))
+        data = torch.from_numpy(obs)
+        if not self.fitted:
+            fit_input_statistics(self.model, data[~np.isin(episode, episode[held_out])], cfg.standardize)
+            self.fitted = True
+        length = cfg.context_length + cfg.predict_length
+        self.model.train()
+        with torch.random.fork_rng():
+            torch.manual_seed(self.seed * 100_003 + self.rounds)
+            for rows in self._batches(train, episode):
+                windows, valid = gather_windows(data, episode, rows, length, cfg.context_length)
+                loss, _ = info_nce(*self.model(windows), valid)
+                if not torch.isfinite(loss):
+                    raise TrainingError(
+                        f"cpc.learning_rate: the online CPC loss became {loss.item()} at round {self.rounds}; "
+                        f"lower it (now {cfg.learning_rate})"
+                    )
+                self.optimizer.zero_grad()
+                loss.backward()
+                self.optimizer.step()
+            self.model.eval()
+            every = eval_starts(held_out, episode, batch, cfg.model_copy(update={"window_stride": 1}), self.rng)
+            _, accuracy = evaluate_cpc(self.model, data, episode, every, batch)
+        mean = float(np.nanmean(accuracy))
+        return Round(mean, 1 / batch, mean >= cfg.min_accuracy_ratio / batch, len(train), len(held_out))
