@@ -328,6 +328,8 @@ envs:
       steps: 100  # CPC batches per round
       episodes: 200  # the agent's latest finished episodes a round trains on
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
+      head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
+      head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -530,6 +532,8 @@ envs:
       steps: 100  # CPC batches per round
       episodes: 200  # the agent's latest finished episodes a round trains on
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
+      head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
+      head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -708,6 +712,8 @@ envs:
       steps: 100  # CPC batches per round
       episodes: 100  # the agent's latest finished episodes a round trains on
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
+      head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
+      head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
     textures:  # §6.2 (stages collect_frames, train_frames, texture): frames over 3 families, wood held out
       size: 64
       train:
@@ -753,6 +759,8 @@ envs:
       steps: 100  # CPC batches per round
       episodes: 100  # the agent's latest finished episodes a round trains on
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
+      head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
+      head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -989,6 +997,8 @@ envs:
       steps: 100  # CPC batches per round
       episodes: 100  # the agent's latest finished episodes a round trains on
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
+      head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
+      head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
     textures:  # only pendulum has the texture study (§6.2)
     task:
       # HIRO's U at its 8 m scale; G the goal cell (its centre is (0, 0), the goal the 2 m square

@@ -269,6 +269,11 @@ class OnlineConfig(Block):
     """The agent's most recent finished episodes a round trains on and measures with."""
     held_out: Annotated[float, Field(gt=0, le=0.5)]
     """Share of the finished episodes (every ``1 / held_out``-th) held out for the quality gate."""
+    head_every: PositiveInt
+    """Where the env has a head (``cpc.geodesic``): passing rounds between two fits of it, each
+    from scratch on the kept episodes."""
+    head_steps: PositiveInt
+    """The head fit's steps online (in place of ``cpc.geodesic.fit_steps``)."""
 
 
 TEXTURE_FAMILIES = ("bricks", "sand", "cloth", "wood")

@@ -6,22 +6,44 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pcrl.config import OnlineConfig
+from pcrl.config import GeodesicConfig, OnlineConfig
 from pcrl.errors import ConfigError
+from pcrl.representation import online
 from pcrl.representation.online import AgentWalks
 from pcrl.rl import rewards
 from pcrl.rl.ppo import RunSpec, RunTrainer, train_run
 from pcrl.rl.rewards.online import OnlineRounds
 
-ONLINE = {"every": 1, "steps": 40, "episodes": 60, "held_out": 0.25}
+ONLINE = {"every": 1, "steps": 40, "episodes": 60, "held_out": 0.25, "head_every": 2, "head_steps": 300}
 ONLINE_SCHEMES = sorted(rewards.NEEDS_ONLINE)
-ROUNDS = 20
-"""Rounds the gate tests step through (the tiny maze's encoder first passes at round 7)."""
+ROUNDS = 24
+"""Rounds the gate tests step through (the gate first opens at round 7 on the tiny maze, at 12
+with the corridor's head)."""
 
 
-@pytest.fixture
-def online_cfg(tiny_cfg):
-    return tiny_cfg.model_copy(update={"online": OnlineConfig.model_validate(ONLINE)})
+CORRIDOR = """
+#########
+#.......#
+#######.#
+#.......#
+#.#######
+#......G#
+#########
+"""
+"""A winding corridor, where steps along it and a state's z can disagree."""
+GRAPH = {"method": "graph", "states": 2000, "neighbours": 0, "dimensions": 4, "fit_steps": 3000}
+"""The mazes' head (the walk graph's shortest paths), small."""
+
+
+def online_config(tiny_cfg, head: str):
+    """The tiny maze with rounds after every rollout, Φ from ``z``; or, with a ``graph`` head fitted
+    online, the corridor."""
+    cfg = tiny_cfg.model_copy(update={"online": OnlineConfig.model_validate(ONLINE)})
+    if head == "z":
+        return cfg
+    cpc = cfg.cpc.model_copy(update={"geodesic": GeodesicConfig.model_validate(GRAPH)})
+    task = cfg.task.model_copy(update={"maze": CORRIDOR, "max_steps": 40})
+    return cfg.model_copy(update={"cpc": cpc, "task": task})
 
 
 def stack_of(venv) -> list:
@@ -61,8 +83,10 @@ def step_rewards(cfg, scheme: str, vector_steps: int) -> tuple[list[tuple[bool, 
     return seen, rounds
 
 
+@pytest.mark.parametrize("head", ["z", "graph"])
 @pytest.mark.parametrize("scheme", ONLINE_SCHEMES)
-def test_no_shaped_reward_is_paid_before_the_gate_opens_and_shaped_ones_after(online_cfg, scheme):
+def test_no_shaped_reward_is_paid_before_the_gate_opens_and_shaped_ones_after(tiny_cfg, scheme, head):
+    online_cfg = online_config(tiny_cfg, head)
     seen, rounds = step_rewards(online_cfg, scheme, vector_steps=ROUNDS * online_cfg.ppo.n_steps)
     before = [(r, s) for opened, r, s in seen if not opened]
     after = [(r, s) for opened, r, s in seen if opened]
@@ -71,11 +95,21 @@ def test_no_shaped_reward_is_paid_before_the_gate_opens_and_shaped_ones_after(on
 
 
 @pytest.mark.parametrize("scheme", ONLINE_SCHEMES)
-def test_an_encoder_that_cannot_learn_keeps_the_reward_sparse_for_the_whole_run(online_cfg, scheme, monkeypatch):
+def test_an_encoder_that_cannot_learn_keeps_the_reward_sparse_for_the_whole_run(tiny_cfg, scheme, monkeypatch):
     """The same budget as above, on which the gate opens, with the kept states shuffled."""
+    online_cfg = online_config(tiny_cfg, "z")
     monkeypatch.setattr(AgentWalks, "data", shuffled(AgentWalks.data))
     seen, rounds = step_rewards(online_cfg, scheme, vector_steps=ROUNDS * online_cfg.ppo.n_steps)
     assert rounds.cpc.rounds == ROUNDS and rounds.last.accuracy is not None  # it measured, every round
+    assert not rounds.opened and all(np.array_equal(r, s) for _, r, s in seen)
+
+
+def test_a_head_that_ranks_steps_worse_than_z_keeps_the_gate_shut(tiny_cfg, monkeypatch):
+    """The corridor's run above, its head left as initialised (the fit does nothing): the encoder
+    passes its mark, the head fails its own check at every fit, and no shaped reward is paid."""
+    monkeypatch.setattr(online, "fit_geodesic", lambda *args, **kwargs: None)
+    seen, rounds = step_rewards(online_config(tiny_cfg, "graph"), "potential_online", ROUNDS * tiny_cfg.ppo.n_steps)
+    assert rounds.cpc.passes > 0 and rounds.last.head in ("failed", "kept")
     assert not rounds.opened and all(np.array_equal(r, s) for _, r, s in seen)
 
 
@@ -91,8 +125,9 @@ def test_the_agents_walks_keep_the_latest_episodes_each_with_its_real_last_state
     assert obs[:, 0].tolist() == [0.0, 1.0, -2.0, 11.0, 12.0, -30.0] and episode.tolist() == [1, 1, 1, 2, 2, 2]
 
 
-@pytest.mark.parametrize("scheme", ONLINE_SCHEMES)
-def test_an_online_run_is_the_same_bytes_for_the_same_seed(online_cfg, scheme):
+@pytest.mark.parametrize(("scheme", "head"), [("embedding_online", "z"), ("potential_online", "graph")])
+def test_an_online_run_is_the_same_bytes_for_the_same_seed(tiny_cfg, scheme, head):
+    online_cfg = online_config(tiny_cfg, head)
     ppo = online_cfg.ppo.model_copy(update={"timesteps": 2048, "eval_every": 1024})
     spec = RunSpec(online_cfg.model_copy(update={"ppo": ppo}), ppo, scheme, 0, progress=False)
     first, second = train_run(spec), train_run(spec)

@@ -12,10 +12,19 @@ be checked by the InfoNCE loss)". Here:
   batches), with one Adam state throughout; its input statistics are fitted once, on the episodes
   of the first round, so that later rounds refine one embedding instead of moving it;
 - the **quality gate** of a round: the mean top-1 accuracy over every window of the held-out
-  episodes (every ``1 / ppo.online.held_out``-th finished episode, never trained on) must reach
+  episodes (every ``1 / online.held_out``-th finished episode, never trained on) must reach
   ``cpc.min_accuracy_ratio`` × chance, the offline gate's mark. Until one round passes, the
   reward is the sparse one (:mod:`pcrl.rl.rewards.online`); a round with too few windows for one
-  batch on either side does not pass.
+  batch on either side does not pass;
+- **the env's head** (``cpc.geodesic``: the walk graph's shortest paths, expectile TD or QRL) is
+  fitted from scratch on the kept training episodes' z at the first passing round and every
+  ``online.head_every``-th after it, for ``online.head_steps`` steps, with the offline fit's own
+  functions (:mod:`pcrl.representation.geodesic`). Its own gate: on random pairs of states of one
+  held-out episode, its distance must rank the pairs by their steps apart (Spearman) better than
+  the same head before its fit (a random map of z ranks them about as z does) and at least as
+  well as z's distance. Where the env has a head, the shaping opens only with a head that
+  passed; a head that fails (or cannot be fitted yet, e.g. a graph in pieces) leaves the last one
+  that passed, or keeps the gate shut.
 
 Randomness: the model's initial weights and every round's draws come from the run's seed through
 generators of their own (:func:`torch.random.fork_rng` around every torch call that draws), so
@@ -25,17 +34,21 @@ same seed.
 
 from __future__ import annotations
 
+import copy
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 import torch
+from scipy import stats
+from torch import nn
 
 from pcrl.config import CpcConfig, OnlineConfig
-from pcrl.errors import TrainingError
+from pcrl.errors import ConfigError, TrainingError
 from pcrl.representation.cpc import (
     CPC,
     batches,
+    embed,
     eval_starts,
     evaluate_cpc,
     fit_input_statistics,
@@ -43,6 +56,11 @@ from pcrl.representation.cpc import (
     info_nce,
     window_starts,
 )
+from pcrl.representation.geodesic import fit_geodesic, fit_qrl, fit_temporal, make_head, state_graph, subsample
+
+HEAD_PAIRS = 4096
+"""Pairs of states of one held-out episode on which a head's distance is ranked against the steps
+between them."""
 
 
 class AgentWalks:
@@ -96,9 +114,15 @@ class Round:
     """Mean top-1 accuracy over every held-out window (mean over k); None: too few windows yet."""
     chance: float
     passed: bool
-    """Whether the accuracy reached the gate's mark."""
+    """Whether the gate is open after this round: the accuracy reached its mark and, where the env
+    has a head, one passed its own check (this round or before)."""
     trained_windows: int
     held_out_windows: int
+    head: str = "none"
+    """``none`` (the env has none), ``fitted``, ``failed`` (its check, or its fit), ``kept`` (no fit due)."""
+    head_spearman: float | None = None
+    """The last fitted head's Spearman against the steps apart, and z's: what its check compared."""
+    z_spearman: float | None = None
 
 
 class OnlineCpc:
@@ -106,13 +130,24 @@ class OnlineCpc:
 
     def __init__(self, obs_shape: tuple[int, ...], cfg: CpcConfig, online: OnlineConfig, seed: int) -> None:
         self.cfg, self.online, self.seed = cfg, online, seed
+        self.head_cfg = cfg.geodesic
         with torch.random.fork_rng():
             torch.manual_seed(seed)
-            self.model = CPC(obs_shape, cfg)
+            self.model = CPC(obs_shape, cfg.model_copy(update={"geodesic": None}))
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate)
         self.rng = np.random.default_rng([seed, 45])
         self.fitted = False
         self.rounds = 0
+        self.passes = 0
+        self.head: nn.Module | None = None
+        """The last head that passed its check."""
+
+    def frozen(self) -> CPC:
+        """A copy of the model to shape with: the encoder as it is now, with the last head that
+        passed (the env's ``cpc.geodesic``), or none where the env has none."""
+        model = copy.deepcopy(self.model).eval()
+        model.geodesic = copy.deepcopy(self.head)
+        return model
 
     @property
     def every_held_out(self) -> int:
@@ -161,4 +196,53 @@ class OnlineCpc:
             every = eval_starts(held_out, episode, batch, cfg.model_copy(update={"window_stride": 1}), self.rng)
             _, accuracy = evaluate_cpc(self.model, data, episode, every, batch)
         mean = float(np.nanmean(accuracy))
-        return Round(mean, 1 / batch, mean >= cfg.min_accuracy_ratio / batch, len(train), len(held_out))
+        accurate = mean >= cfg.min_accuracy_ratio / batch
+        if not accurate or self.head_cfg is None:
+            return Round(mean, 1 / batch, accurate, len(train), len(held_out))
+        self.passes += 1
+        if (self.passes - 1) % self.online.head_every:
+            return Round(mean, 1 / batch, self.head is not None, len(train), len(held_out), "kept")
+        z = embed(self.model, obs, local=True)
+        in_train = ~np.isin(episode, episode[held_out])
+        with torch.random.fork_rng():
+            head, start, why = self._fit_head(obs[in_train], z[in_train], episode[in_train])
+        if head is None:
+            return Round(mean, 1 / batch, self.head is not None, len(train), len(held_out), f"failed ({why})")
+        head_rank, start_rank, z_rank = self._rank_steps([head, start], z[~in_train], episode[~in_train])
+        if head_rank > start_rank and head_rank >= z_rank:
+            self.head = head
+        state = "fitted" if self.head is head else "failed"
+        return Round(mean, 1 / batch, self.head is not None, len(train), len(held_out), state, head_rank, z_rank)
+
+    def _fit_head(
+        self, obs: np.ndarray, z: np.ndarray, episode: np.ndarray
+    ) -> tuple[nn.Module | None, nn.Module, str]:
+        """A fresh head fitted on the training episodes (or None and why it could not be), and the
+        same head as it was before the fit."""
+        settings = self.head_cfg.model_copy(update={"fit_steps": self.online.head_steps})
+        head = make_head(z.shape[1], settings)
+        start = copy.deepcopy(head).eval()
+        seed = self.seed * 100_003 + self.rounds
+        try:
+            if settings.method == "graph":
+                rows, gap = subsample(episode, settings.states)
+                graph = state_graph(obs[rows], z[rows], gap, settings.neighbours)
+                fit_geodesic(head, graph.z, graph.distances, settings, seed)
+            else:
+                fit = fit_temporal if settings.method == "temporal" else fit_qrl
+                fit(head, z, episode, settings, seed, progress=False)
+        except ConfigError as err:  # e.g. the episodes' graph in pieces: not yet
+            return None, start, str(err).partition(": ")[2]
+        return head.eval(), start, ""
+
+    def _rank_steps(self, heads: list[nn.Module], z: np.ndarray, episode: np.ndarray) -> list[float]:
+        """Spearman of each head's distance, then of z's, against the steps apart, over
+        :data:`HEAD_PAIRS` random pairs of states of one held-out episode."""
+        starts = np.r_[0, np.flatnonzero(episode[1:] != episode[:-1]) + 1]
+        lengths = np.diff(np.r_[starts, len(episode)])
+        walk = self.rng.choice(len(starts), size=HEAD_PAIRS, p=lengths / lengths.sum())
+        i, j = (starts[walk] + self.rng.integers(0, lengths[walk], size=(2, HEAD_PAIRS))).astype(int)
+        with torch.no_grad():
+            spaces = [head(torch.from_numpy(z)).numpy() for head in heads] + [z]
+        ranks = [stats.spearmanr(np.linalg.norm(y[i] - y[j], axis=1), np.abs(i - j)).statistic for y in spaces]
+        return [float(np.nan_to_num(r, nan=-1.0)) for r in ranks]

@@ -24,7 +24,6 @@ last state (``terminal_observation``).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 
 import numpy as np
@@ -74,7 +73,7 @@ class OnlineRounds(VecEnvWrapper):
             self.last = self.cpc.round(self.walks)
             if self.last.passed:
                 self.opened = True
-                self.on_pass(copy.deepcopy(self.cpc.model).eval(), self.walks)
+                self.on_pass(self.cpc.frozen(), self.walks)
         if self.steps % self.n_steps == 0:  # a rollout's last step: the update that follows logs it
             self._record()
         return obs, rewards, dones, infos
@@ -89,12 +88,11 @@ class OnlineRounds(VecEnvWrapper):
 
 
 def online_cpc(trainer: Trainer, obs_shape: tuple[int, ...]) -> OnlineCpc:
-    """The run's online CPC: the env's ``cpc`` settings without a head (Φ and the reward read the
-    encoder's z), its rounds as ``online`` says, seeded by the run."""
+    """The run's online CPC: the env's ``cpc`` settings (its head included), its rounds as
+    ``online`` says, seeded by the run."""
     if trainer.env.online is None:
         raise ConfigError("online: the online schemes need an online block (every, steps, episodes, held_out)")
-    cfg = trainer.env.cpc.model_copy(update={"geodesic": None})
-    return OnlineCpc(obs_shape, cfg, trainer.env.online, trainer.seed)
+    return OnlineCpc(obs_shape, trainer.env.cpc, trainer.env.online, trainer.seed)
 
 
 def online_learner(trainer: Trainer, shaping: Callable[[VecEnv], VecEnv], on_pass: OnPass) -> PPO:
