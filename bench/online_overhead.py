@@ -1,0 +1,107 @@
+"""An online run against the offline one at the same PPO budget, side by side.
+
+    python -m bench.online_overhead [--env serpentine] [--seeds 0 1 2] [--timesteps N]
+
+First, untimed, the env's walks and CPC as the pipeline makes them (the collect and train_cpc
+stages, into a temporary folder): what the offline ``potential`` run reads. Then, per seed, the
+offline ``potential`` run and the ``potential_online`` run (CPC and the env's head learnt during
+the run, no walks read) at once, one per core, each in a process of its own with one torch
+thread, each timing its own run (:func:`pcrl.rl.ppo.train_run`: training and evaluations). Prints
+per arm the mean wall time of a run and its final success, the wall-time ratio online / offline
+(the issue's target: at most 1.5), and, per online run, the step at which its gate opened. The
+collection and the offline CPC are not in the ratio: what it measures is what learning CPC and
+its head during the run adds to a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+ARMS = ("potential", "potential_online")
+
+
+def child(env: str, scheme: str, seed: int, folder: Path, out: Path, timesteps: int | None) -> None:
+    """One run in this process; writes its wall time, final success and gate step to ``out``."""
+    from pcrl.params import load_params
+    from pcrl.rl.ppo import train_run
+    from pcrl.rl.sweep import Inputs, run_spec
+
+    cfg = load_params(ROOT / "params.yaml").envs[env]
+    if timesteps is not None:
+        cfg = cfg.model_copy(update={"ppo": cfg.ppo.model_copy(update={"timesteps": timesteps})})
+    inputs = Inputs(None, folder / "cpc.pt", None, folder / "trajectories.parquet")
+    result = train_run(run_spec(cfg, scheme, seed, inputs, progress=False))
+    opened = [row["timesteps"] for row in result.diagnostics if row.get("online_gate") == 1.0]
+    out.write_text(json.dumps({"seconds": result.seconds, "success": result.curve[-1]["success_rate"],
+                               "gate": opened[0] if opened else None}))  # fmt: skip
+
+
+def stage(name: str, env: str, *args: str) -> None:
+    params = Path(tempfile.mkdtemp(prefix="pcrl-online-")) / "params.yaml"
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params.write_text(yaml.safe_dump({**raw, "env": env}, sort_keys=False))
+    cmd = [sys.executable, "-m", f"stages.{name}", "--params", str(params), "--no-progress", *args]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"{name} failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
+
+
+def run(env: str, scheme: str, seed: int, folder: Path, timesteps: int | None) -> dict[str, float]:
+    out = folder / f"{scheme}-{seed}.json"
+    shorter = ["--timesteps", str(timesteps)] if timesteps else []
+    cmd = [sys.executable, "-m", "bench.online_overhead", "--child", scheme, "--env", env, "--seeds", str(seed),
+           "--folder", str(folder), *shorter]  # fmt: skip
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"{scheme} seed {seed} failed: {done.stderr.strip()[-2000:]}")
+    return json.loads(out.read_text())
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--env", default="serpentine")
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    p.add_argument("--timesteps", type=int, default=None, help="a shorter run than the env's budget (a smoke test)")
+    p.add_argument("--child", choices=ARMS, help=argparse.SUPPRESS)
+    p.add_argument("--folder", help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.child:
+        folder = Path(args.folder)
+        return child(args.env, args.child, args.seeds[0], folder, folder / f"{args.child}-{args.seeds[0]}.json",
+                     args.timesteps)  # fmt: skip
+    folder = Path(tempfile.mkdtemp(prefix="pcrl-online-"))
+    stage("collect", args.env, "--out", str(folder), "--metrics", str(folder / "collect.json"),
+          "--walker", str(folder / "walker"))  # fmt: skip
+    stage("train_cpc", args.env, "--data", str(folder / "trajectories.parquet"), "--model", str(folder / "cpc.pt"),
+          "--metrics", str(folder / "cpc.json"), "--curve", str(folder / "cpc_curve.tsv"))  # fmt: skip
+    results: dict[str, list[dict[str, float]]] = {arm: [] for arm in ARMS}
+    with ThreadPoolExecutor(len(ARMS)) as pool:
+        for seed in args.seeds:  # the two arms of a seed side by side, one per core
+            pair = [pool.submit(run, args.env, arm, seed, folder, args.timesteps) for arm in ARMS]
+            for arm, future in zip(ARMS, pair, strict=True):
+                results[arm].append(future.result())
+    budget = f"{args.timesteps:,} steps" if args.timesteps else "the env's full budget"
+    print(f"env `{args.env}`, seeds {' '.join(map(str, args.seeds))}, {budget}, collection and offline CPC excluded\n")
+    print("| arm | wall per run, s (mean) | final success (mean) | gate opened at step |")
+    print("|---|---|---|---|")
+    for arm in ARMS:
+        wall = np.mean([r["seconds"] for r in results[arm]])
+        success = np.mean([r["success"] for r in results[arm]])
+        gates = " / ".join("—" if r.get("gate") is None else f"{r['gate']:,}" for r in results[arm])
+        print(f"| `{arm}` | {wall:.1f} | {success:.0%} | {gates if arm.endswith('online') else '—'} |")
+    ratio = np.mean([r["seconds"] for r in results[ARMS[1]]]) / np.mean([r["seconds"] for r in results[ARMS[0]]])
+    print(f"\nonline / offline wall time: {ratio:.2f} (target ≤ 1.5)")
+
+
+if __name__ == "__main__":
+    main()
