@@ -359,8 +359,7 @@ stages:
         - seeds
         - envs.${item}.kind
         - envs.${item}.task
-        - envs.${item}.cpc  # the online schemes learn CPC themselves
-        - envs.${item}.online
+        - envs.${item}.online  # the online schemes; the cpc keys they read all change cpc.pt, a dep
         - envs.${item}.ppo
         - ppo_presets
       outs:
@@ -472,6 +471,7 @@ stages:
         - envs.${item}.kind
         - envs.${item}.ppo.schemes
         - envs.${item}.ppo.input  # check_schemes: centred only on a maze kind
+        - envs.${item}.online  # check_schemes: an online scheme needs the block
         - ppo_presets
       outs:
         - metrics/${item}/figures/learning_curves.png:

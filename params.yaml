@@ -330,6 +330,7 @@ envs:
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
       head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
       head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
+      min_accuracy_ratio: 3.0  # the gate: held-out top-1 accuracy this many times chance
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -534,6 +535,7 @@ envs:
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
       head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
       head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
+      min_accuracy_ratio: 3.0  # the gate: held-out top-1 accuracy this many times chance
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -714,6 +716,7 @@ envs:
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
       head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
       head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
+      min_accuracy_ratio: 3.0  # the gate: held-out top-1 accuracy this many times chance
     textures:  # §6.2 (stages collect_frames, train_frames, texture): frames over 3 families, wood held out
       size: 64
       train:
@@ -761,6 +764,7 @@ envs:
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
       head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
       head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
+      min_accuracy_ratio: 3.0  # the gate: held-out top-1 accuracy this many times chance
     textures:  # only pendulum has the texture study (§6.2)
     walker:  # only antmaze drives its agent with a pre-trained walker
     task:
@@ -999,6 +1003,7 @@ envs:
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
       head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
       head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
+      min_accuracy_ratio: 3.0  # the gate: held-out top-1 accuracy this many times chance
     textures:  # only pendulum has the texture study (§6.2)
     task:
       # HIRO's U at its 8 m scale; G the goal cell (its centre is (0, 0), the goal the 2 m square

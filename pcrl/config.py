@@ -274,6 +274,9 @@ class OnlineConfig(Block):
     from scratch on the kept episodes."""
     head_steps: PositiveInt
     """The head fit's steps online (in place of ``cpc.geodesic.fit_steps``)."""
+    min_accuracy_ratio: PositiveFloat
+    """The gate's mark: a round's held-out top-1 accuracy (mean over k) this many times chance
+    (the offline gate's is ``cpc.min_accuracy_ratio``)."""
 
 
 TEXTURE_FAMILIES = ("bricks", "sand", "cloth", "wood")

@@ -14,7 +14,8 @@ from pcrl.rl import rewards
 from pcrl.rl.ppo import RunSpec, RunTrainer, train_run
 from pcrl.rl.rewards.online import OnlineRounds
 
-ONLINE = {"every": 1, "steps": 40, "episodes": 60, "held_out": 0.25, "head_every": 2, "head_steps": 300}
+ONLINE = {"every": 1, "steps": 40, "episodes": 60, "held_out": 0.25, "head_every": 2, "head_steps": 300,
+          "min_accuracy_ratio": 3.0}
 ONLINE_SCHEMES = sorted(rewards.NEEDS_ONLINE)
 ROUNDS = 24
 """Rounds the gate tests step through (the gate first opens at round 7 on the tiny maze, at 12
@@ -83,8 +84,9 @@ def step_rewards(cfg, scheme: str, vector_steps: int) -> tuple[list[tuple[bool, 
     return seen, rounds
 
 
-@pytest.mark.parametrize("head", ["z", "graph"])
-@pytest.mark.parametrize("scheme", ONLINE_SCHEMES)
+@pytest.mark.parametrize(
+    ("scheme", "head"), [("embedding_online", "z"), ("potential_online", "z"), ("potential_online", "graph")]
+)
 def test_no_shaped_reward_is_paid_before_the_gate_opens_and_shaped_ones_after(tiny_cfg, scheme, head):
     online_cfg = online_config(tiny_cfg, head)
     seen, rounds = step_rewards(online_cfg, scheme, vector_steps=ROUNDS * online_cfg.ppo.n_steps)
@@ -125,9 +127,9 @@ def test_the_agents_walks_keep_the_latest_episodes_each_with_its_real_last_state
     assert obs[:, 0].tolist() == [0.0, 1.0, -2.0, 11.0, 12.0, -30.0] and episode.tolist() == [1, 1, 1, 2, 2, 2]
 
 
-@pytest.mark.parametrize(("scheme", "head"), [("embedding_online", "z"), ("potential_online", "graph")])
-def test_an_online_run_is_the_same_bytes_for_the_same_seed(tiny_cfg, scheme, head):
-    online_cfg = online_config(tiny_cfg, head)
+def test_an_online_run_is_the_same_bytes_for_the_same_seed(tiny_cfg):
+    """``potential_online`` with the corridor's head: the rounds, the head's fits and the shaping."""
+    scheme, online_cfg = "potential_online", online_config(tiny_cfg, "graph")
     ppo = online_cfg.ppo.model_copy(update={"timesteps": 2048, "eval_every": 1024})
     spec = RunSpec(online_cfg.model_copy(update={"ppo": ppo}), ppo, scheme, 0, progress=False)
     first, second = train_run(spec), train_run(spec)

@@ -5,17 +5,18 @@ section proposes to train the embeddings during training instead, the agent rely
 environment's reward alone until the embeddings "reach a certain quality mark (for CPC, this could
 be checked by the InfoNCE loss)". Here:
 
-- :class:`AgentWalks` keeps the agent's most recent finished episodes (``ppo.online.episodes`` of
+- :class:`AgentWalks` keeps the agent's most recent finished episodes (``online.episodes`` of
   them), each with its real last state (SB3's ``terminal_observation``);
 - :class:`OnlineCpc` is one CPC model (the env's ``cpc`` block: encoder, lengths, batch, learning
-  rate) trained further at every round on windows of those episodes (``ppo.online.steps``
-  batches), with one Adam state throughout; its input statistics are fitted once, on the episodes
+  rate, head; every key it reads also changes ``cpc.pt``, so DVC reruns ``train_ppo`` on it)
+  trained further at every round on windows of those episodes (``online.steps`` batches), with
+  one Adam state throughout; its input statistics are fitted once, on the episodes
   of the first round, so that later rounds refine one embedding instead of moving it;
 - the **quality gate** of a round: the mean top-1 accuracy over every window of the held-out
   episodes (every ``1 / online.held_out``-th finished episode, never trained on) must reach
-  ``cpc.min_accuracy_ratio`` × chance, the offline gate's mark. Until one round passes, the
-  reward is the sparse one (:mod:`pcrl.rl.rewards.online`); a round with too few windows for one
-  batch on either side does not pass;
+  ``online.min_accuracy_ratio`` × chance (offline: ``cpc.min_accuracy_ratio``). Until one round
+  passes, the reward is the sparse one (:mod:`pcrl.rl.rewards.online`); a round with too few
+  windows for one batch on either side does not pass;
 - **the env's head** (``cpc.geodesic``: the walk graph's shortest paths, expectile TD or QRL) is
   fitted from scratch on the kept training episodes' z at the first passing round and every
   ``online.head_every``-th after it, for ``online.head_steps`` steps, with the offline fit's own
@@ -196,7 +197,7 @@ class OnlineCpc:
             every = eval_starts(held_out, episode, batch, cfg.model_copy(update={"window_stride": 1}), self.rng)
             _, accuracy = evaluate_cpc(self.model, data, episode, every, batch)
         mean = float(np.nanmean(accuracy))
-        accurate = mean >= cfg.min_accuracy_ratio / batch
+        accurate = mean >= self.online.min_accuracy_ratio / batch
         if not accurate or self.head_cfg is None:
             return Round(mean, 1 / batch, accurate, len(train), len(held_out))
         self.passes += 1
