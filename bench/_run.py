@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -33,6 +34,15 @@ def measure(args: list[str]) -> Usage:
         raise SystemExit(f"{' '.join(args)} failed: {proc.stderr.read().decode()[-2000:]}")
     # ru_maxrss is the largest single process among the waited-for children, in KiB on Linux
     return Usage(wall, rusage.ru_utime + rusage.ru_stime, rusage.ru_maxrss / 1024)
+
+
+def child_result(module: str, what: str, out: Path, *args: str) -> dict:
+    """Runs a benchmark's child, ``python -m module args...``, which writes its result as JSON to
+    ``out``; returns it, or exits naming ``what`` with the child's last error output."""
+    done = subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"{what} failed: {done.stderr.strip()[-2000:]}")
+    return json.loads(out.read_text())
 
 
 def params_file(env: str, **blocks: dict) -> Path:

@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench._run import ROOT, child_result
+
 ARMS = ("potential", "potential_online")
 
 
@@ -59,12 +60,8 @@ def stage(name: str, env: str, *args: str) -> None:
 def run(env: str, scheme: str, seed: int, folder: Path, timesteps: int | None) -> dict[str, float]:
     out = folder / f"{scheme}-{seed}.json"
     shorter = ["--timesteps", str(timesteps)] if timesteps else []
-    cmd = [sys.executable, "-m", "bench.online_overhead", "--child", scheme, "--env", env, "--seeds", str(seed),
-           "--folder", str(folder), *shorter]  # fmt: skip
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"{scheme} seed {seed} failed: {done.stderr.strip()[-2000:]}")
-    return json.loads(out.read_text())
+    return child_result("bench.online_overhead", f"{scheme} seed {seed}", out, "--child", scheme, "--env", env,
+                        "--seeds", str(seed), "--folder", str(folder), *shorter)  # fmt: skip
 
 
 def main() -> None:

@@ -18,15 +18,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench._run import ROOT, child_result
+
 ARMS = ("sb3", "compiled")
 
 
@@ -57,12 +56,8 @@ def child(env: str, scheme: str, seed: int, arm: str, out: Path, timesteps: int 
 def run(env: str, scheme: str, seed: int, arm: str, folder: Path, timesteps: int | None) -> dict[str, float]:
     out = folder / f"{arm}-{seed}.json"
     shorter = ["--timesteps", str(timesteps)] if timesteps else []
-    cmd = [sys.executable, "-m", "bench.ppo_compile", "--child", arm, "--env", env, "--scheme", scheme,
-           "--seeds", str(seed), "--out", str(out), *shorter]  # fmt: skip
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"{arm} seed {seed} failed: {done.stderr.strip()[-2000:]}")
-    return json.loads(out.read_text())
+    return child_result("bench.ppo_compile", f"{arm} seed {seed}", out, "--child", arm, "--env", env, "--scheme",
+                        scheme, "--seeds", str(seed), "--out", str(out), *shorter)  # fmt: skip
 
 
 def main() -> None:

@@ -156,7 +156,7 @@ class OnlineCpc:
         return max(2, round(1 / self.online.held_out))
 
     def _batches(self, train: np.ndarray, episode: np.ndarray):
-        """``ppo.online.steps`` batches of training windows: as many passes over them as that takes."""
+        """``online.steps`` batches of training windows: as many passes over them as that takes."""
         done, per_pass = 0, max(1, len(train) // self.cfg.batch_size)
         while done < self.online.steps:
             n = min(self.online.steps - done, per_pass)
@@ -164,7 +164,7 @@ class OnlineCpc:
             done += n
 
     def round(self, walks: AgentWalks) -> Round:
-        """Trains ``ppo.online.steps`` batches on the training episodes' windows, then measures the
+        """Trains ``online.steps`` batches on the training episodes' windows, then measures the
         held-out ones (module doc)."""
         self.rounds += 1
         cfg, batch = self.cfg, self.cfg.batch_size
@@ -175,8 +175,9 @@ class OnlineCpc:
         if len(train) < batch or len(held_out) < batch:
             return Round(None, 1 / batch, False, len(train), len(held_out))
         data = torch.from_numpy(obs)
+        in_train = ~np.isin(episode, episode[held_out])  # rows of the episodes trained on
         if not self.fitted:
-            fit_input_statistics(self.model, data[~np.isin(episode, episode[held_out])], cfg.standardize)
+            fit_input_statistics(self.model, data[in_train], cfg.standardize)
             self.fitted = True
         length = cfg.context_length + cfg.predict_length
         self.model.train()
@@ -204,7 +205,6 @@ class OnlineCpc:
         if (self.passes - 1) % self.online.head_every:
             return Round(mean, 1 / batch, self.head is not None, len(train), len(held_out), "kept")
         z = embed(self.model, obs, local=True)
-        in_train = ~np.isin(episode, episode[held_out])
         with torch.random.fork_rng():
             head, start, why = self._fit_head(obs[in_train], z[in_train], episode[in_train])
         if head is None:

@@ -39,8 +39,6 @@ from pcrl.rl.rewards import Trainer
 
 OnPass = Callable[[CPC, AgentWalks], None]
 """What a scheme does with an encoder that passed the gate: switch its shaping to it."""
-KEYS = ("online_accuracy", "online_gate", "online_rounds")
-"""The diagnostics columns the rounds add (SB3's ``train/`` namespace)."""
 
 
 class OnlineRounds(VecEnvWrapper):
