@@ -4,32 +4,24 @@
 # and env (`collect@umaze`, `collect@antmaze`, ...): a clone's `dvc repro` of any committed env
 # then finds its own.
 stages:
-  # Every stage descends from this one: an env that is no block of `envs` (`-S env=nope`) is one
-  # line naming the known envs, before DVC looks for that env's keys.
+  # Every stage descends from this one, and DVC runs it on every repro (a few seconds): it refuses
+  # whatever the whole params file gets wrong before any work (an env that is no block of `envs`,
+  # `-S env=nope`, is one line naming the known envs, before DVC looks for that env's keys), and
+  # writes the files of the env's kind and schemes (pcrl/registry_code.py) that the stages below
+  # depend on instead of every module of the two registries: a new kind or scheme module, or an
+  # edit to another env's kind, reruns nothing of this env.
   check_params:
     foreach: ["${env}"]
     do:
       cmd: >-
-        python -m stages.check_params --out models/${item}/params.ok
-      deps:
-        - pcrl/__init__.py
-        - pcrl/atomic.py
-        - pcrl/cli.py
-        - pcrl/config.py
-        - pcrl/data/__init__.py
-        - pcrl/data/trajectories.py
-        - pcrl/envs
-        - pcrl/errors.py
-        - pcrl/kernels.py
-        - pcrl/params.py
-        - pcrl/params_trace.py
-        - pcrl/walker.py
-        - stages/__init__.py
-        - stages/check_params.py
+        python -m stages.check_params --out models/${item}/params.ok --code models/${item}/code
+      always_changed: true
       params:
         - env
       outs:
         - models/${item}/params.ok
+        - models/${item}/code/kind.json
+        - models/${item}/code/schemes.json
 
   # AntMaze's frozen walker. Every other env has `walker: null`: the stage then only writes that
   # (DVC stages cannot be conditional), so `dvc repro` on them trains nothing.
@@ -71,7 +63,9 @@ stages:
         - pcrl/data/__init__.py
         - pcrl/data/exploration.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -80,6 +74,7 @@ stages:
         - pcrl/workers.py
         - stages/__init__.py
         - stages/collect.py
+        - models/${item}/code/kind.json
         - models/${item}/walker
       params:
         - env
@@ -106,7 +101,9 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -117,6 +114,7 @@ stages:
         - pcrl/walker.py
         - stages/__init__.py
         - stages/train_cpc.py
+        - models/${item}/code/kind.json
         - data/${item}/trajectories.parquet
       params:
         - env
@@ -145,7 +143,11 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/gridworld.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
+        - pcrl/envs/task.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -158,6 +160,7 @@ stages:
         - pcrl/walker.py
         - stages/__init__.py
         - stages/cluster.py
+        - models/${item}/code/kind.json
         - data/${item}/trajectories.parquet
         - models/${item}/cpc.pt
       params:
@@ -188,7 +191,11 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/gridworld.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
+        - pcrl/envs/task.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -201,6 +208,7 @@ stages:
         - pcrl/walker.py
         - stages/__init__.py
         - stages/distance.py
+        - models/${item}/code/kind.json
         - data/${item}/trajectories.parquet
         - models/${item}/cpc.pt
       params:
@@ -231,7 +239,12 @@ stages:
         - pcrl/data/__init__.py
         - pcrl/data/exploration.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
+        - pcrl/envs/pendulum.py
+        - pcrl/envs/task.py
+        - pcrl/envs/textures.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -240,7 +253,7 @@ stages:
         - pcrl/workers.py
         - stages/__init__.py
         - stages/collect_frames.py
-        - models/${item}/params.ok
+        - models/${item}/code/kind.json
       params:
         - env
         - envs.${item}.kind
@@ -261,7 +274,9 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -273,6 +288,7 @@ stages:
         - pcrl/walker.py
         - stages/__init__.py
         - stages/train_frames.py
+        - models/${item}/code/kind.json
         - data/${item}/frames
       params:
         - env
@@ -295,7 +311,12 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
+        - pcrl/envs/pendulum.py
+        - pcrl/envs/task.py
+        - pcrl/envs/textures.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
@@ -309,6 +330,7 @@ stages:
         - pcrl/walker.py
         - stages/__init__.py
         - stages/texture.py
+        - models/${item}/code/kind.json
         - models/${item}/frames
       params:
         - env
@@ -335,21 +357,33 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/antmaze.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
+        - pcrl/envs/maze_geometry.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
         - pcrl/params_trace.py
         - pcrl/representation/__init__.py
         - pcrl/representation/cpc.py
-        - pcrl/representation/frozen.py
         - pcrl/representation/geodesic.py
-        - pcrl/representation/online.py
-        - pcrl/rl
+        - pcrl/rl/__init__.py
+        - pcrl/rl/backends.py
+        - pcrl/rl/diagnostics.py
+        - pcrl/rl/evaluation.py
+        - pcrl/rl/ppo.py
+        - pcrl/rl/ppo2.py
+        - pcrl/rl/receipts.py
+        - pcrl/rl/rewards/__init__.py
+        - pcrl/rl/sweep.py
         - pcrl/walker.py
         - pcrl/workers.py
         - stages/__init__.py
         - stages/train_ppo.py
+        - models/${item}/code/kind.json
+        - models/${item}/code/schemes.json
         - data/${item}/trajectories.parquet
         - models/${item}/clusters.json
         - models/${item}/cpc.pt
@@ -387,23 +421,22 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
         - pcrl/params_trace.py
-        - pcrl/representation/__init__.py
-        - pcrl/representation/cpc.py
-        - pcrl/representation/frozen.py
-        - pcrl/representation/geodesic.py
-        - pcrl/representation/online.py
         - pcrl/rl/__init__.py
         - pcrl/rl/diagnostics.py
         - pcrl/rl/evaluation.py
-        - pcrl/rl/rewards
+        - pcrl/rl/rewards/__init__.py
         - pcrl/walker.py
         - stages/__init__.py
         - stages/aggregate.py
+        - models/${item}/code/kind.json
+        - models/${item}/code/schemes.json
         - metrics/${item}/ppo
         - metrics/${item}/cpc.json
         - metrics/${item}/distance.json
@@ -443,25 +476,25 @@ stages:
         - pcrl/config.py
         - pcrl/data/__init__.py
         - pcrl/data/trajectories.py
-        - pcrl/envs
+        - pcrl/envs/__init__.py
+        - pcrl/envs/kind.py
+        - pcrl/envs/maze.py
+        - pcrl/envs/task.py
         - pcrl/errors.py
         - pcrl/kernels.py
         - pcrl/params.py
         - pcrl/params_trace.py
         - pcrl/reporting/__init__.py
         - pcrl/reporting/plotting.py
-        - pcrl/representation/__init__.py
-        - pcrl/representation/cpc.py
-        - pcrl/representation/frozen.py
-        - pcrl/representation/geodesic.py
-        - pcrl/representation/online.py
         - pcrl/rl/__init__.py
         - pcrl/rl/diagnostics.py
         - pcrl/rl/evaluation.py
-        - pcrl/rl/rewards
+        - pcrl/rl/rewards/__init__.py
         - pcrl/walker.py
         - stages/__init__.py
         - stages/plot.py
+        - models/${item}/code/kind.json
+        - models/${item}/code/schemes.json
         - metrics/${item}/curves
         - metrics/${item}/diagnostics
       params:

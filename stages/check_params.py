@@ -1,30 +1,51 @@
-"""Check ``params.yaml`` before any other stage runs: the first stage of the pipeline.
+"""Check ``params.yaml`` before any other stage runs, and name the code of the env's kind and schemes.
 
-    python -m stages.check_params --params params.yaml --out models/umaze/params.ok
+    python -m stages.check_params --out models/umaze/params.ok --code models/umaze/code
 
-DVC fills ``${env}`` into every stage's paths and keys before it runs one, so an env that is no
-block of ``envs`` (``dvc exp run -S env=nope``) would otherwise end in DVC's own "Parameters ...
-missing" about the first stage's keys. This stage reads only ``env``, validates the whole file and
-on an unknown env names the known ones, in one line; every stage descends from its output. The
-output says only which env was checked, so a rerun of this stage changes nothing downstream.
+The first stage of the pipeline; DVC runs it on every ``dvc repro`` (``always_changed``), a few
+seconds, so that nothing a params file can get wrong waits for a later stage: it validates the
+whole file, every env block's schemes against its kind included (a scheme the kind cannot serve, a
+scheme listed twice, ``ppo.input: centred`` on a control kind), not only the env it runs; an env
+that is no block of ``envs`` (``dvc exp run -S env=nope``) is one line naming the known ones,
+before DVC looks for that env's keys.
+
+Its outputs: ``params.ok`` says which env was checked; ``code/kind.json`` and
+``code/schemes.json`` list the files the env's kind and schemes execute, with their digests
+(:mod:`pcrl.registry_code`). The later stages depend on those instead of on every module of the
+two registries, so a new kind or scheme module reruns nothing of another env. Each run writes the
+same bytes unless that code changed, so running it every time reruns nothing downstream.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from pcrl import cli
-from pcrl.atomic import write_text
+from pcrl.atomic import atomic_paths
 from pcrl.params import Params, load_params
+from pcrl.registry_code import CODE, registry_record
+from pcrl.rl.rewards import check_schemes
 
 
 def check(args: argparse.Namespace, params: Params) -> None:
-    write_text(args.out, f"envs.{params.env}: valid\n")
+    every = load_params(args.params)  # the whole file, untraced: which keys it holds is no result
+    for env, cfg in every.envs.items():
+        check_schemes(env, cfg)
+    cfg = every.envs[params.env]  # the one key it reads as a result: the rest is validation
+    records = {name: registry_record(name, cfg) for name in CODE}
+    code = Path(args.code)
+    with atomic_paths(args.out, *(code / f"{name}.json" for name in records)) as (ok, *files):
+        ok.write_text(f"envs.{every.env}: valid\n")
+        for path, record in zip(files, records.values(), strict=True):
+            path.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
 
 
 def main() -> None:
     p = cli.parser(__doc__)
     p.add_argument("--out", required=True, help="output: a one-line note that the env's params are valid")
+    p.add_argument("--code", required=True, help="output folder: kind.json and schemes.json (module doc)")
     cli.run(check, p.parse_args(), load_params)
 
 

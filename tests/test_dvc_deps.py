@@ -13,7 +13,9 @@ from pydantic import BaseModel
 
 from pcrl.codebase import PACKAGES, transitive_files
 from pcrl.params import load_params
+from pcrl.registry_code import CODE, registry_files, registry_record
 from pcrl.reporting import provenance
+from pcrl.rl.rewards import SCHEMES
 
 PROJECT = PACKAGES
 
@@ -52,19 +54,58 @@ def uncovered_reads(reads: set[str], declared: list[str]) -> list[str]:
 def unused_params(reads: set[str], declared: list[str]) -> list[str]:
     """Declared params of which nothing was read."""
     keys = set(map(_templated, reads))
-    return [
-        d for d in declared if not any(k == d or k.startswith(f"{d}.") or d.startswith(f"{k}.") for k in keys)
-    ]
+    return [d for d in declared if not any(k == d or k.startswith(f"{d}.") or d.startswith(f"{k}.") for k in keys)]
 
 
 @pytest.mark.parametrize("stage", sorted(stages()))
 def test_stage_depends_on_exactly_the_modules_it_imports(stage):
-    command = stages()[stage]["cmd"]
-    module = re.search(r"python -m (stages\.\w+)", command).group(1)
-    declared = declared_code_deps(stages()[stage]["deps"])
-    imported = transitive_files(module)
-    assert sorted(imported - declared) == [], "imported but not a dep"
-    assert sorted(declared - imported) == [], "a dep it never imports"
+    """Its code deps are the files it imports, the registries' discovered modules aside; those it
+    reaches through its env's ``code/kind.json`` and ``code/schemes.json`` (pcrl/registry_code.py),
+    and nothing it imports is left to neither. A stage DVC runs every time lists no code."""
+    declared = stages()[stage]
+    module = re.search(r"python -m (stages\.\w+)", declared["cmd"]).group(1)
+    code = declared_code_deps(declared.get("deps", []))
+    if declared.get("always_changed"):
+        assert code == set()
+        return
+    imported = transitive_files(module, discover=False)
+    assert sorted(imported - code) == [], "imported but not a dep"
+    assert sorted(code - imported) == [], "a dep it never imports"
+    registries = {name for name in CODE if CODE[name].replace("{env}", "${env}") in declared["deps"]}
+    assert registries == {name for name, init in REGISTRIES.items() if init in imported}
+    reached = set().union(*(registry_closure(name) for name in registries))
+    assert sorted(transitive_files(module) - imported - reached) == [], "imported through a registry, no dep"
+
+
+REGISTRIES = {"kind": "pcrl/envs/__init__.py", "schemes": "pcrl/rl/rewards/__init__.py"}
+"""The registry each of an env's code files stands for, by the package that discovers its modules."""
+
+
+def registry_closure(registry: str) -> set[str]:
+    """What the modules the registry discovers (every module of its package) execute."""
+    package = (ROOT / REGISTRIES[registry]).parent
+    files = [f.relative_to(ROOT) for f in sorted(package.glob("*.py")) if f.name != "__init__.py"]
+    modules = [".".join(f.with_suffix("").parts) for f in files]
+    return transitive_files(modules, discover=False)
+
+
+@pytest.mark.parametrize("env", sorted(load_params(ROOT / "params.yaml").envs))
+def test_an_envs_code_files_list_its_kind_and_schemes_and_not_the_others(env):
+    """What its own kind's and schemes' modules execute (discover=False: not the modules a registry
+    finds besides), with each of those modules' own file."""
+    cfg = load_params(ROOT / "params.yaml").envs[env]
+    module = {
+        "kind": [f"pcrl.envs.{cfg.kind}"],  # each shipped kind's module bears its name
+        "schemes": [SCHEMES[s].build.__module__ for s in cfg.ppo.schemes],
+    }
+    for registry, own in module.items():
+        files = registry_files(registry, cfg)
+        assert files == sorted(transitive_files(own, discover=False))
+        assert {f"{m.replace('.', '/')}.py" for m in own} <= set(files)
+        assert (
+            registry_record(registry, cfg)["modules"] == own
+            and sorted(registry_record(registry, cfg)["files"]) == files
+        )
 
 
 def test_import_walk_follows_function_level_and_package_imports(tmp_path):

@@ -12,6 +12,7 @@ import pytest
 import yaml
 from conftest import ROOT, TEST_ENV
 from test_dvc_deps import declared_params, uncovered_reads, unused_params
+from test_kinds import TOY_KIND
 
 from pcrl.envs.maze import Maze
 from pcrl.params_trace import TRACE_ENV
@@ -177,9 +178,22 @@ def test_the_texture_study_ran_for_pendulum_and_wrote_markers_for_umaze(repo):
 
 
 def test_second_repro_has_nothing_to_do(repo):
+    """Only the params check runs again (DVC runs it every time); it writes the same bytes, so
+    nothing downstream runs."""
     out = sh("dvc", "repro", cwd=repo).stdout
-    assert "Running stage" not in out
-    assert "up to date" in out
+    assert ran(out) == ["check_params@umaze"]
+    assert "Stage 'train_ppo@umaze' didn't change, skipping" in out
+    assert status_lines(repo) == ["check_params@umaze:", "always changed"]
+
+
+def ran(out: str) -> list[str]:
+    """The stages a ``dvc repro``'s output says it ran."""
+    return re.findall(r"Running stage '([\w@]+)'", out)
+
+
+def status_lines(repo: Path) -> list[str]:
+    """``dvc status``'s report, one stripped line each."""
+    return [line.strip() for line in sh("dvc", "status", cwd=repo).stdout.splitlines() if line.strip()]
 
 
 def test_dvc_shows_the_headline_metrics_only(repo):
@@ -190,8 +204,6 @@ def test_dvc_shows_the_headline_metrics_only(repo):
     headline = json.loads((repo / "metrics" / "umaze" / "headline.json").read_text())
     assert list(headline)[:2] == ["success", "success_std"]  # in the order a reader compares
     assert len(sh("dvc", "metrics", "show", "--md", cwd=repo).stdout) < 20_000
-    status = sh("dvc", "status", cwd=repo).stdout
-    assert "up to date" in status
 
 
 def test_forced_rerun_is_byte_identical(repo):
@@ -256,6 +268,41 @@ def test_provenance_names_what_differs_from_what_produced_the_results(repo):
     assert findings(sh(*PROVENANCE, "umaze", "--check", cwd=repo).stdout) == current
 
 
+def test_a_new_kind_and_scheme_module_leave_every_env_as_dvc_and_provenance_saw_it(repo):
+    """A user's kind module and scheme module dropped into the copy: the registries find them, and
+    ``dvc status`` and the provenance findings of each env the copy ran read as before (a stage
+    depends on its env's kind and schemes, not on every module of the registries); ``dvc repro``
+    reruns only the params check, whose code files come out the same."""
+    sh(*PROVENANCE, "--record", "umaze", cwd=repo)
+    params, envs = repo / "params.yaml", ("umaze", "pendulum")
+    original = params.read_text()
+
+    def seen() -> dict[str, tuple[list[str], str]]:
+        out = {}
+        for env in envs:
+            params.write_text(original.replace("\nenv: umaze\n", f"\nenv: {env}\n", 1))
+            out[env] = (status_lines(repo), sh(*PROVENANCE, env, cwd=repo).stdout)
+        params.write_text(original)
+        return out
+
+    code = repo / "models" / "umaze" / "code"
+    before, files = seen(), {p.name: p.read_bytes() for p in code.iterdir()}
+    kind, scheme = repo / "pcrl" / "envs" / "toy.py", repo / "pcrl" / "rl" / "rewards" / "mine.py"
+    try:
+        kind.write_text(TOY_KIND)
+        scheme.write_text((repo / "pcrl/rl/rewards/sparse.py").read_text().replace('Scheme("sparse"', 'Scheme("mine"'))
+        found = "import pcrl.envs as k, pcrl.rl.rewards as r; print('toy' in k.KINDS, 'mine' in r.SCHEMES)"
+        assert sh(sys.executable, "-c", found, cwd=repo).stdout == "True True\n"
+        assert seen() == before
+        out = sh("dvc", "repro", cwd=repo).stdout
+        assert ran(out) == ["check_params@umaze"]
+        assert {p.name: p.read_bytes() for p in code.iterdir()} == files
+    finally:
+        params.write_text(original)
+        kind.unlink(missing_ok=True)
+        scheme.unlink(missing_ok=True)
+
+
 def test_a_new_seed_trains_only_its_own_runs_and_an_edit_no_run_executes_keeps_the_others(repo):
     """``seeds`` grown by one, the reporting code edited and a scheme module added, in one ``dvc
     repro``: train_ppo trains the new seed's two runs and keeps the other four, whose keys name only
@@ -310,6 +357,33 @@ def test_unknown_env_fails_before_any_work(repo):
             assert lines[0] == ours, lines[0]
         assert not (repo / "data" / "nosuch").exists() and not (repo / "metrics" / "nosuch").exists()
         assert not (repo / "models" / "nosuch").exists()
+    finally:
+        params.write_text(original)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda p: p.update(seedz=[7]), "params.yaml: seedz: Extra inputs are not permitted"),
+        (lambda p: p["envs"]["pendulum"]["ppo"].update(schemes=["sparse", "cluster"]),
+         "envs.pendulum.ppo.schemes: cluster not available for kind 'pendulum'"),
+    ],
+)  # fmt: skip
+def test_a_mistake_anywhere_in_the_params_stops_an_up_to_date_repro_at_its_first_stage(repo, edit, message):
+    """In a workspace whose umaze pipeline is current, a typo key or another env's scheme its kind
+    cannot serve stops ``dvc repro`` at check_params in our one line (DVC runs it every time; the
+    cases it refuses: ``test_stages.py``); nothing else runs."""
+    params = repo / "params.yaml"
+    original = params.read_text()
+    changed = yaml.safe_load(original)
+    edit(changed)
+    try:
+        params.write_text(yaml.safe_dump(changed, sort_keys=False))
+        env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+        result = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True, timeout=300)
+        assert result.returncode != 0 and ran(result.stdout) == ["check_params@umaze"]
+        ours = [line for line in result.stderr.splitlines() if line.startswith("check_params: error: ")]
+        assert len(ours) == 1 and message in ours[0], result.stderr
     finally:
         params.write_text(original)
 

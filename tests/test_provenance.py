@@ -173,3 +173,32 @@ def test_a_record_that_already_says_the_same_is_kept_with_the_commit_and_cpu_tha
     moved = {**again, "stages": {"collect": {"outs": {"x": "3"}}}}
     assert write_record(path, moved)
     assert json.loads(path.read_text()) == moved
+
+
+def test_a_new_kind_or_scheme_module_changes_no_findings_and_an_edit_to_the_envs_kind_does(project):
+    """Each stage's code is what it imports plus its env's kind and schemes (pcrl/registry_code.py):
+    a user's new kind and scheme modules leave umaze's findings as they were; an edit to another
+    kind's module too; an edit to umaze's own kind makes the stages that run it stale. A record
+    made when the stages depended on every module of the registries (it lists more files) is current."""
+    from test_kinds import TOY_KIND
+
+    from pcrl.reporting.provenance import record
+
+    path = project / "metrics" / "umaze" / RECORD
+    made = record("umaze", project, models=project / "models")
+    made["stages"]["collect"]["code"].append("pcrl/envs/reacher.py")  # a wider dep of an earlier day
+    made["files"]["pcrl/envs/reacher.py"] = "0" * 16
+    path.write_text(json.dumps(made))
+    before = check("umaze", project)
+    assert {f.state for f in before if f.what.startswith("stage")} == {"current"}
+    (project / "pcrl" / "envs" / "toy.py").write_text(TOY_KIND)
+    rewards = project / "pcrl" / "rl" / "rewards"
+    (rewards / "mine.py").write_text((rewards / "sparse.py").read_text().replace('Scheme("sparse"', 'Scheme("mine"'))
+    reacher = project / "pcrl" / "envs" / "reacher.py"
+    reacher.write_text(reacher.read_text() + "# an edit\n")
+    assert check("umaze", project) == before
+    gridworld = project / "pcrl" / "envs" / "gridworld.py"
+    gridworld.write_text(gridworld.read_text() + "# an edit\n")
+    after = {f.what: f for f in check("umaze", project)}
+    assert after["stage collect"].state == "stale" and "code pcrl/envs/gridworld.py" in after["stage collect"].why
+    assert after["stage train_walker"].state == "current"  # it runs no kind

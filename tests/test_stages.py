@@ -1,5 +1,6 @@
 """Each stage as a subprocess: bad input gives one clear line, exit 1, and no output."""
 
+import argparse
 import json
 import shutil
 import subprocess
@@ -12,6 +13,7 @@ import yaml
 from conftest import ROOT, shipped, shipped_params
 
 from pcrl.config import TemporalConfig
+from pcrl.errors import ConfigError
 
 PARAMS = shipped_params()
 
@@ -67,6 +69,49 @@ def test_collect_refuses_bad_params_before_work(tmp_path, changes, fragments):
     result = run(*collect_args(params, out), cwd=ROOT)
     assert_one_line_error(result, "collect: error:", *fragments)
     assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragments"),
+    [
+        ({"seedz": [7]}, ("seedz: Extra inputs are not permitted",)),
+        ({"envs__reacher__ppo__timestepz": 5}, ("envs.reacher.ppo.timestepz: Extra inputs are not permitted",)),
+        ({"ppo_presets__mine": {"learning_rate": "fast"}}, ("ppo_presets.mine.learning_rate",)),
+        ({"envs__umaze__ppo__schemes": ["sparse", "hand"]}, ("envs.umaze.ppo.schemes: hand not available",)),
+        ({"envs__pendulum__ppo__schemes": ["cluster"]}, ("envs.pendulum.ppo.schemes: cluster not available",)),
+        ({"envs__serpentine__ppo__schemes": ["sparse", "sparse"]}, ("envs.serpentine.ppo.schemes: a scheme",)),
+        ({"envs__halfcheetah__ppo__input": "centred"}, ("envs.halfcheetah.ppo.input: centred is for maze kinds",)),
+        ({"envs__reacher__online": None, "envs__reacher__ppo__schemes": ["potential_online"]},
+         ("envs.reacher.online: potential_online needs an online block",)),
+    ],
+)  # fmt: skip
+def test_the_first_stage_refuses_a_mistake_in_any_env_block(tmp_path, changes, fragments):
+    """What a later stage would refuse (train_ppo, after the upstream stages ran for minutes to
+    hours) is refused by check_params, for umaze (the env it runs) and for every other block alike;
+    it writes nothing. (In-process: the stage's one-line form is cli.run's, checked below.)"""
+    from stages import check_params
+
+    out = tmp_path / "out"
+    args = argparse.Namespace(params=str(params_with(tmp_path, **changes)), out=out / "params.ok", code=out / "code")
+    with pytest.raises(ConfigError) as err:
+        check_params.check(args, None)
+    assert all(f in str(err.value) for f in fragments) and "\n" not in str(err.value), err.value
+    assert not out.exists()
+
+
+def test_the_first_stage_names_the_code_of_the_envs_kind_and_schemes(tmp_path):
+    out = tmp_path / "out"
+    result = run("stages.check_params", "--params", str(params_with(tmp_path, env="pendulum")),
+                 "--out", str(out / "params.ok"), "--code", str(out / "code"), cwd=ROOT)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert (out / "params.ok").read_text() == "envs.pendulum: valid\n"
+    kind = json.loads((out / "code" / "kind.json").read_text())
+    schemes = json.loads((out / "code" / "schemes.json").read_text())
+    assert kind["modules"] == ["pcrl.envs.pendulum"] and "pcrl/envs/pendulum.py" in kind["files"]
+    assert not any(f in kind["files"] for f in ("pcrl/envs/gridworld.py", "pcrl/envs/antmaze.py"))
+    listed = PARAMS["envs"]["pendulum"]["ppo"]["schemes"]
+    assert schemes["modules"] == [f"pcrl.rl.rewards.{s}" for s in listed]
+    assert "pcrl/rl/rewards/cluster.py" not in schemes["files"]
 
 
 SMALL = {"envs__umaze__collect__trajectories": 6, "envs__umaze__collect__steps": 30, "envs__umaze__cpc__held_out": 0.5}

@@ -33,6 +33,7 @@ from pcrl.codebase import PACKAGES, ROOT, digest, transitive_files
 from pcrl.config import PpoConfig
 from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params, load_params
+from pcrl.registry_code import registry_files, registry_of
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
 from pcrl.rl.rewards import NEEDS_CLUSTERS, NEEDS_ONLINE
@@ -70,17 +71,27 @@ def stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
     return {name: stage.get("do", stage) for name, stage in yaml.safe_load(text)["stages"].items()}
 
 
+def result_stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
+    """The stages whose outputs are results: all but those DVC runs every time (``always_changed``:
+    check_params, whose outputs say only that the params are valid and which files the env's kind
+    and schemes execute, and this check reads those files itself, :func:`code_files`)."""
+    return {name: stage for name, stage in stages(root).items() if not stage.get("always_changed")}
+
+
 def _paths(entries: list[Any], env: str) -> list[str]:
     """DVC's deps / outs list (strings or one-key mappings) with ``${env}`` filled in."""
     names = [next(iter(e)) if isinstance(e, dict) else e for e in entries]
     return [n.replace("${env}", env) for n in names]
 
 
-def code_files(deps: list[str], root: Path = ROOT) -> list[str]:
-    """The ``.py`` files a stage's code deps name (a folder stands for every file in it)."""
+def code_files(deps: list[str], env: str, cfg: Any, root: Path = ROOT) -> list[str]:
+    """The ``.py`` files a stage's code deps name (a folder stands for every file in it; the env's
+    ``code/kind.json`` and ``code/schemes.json`` for the files its kind and schemes execute)."""
     out = set()
     for dep in deps:
-        if dep.split("/")[0] in PACKAGES:
+        if registry := registry_of(dep, env):
+            out.update(registry_files(registry, cfg, root))
+        elif dep.split("/")[0] in PACKAGES:
             path = root / dep
             files = path.rglob("*.py") if path.is_dir() else [path]
             out.update(f.relative_to(root).as_posix() for f in files if "__pycache__" not in f.parts)
@@ -149,12 +160,12 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
     if env not in params.envs:
         raise DataError(f"--record {env}: no such env in params.yaml (known: {', '.join(params.envs)})")
     cfg = params.envs[env]
-    declared = stages(root)
+    declared = result_stages(root)
     files: dict[str, str] = {}
     out: dict[str, Any] = {"env": env, "commit": commit(root), "machine": machine(), "stages": {}, "runs": {},
                            "files": files}  # fmt: skip
     for name, stage in declared.items():
-        code = code_files(_paths(stage.get("deps", []), env), root)
+        code = code_files(_paths(stage.get("deps", []), env), env, cfg, root)
         files.update({f: file_digest(root / f) for f in code})
         out["stages"][name] = {
             "cmd": stage["cmd"].replace("${env}", env),
@@ -254,7 +265,7 @@ def _check(env: str, root: Path, params: Params | None) -> list[Finding]:
         return [Finding(env, "all stages", "unknown", f"no metrics/{env}/{RECORD}; {_params_of_summary(env, root)}")]
     now = record(env, root, models=Path("/nonexistent"), params=params)  # HEAD's side; run keys: the record's
     findings, stale = [], set()
-    declared = stages(root)
+    declared = result_stages(root)
     above = upstream(declared, env)
     for name in _in_dag_order(declared, above):
         was, will = recorded["stages"].get(name), now["stages"][name]
@@ -365,13 +376,16 @@ def _run_differences(
 def _code_differences(
     old: list[str], new: list[str], old_files: dict[str, str], new_files: dict[str, str]
 ) -> list[str]:
+    """A file it executes now that changed or that it did not execute then. A file it no longer
+    executes is no difference by itself: what stopped importing it changed too, or only the deps
+    were narrowed (a registry's other modules, which it imported without running them)."""
     changed = sorted(f for f in set(old) & set(new) if old_files.get(f) != new_files.get(f))
-    added, removed = sorted(set(new) - set(old)), sorted(set(old) - set(new))
+    added = sorted(set(new) - set(old))
     why = []
     if changed:
         why.append(f"code {_few(changed)}")
-    if added or removed:
-        why.append(f"imports changed ({_few([*('+' + f for f in added), *('-' + f for f in removed)])})")
+    if added:
+        why.append(f"imports changed ({_few(['+' + f for f in added])})")
     return why
 
 
