@@ -41,18 +41,20 @@ def scheme_modules(cfg: Any) -> list[str]:
     return list(dict.fromkeys(SCHEMES[name].build.__module__ for name in cfg.ppo.schemes))
 
 
+def _modules(registry: str, cfg: Any) -> list[str]:
+    return [kind_module(cfg)] if registry == "kind" else scheme_modules(cfg)
+
+
 def registry_files(registry: str, cfg: Any, root: Path = ROOT) -> list[str]:
     """The project files the env's part of ``registry`` (a key of :data:`CODE`) executes, relative
     to ``root``: its modules with all they import, not the modules the registry discovers besides."""
-    modules = [kind_module(cfg)] if registry == "kind" else scheme_modules(cfg)
-    return sorted(transitive_files(modules, root, discover=False)) if modules else []
+    return sorted(transitive_files(_modules(registry, cfg), root, discover=False))
 
 
 def registry_record(registry: str, cfg: Any, root: Path = ROOT) -> dict[str, Any]:
     """What ``models/<env>/code/<registry>.json`` holds: the modules and each file's digest."""
-    modules = [kind_module(cfg)] if registry == "kind" else scheme_modules(cfg)
     files = registry_files(registry, cfg, root)
-    return {"modules": modules, "files": {f: digest((root / f).read_bytes()) for f in files}}
+    return {"modules": _modules(registry, cfg), "files": {f: digest((root / f).read_bytes()) for f in files}}
 
 
 def registry_of(dep: str, env: str) -> str | None:
