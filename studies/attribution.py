@@ -40,8 +40,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,8 +55,10 @@ from pcrl.codebase import digest, files_digest, transitive_files
 from pcrl.data.trajectories import read_parquet
 from pcrl.envs import KINDS, kind_of, make_env
 from pcrl.params import Params, dump_params
+from pcrl.reporting.study_provenance import Part, record_study
 from pcrl.representation.cpc import load_cpc
 from pcrl.rl.rewards.potential import embedding_distance, env_potential
+from studies.runner import Stages
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,11 +94,7 @@ def arms_for(cfg) -> dict[str, dict[str, Any]]:
     return MAZE_ARMS if KINDS[cfg.kind].family == "maze" else CONTINUOUS_ARMS
 
 
-def stage(name: str, params: Path, *args: str) -> None:
-    cmd = [sys.executable, "-m", f"stages.{name}", "--params", str(params), "--no-progress", *args]
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"{params}: {name} failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
+STAGES = Stages("train_walker", "collect", "train_cpc", "train_ppo")
 
 
 def arm_params(raw: dict[str, Any], env: str, arm: str, seeds: list[int]) -> dict[str, Any]:
@@ -187,9 +183,10 @@ def prepare_env(env: str, seeds: list[int], work: Path, raw: dict[str, Any], reu
         metrics = _metrics(work, env, name)
         arms.append(Arm(env, name, spec["scheme"], folder / "params.yaml", cfg, walker, walks, folder, metrics))
     if kind_of(arms[0].cfg).needs_walker and "walker" not in reuse:
-        stage("train_walker", arms[0].params, "--out", str(walker), "--metrics", str(walker.parent / "walker.json"))
+        STAGES.run("train_walker", arms[0].params, "--out", str(walker),
+                   "--metrics", str(walker.parent / "walker.json"))  # fmt: skip
     if "walks" not in reuse:  # deterministic: the same bytes on a rerun
-        stage("collect", arms[0].params, "--walker", str(walker), "--out", str(walks.parent),
+        STAGES.run("collect", arms[0].params, "--walker", str(walker), "--out", str(walks.parent),
               "--metrics", str(walks.parent / "collect.json"))  # fmt: skip
     return arms
 
@@ -215,11 +212,11 @@ def run_arm(arm: Arm, seeds: list[int]) -> dict[str, Any]:
     """train_cpc where the arm reads CPC, then train_ppo for every seed; its shaping measures and finals."""
     cpc = arm.folder / "cpc.pt" if arm.reads_cpc else None
     if cpc is not None and not cpc_stands(arm):
-        stage("train_cpc", arm.params, "--data", str(arm.walks), "--model", str(cpc), "--metrics",
+        STAGES.run("train_cpc", arm.params, "--data", str(arm.walks), "--model", str(cpc), "--metrics",
               str(arm.folder / "cpc.json"), "--curve", str(arm.folder / "cpc_curve.tsv"))  # fmt: skip
         (arm.folder / STAMP).write_text(cpc_inputs(arm))
     print(f"{arm.env} {arm.name}: seeds {seeds}", flush=True)
-    stage("train_ppo", arm.params, "--clusters", str(arm.folder / "none.json"),
+    STAGES.run("train_ppo", arm.params, "--clusters", str(arm.folder / "none.json"),
           "--cpc", str(cpc or arm.folder / "none.pt"), "--walker", str(arm.walker), "--walks", str(arm.walks),
           "--models", str(arm.folder / "ppo"), "--metrics", str(arm.metrics))  # fmt: skip
     finals = [_final(arm.metrics / f"seed{s}" / f"{arm.scheme}.json") for s in seeds]
@@ -301,6 +298,16 @@ def main() -> None:
     record = json.loads(out.read_text()) if out.exists() else {}
     record.update(run_study(args.envs, args.seeds, Path(args.work), Path(args.params), reuse))
     write_json(out, dict(sorted(record.items())))
+    record_study(out, __spec__.name, {env: study_part(env, reuse.get(env, {})) for env in args.envs},
+                 params_file=args.params)  # fmt: skip
+
+
+def study_part(env: str, reuse: dict[str, Path]) -> Part:
+    """What an env's arms read: its block, the blocks whose geodesic an arm takes, the statistics;
+    and the env's pipeline results when its walker or walks were reused."""
+    taken = {g for arm in MAZE_ARMS.values() if isinstance(g := arm.get("geodesic"), str) and g != "shipped"}
+    keys = [f"envs.{env}", "statistics", *(f"envs.{g}.cpc.geodesic" for g in sorted(taken - {env}))]
+    return Part(keys=keys, stages=STAGES.names, reads=[env] if reuse else [])
 
 
 if __name__ == "__main__":

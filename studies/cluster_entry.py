@@ -26,6 +26,7 @@ from stable_baselines3 import PPO
 from pcrl.atomic import write_json
 from pcrl.envs import make_env
 from pcrl.params import load_params
+from pcrl.reporting.study_provenance import Part, record_study
 from pcrl.rl.ppo import EVAL_SEED
 from pcrl.rl.rewards.cluster import GoalClusterReached
 
@@ -85,7 +86,12 @@ def main() -> None:
     p.add_argument("--out", required=True, help="output JSON")
     args = p.parse_args()
     kept = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {}
-    write_json(args.out, {**kept, **study(args)})
+    made = study(args)
+    write_json(args.out, {**kept, **made})
+    keys = ["statistics", *(f"envs.{env}" for env in args.envs)]
+    reads = {preset: [Path(args.out).parent.relative_to(ROOT).as_posix() + f"/{preset}"] for preset in made}
+    record_study(args.out, __spec__.name, {preset: Part(keys=keys, reads=reads[preset]) for preset in made},
+                 params_file=args.params)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from stable_baselines3 import PPO
 from pcrl.atomic import write_json
 from pcrl.envs import make_env
 from pcrl.params import load_params
+from pcrl.reporting.study_provenance import Part, record_study
 from pcrl.rl.ppo import EVAL_SEED
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,6 +101,8 @@ def main() -> None:
     p.add_argument("--out", required=True, help="output JSON")
     args = p.parse_args()
     write_json(args.out, study(args))
+    record_study(args.out, __spec__.name, {args.env: Part(keys=[f"envs.{args.env}"], reads=[args.env])},
+                 params_file=args.params, keep_others=False)  # fmt: skip
 
 
 if __name__ == "__main__":

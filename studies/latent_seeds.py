@@ -19,8 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import subprocess
-import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -28,7 +26,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pcrl.atomic import write_json
+from pcrl.reporting.study_provenance import Part, record_study
+from studies.runner import Stages
+
 ROOT = Path(__file__).resolve().parents[1]
+STAGES = Stages("collect", "train_cpc", "distance", "cluster")
 PRESETS: dict[str, dict[str, object]] = {
     "default": {},
     "paper": {"cpc.geodesic": None},
@@ -80,10 +83,7 @@ def _run_stages(raw: dict, out: Path, env: str, seed: int, preset: str, data: Pa
          "--metrics", str(out / "cluster.json"), "--figure", str(out / "clusters.png")],  # fmt: skip
     ]
     for stage, *args in steps:
-        cmd = [sys.executable, "-m", f"stages.{stage}", "--params", str(out / "params.yaml"), "--no-progress", *args]
-        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise SystemExit(f"{env} seed {seed} ({preset}): {stage} failed: {done.stderr.strip().splitlines()[-1]}")
+        STAGES.run(stage, out / "params.yaml", *args, what=f"{env} seed {seed} ({preset})")
 
 
 def spread(values: list[float]) -> str:
@@ -135,10 +135,10 @@ def main() -> None:
     results: dict = {}
     for (env, preset, seed), result in zip(jobs, done):
         results.setdefault(env, {}).setdefault(preset, {})[str(seed)] = result
-    out = Path(args.out)
-    tmp_out = out.with_suffix(".tmp")
-    tmp_out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
-    tmp_out.replace(out)
+    write_json(args.out, results)
+    parts = {env: Part(keys=[f"envs.{env}"], stages=STAGES.names, reads=[env] if env in collections else [])
+             for env in args.envs}  # fmt: skip
+    record_study(args.out, __spec__.name, parts, params_file=ROOT / "params.yaml", keep_others=False)
     print(table(results))
 
 

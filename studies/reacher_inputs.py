@@ -36,6 +36,7 @@ from pcrl.atomic import write_json, write_tsv
 from pcrl.config import CpcConfig
 from pcrl.envs import make_env
 from pcrl.params import load_params
+from pcrl.reporting.study_provenance import Part, record_study
 from pcrl.representation.cpc import CPC, load_cpc
 from pcrl.representation.frozen import frozen_embedding
 from pcrl.rl import rewards
@@ -111,6 +112,8 @@ def main() -> None:
     runs = {s: [r for r in items if r[1]["seed"] in args.seeds] for s, items in runs.items()}
     summary = summarize(runs, params.statistics)
     write_json(args.out, {"env": args.env, "seeds": args.seeds, "timesteps": cfg.ppo.timesteps, "schemes": summary})
+    record_study(args.out, __spec__.name, {args.env: Part(keys=[f"envs.{args.env}", "statistics"], reads=[args.env])},
+                 params_file=args.params, keep_others=False)  # fmt: skip
     for scheme, numbers in summary.items():
         success, auc = (numbers["intervals"][key]["mean"] for key in ("success_rate", "success_auc"))
         print(f"{scheme}: success {success['estimate']:.2f} [{success['low']:.2f}, {success['high']:.2f}]"

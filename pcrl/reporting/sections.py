@@ -24,7 +24,7 @@ from pcrl.reporting.tables.gridworld import (
     results_table,
 )
 from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
-from pcrl.reporting.tables.provenance import provenance_line
+from pcrl.reporting.tables.provenance import provenance_line, studies_table
 from pcrl.reporting.tables.shaping import shaping_table
 from pcrl.reporting.verdicts import verdict_table
 
@@ -53,6 +53,7 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "latent_antmaze": latent_antmaze,
     "cpc": cpc_table,
     "provenance": provenance_line,
+    "studies": studies_table,
 }
 """Every table the report prints, by the name its markers use."""
 

@@ -86,3 +86,26 @@ def _on_cpus(cpus: Mapping[str, str | None]) -> str:
 def _short(commit: str) -> str:
     head, _, dirty = commit.partition("+")
     return head[:SHORT_COMMIT] + (f"+{dirty}" if dirty else "")
+
+
+def studies_table(folder: Path) -> str:
+    """Every committed study output (:data:`pcrl.reporting.study_provenance.STUDIES`): the command
+    and commit that made each part, and whether HEAD's code, params and the env results it read
+    are still what made it."""
+    from pcrl.reporting.study_provenance import check_studies
+
+    root = folder.parent
+    if not (root / "params.yaml").is_file():
+        raise FileNotFoundError(errno.ENOENT, "no params.yaml beside the metrics", str(root / "params.yaml"))
+    rows = ["| study output | made by | on HEAD |", "|---|---|---|"]
+    for finding in check_studies(root, history=False):  # the docs' text must not depend on the clone's depth
+        output, _, part = finding.what.partition(" ")
+        why = finding.why.removeprefix("made at ")
+        made, _, rest = why.partition("; ")
+        if finding.state == "unknown":
+            made, rest = f"`{finding.env}`", "unknown: no record (made before studies kept one)"
+        else:
+            made = f"`{finding.env}` at `{_short(made)}`"
+        state = {"current": "current", "stale": f"stale: {rest}", "unknown": rest}[finding.state]
+        rows.append(f"| `{output.removeprefix('metrics/')}` {part} | {made} | {state} |".replace("  ", " "))
+    return "\n".join(rows)

@@ -1,0 +1,240 @@
+"""What produced each committed study result, and whether HEAD would change it.
+
+A study (``python -m studies.<name>``) runs outside the DAG, so neither DVC nor the envs' records
+(:mod:`pcrl.reporting.provenance`) track it. Instead it records, beside every output it commits,
+``<output>.study.json``: per part (an env of the attribution study, a preset of the GridWorld one,
+the whole output for the others) the commit and CPU it ran on, its command, the digest of every
+file its code executes (the study's own modules, and the project modules and stages it runs with
+everything they import, both registries whole), the values of the params it read, the digest of
+every file it wrote, and the record of every env whose pipeline results it read. The check
+recomputes the same from HEAD and names what differs; an output of :data:`STUDIES` without a
+record is ``unknown``, with the commit that last changed it.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pcrl.atomic import write_json
+from pcrl.codebase import ROOT, digest, module_file, transitive_files
+from pcrl.errors import DataError, first_line
+from pcrl.reporting.provenance import (
+    RECORD,
+    SAME,
+    Finding,
+    _code_differences,
+    _few,
+    check,
+    commit,
+    file_digest,
+    machine,
+    param_values,
+    read_record,
+)
+
+STUDIES: dict[str, tuple[str, ...]] = {
+    "studies.attribution": ("metrics/attribution.json",),
+    "studies.gridworld_schemes": tuple(f"metrics/gridworld_schemes/{arm}" for arm in ("sb3", "ppo2", "centred")),
+    "studies.cluster_entry": ("metrics/gridworld_schemes/cluster_entry.json",),
+    "studies.halfcheetah_raw": ("metrics/halfcheetah/raw_reward.json",),
+    "studies.latent_seeds": ("metrics/latent_seeds.json", "metrics/latent_variants.json"),
+    "studies.reacher_inputs": ("metrics/reacher_features/inputs.json",),
+}
+"""Each study and the committed outputs the docs read (a file, or a folder of them)."""
+SUFFIX = ".study.json"
+PARTS = ("code", "params", "outputs")
+IGNORED = frozenset({"schemes", "workers", "backend", "ray_cpus"})
+"""Keys of a ``ppo`` block a study's record leaves out: the schemes it trains are its own (its
+command or arms set them), and where runs execute changes no result."""
+
+
+def record_path(output: str | Path) -> Path:
+    """``metrics/x.json`` -> ``metrics/x.study.json``; a folder ``metrics/a/b`` -> ``metrics/a/b.study.json``."""
+    output = Path(output)
+    return output.with_name((output.stem if output.suffix == ".json" else output.name) + SUFFIX)
+
+
+def study_files(module: str, stages: Iterable[str], root: Path = ROOT) -> list[str]:
+    """The files ``python -m <module>`` executes, with the ``stages`` it runs as subprocesses: its
+    own ``studies`` modules, and every project module they import or run, with what those import
+    (both registries whole: a study may run any scheme or kind)."""
+    own, project, todo = set(), {f"stages.{s}" for s in stages}, ["studies", module]
+    while todo:
+        name = todo.pop()
+        path = module_file(name, root)
+        if path is None:
+            raise DataError(f"{name}: no such study module under {root}")
+        if name in own:
+            continue
+        own.add(name)
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+            for imported in names:
+                top = imported.split(".")[0]
+                if top == "studies" and module_file(imported, root) is not None:
+                    todo.append(imported)
+                elif top in ("pcrl", "stages") and module_file(imported, root) is not None:
+                    project.add(imported)
+    files = {module_file(name, root).relative_to(root).as_posix() for name in own}
+    return sorted(files | transitive_files(project, root))
+
+
+def _params(keys: Sequence[str], raw: dict[str, Any]) -> dict[str, Any]:
+    """The values of dotted ``keys`` in ``raw`` (params.yaml), without :data:`IGNORED` in ppo blocks."""
+
+    def strip(node: Any, parent: str = "") -> Any:
+        if not isinstance(node, dict):
+            return node
+        return {k: strip(v, k) for k, v in node.items() if not (parent == "ppo" and k in IGNORED)}
+
+    return {key: strip(value, key.rsplit(".", 1)[-1]) for key, value in param_values(list(keys), "", raw).items()}
+
+
+def _written(output: Path, folder: Path) -> dict[str, str]:
+    """The digest of every file of ``output`` (a file or folder), by its path relative to ``folder``
+    (the record's: a record moves with its outputs)."""
+    files = sorted(p for p in output.rglob("*") if p.is_file()) if output.is_dir() else [output]
+    return {f.relative_to(folder).as_posix(): file_digest(f) for f in files if not f.name.endswith(SUFFIX)}
+
+
+def _upstream(source: str, root: Path) -> str | None:
+    """The digest of what an env's record says about its results (``source`` an env), or of a
+    study's record (``source`` a study output's path); None without one."""
+    if "/" in source:
+        path = record_path(root / source)
+        return file_digest(path) if path.is_file() else None
+    kept = read_record(root / "metrics" / source / RECORD)
+    return None if kept is None else digest(json.dumps({k: kept[k] for k in SAME}, sort_keys=True).encode())[:16]
+
+
+@dataclass(frozen=True)
+class Part:
+    """What one part of a study output was made from."""
+
+    keys: Sequence[str]
+    """Dotted keys of the params file it read (``envs.umaze``, ``statistics``)."""
+    stages: Sequence[str] = ()
+    """Pipeline stages it ran (``train_cpc``), as subprocesses."""
+    reads: Sequence[str] = ()
+    """Envs whose pipeline results (policies, encoders), or study outputs whose files, it read."""
+    written: Sequence[str | Path] = ()
+    """The files or folders it wrote that are committed, when that is not the whole output."""
+
+
+def record_study(
+    output: str | Path,
+    module: str,
+    parts: Mapping[str, Part],
+    *,
+    params_file: str | Path,
+    keep_others: bool = True,
+    root: Path = ROOT,
+) -> Path:
+    """Records what made each of ``parts`` of the committed ``output`` (a file or folder), run now
+    by study ``module`` with ``params_file``.
+    ``keep_others`` keeps the parts an earlier record holds that this run did not make (a study
+    whose output keeps them too). Returns the record's path."""
+    output = Path(output).resolve()
+    path = record_path(output)
+    kept = _read(path) if keep_others and path.is_file() else {"parts": {}}
+    raw = yaml.safe_load(Path(params_file).read_text())
+    made = {"commit": commit(root, extra=("studies",)), "machine": machine(),
+            "command": " ".join(["python -m", module, *sys.argv[1:]])}  # fmt: skip
+    for name, part in parts.items():
+        written = [Path(w).resolve() for w in part.written] or [output]
+        kept["parts"][name] = {
+            **made,
+            "stages": sorted(part.stages),
+            "code": {f: file_digest(root / f) for f in study_files(module, part.stages, root)},
+            "params": _params(part.keys, raw),
+            "reads": {source: _upstream(source, root) for source in part.reads},
+            "outputs": {f: d for w in written for f, d in _written(w, path.parent).items()},
+        }
+    write_json(path, {"study": module, "parts": dict(sorted(kept["parts"].items()))})
+    return path
+
+
+def _read(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data.get("parts"), dict) or not isinstance(data.get("study"), str):
+            raise ValueError("expected study and parts")
+        for name, part in data["parts"].items():
+            if not isinstance(part, dict) or not all(isinstance(part.get(k), dict) for k in PARTS):
+                raise ValueError(f"parts.{name} lacks code, params or outputs")
+        return data
+    except (ValueError, AttributeError, RecursionError) as err:
+        raise DataError(f"{path}: not a study record ({first_line(err)}); run the study again") from None
+
+
+def check_studies(
+    root: Path = ROOT, checked_envs: dict[str, list[Finding]] | None = None, history: bool = True
+) -> list[Finding]:
+    """One finding per part of every study output: ``current`` when HEAD executes the same code
+    with the same params and its files and the env results it read are the ones it recorded.
+
+    Args:
+        checked_envs: findings of :func:`pcrl.reporting.provenance.check` per env, if already made.
+        history: name the commit that last changed an output without a record (git's log).
+    """
+    raw = yaml.safe_load((root / "params.yaml").read_text())
+    checked = dict(checked_envs or {})
+    findings = []
+    for module, outputs in STUDIES.items():
+        for output in outputs:
+            path = record_path(root / output)
+            if not path.is_file():
+                last = f"; {_last_commit(output, root)}" if history else ""
+                findings.append(Finding(module, output, "unknown", f"no record{last}"))
+                continue
+            record = _read(path)
+            for name, part in sorted(record["parts"].items()):
+                why = _differences(part, module, path.parent, raw, root, checked)
+                made = f"made at {part.get('commit', '?')[:12]}"
+                state = "stale" if why else "current"
+                findings.append(Finding(module, f"{output} [{name}]", state, "; ".join([made, *why])))
+    return findings
+
+
+def _differences(part: dict[str, Any], module: str, folder: Path, raw: dict[str, Any], root: Path,
+                 checked: dict[str, list[Finding]]) -> list[str]:  # fmt: skip
+    old = part["code"]
+    now_files = study_files(module, part.get("stages", []), root)
+    now = {f: file_digest(root / f) for f in now_files}
+    why = _code_differences(sorted(old), now_files, old, now)
+    changed = sorted(k for k, v in part["params"].items() if _params([k], raw)[k] != v)
+    if changed:
+        why.append(f"params {_few(changed)}")
+    edited = sorted(f for f, d in part["outputs"].items() if not (folder / f).is_file() or file_digest(folder / f) != d)
+    if edited:
+        why.append(f"its files differ from what it wrote: {_few(edited)}")
+    for source, seen in (part.get("reads") or {}).items():
+        what = f"the study output {source}" if "/" in source else f"{source}'s pipeline results"
+        if _upstream(source, root) != seen:
+            why.append(f"{what} changed since it read them")
+        elif "/" not in source:
+            if source not in checked:
+                checked[source] = check(source, root)
+            if any(f.state != "current" for f in checked[source]):
+                why.append(f"it read {what}, which are stale")
+    return why
+
+
+def _last_commit(output: str, root: Path) -> str:
+    try:
+        done = subprocess.run(["git", "log", "-1", "--format=%h %cs", "--", output], cwd=root,
+                              capture_output=True, text=True, check=True)  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return "not in git"
+    return f"last committed in {done.stdout.strip()}" if done.stdout.strip() else "not committed"

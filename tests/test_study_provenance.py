@@ -1,0 +1,135 @@
+"""A study's record says what made its committed output, and the check names what HEAD changed since."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT
+
+from pcrl.errors import DataError
+from pcrl.reporting import study_provenance
+from pcrl.reporting.study_provenance import STUDIES, Part, check_studies, record_path, record_study, study_files
+from studies.runner import Stages
+
+MODULE = "studies.latent_seeds"
+
+
+@pytest.fixture
+def root(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A copy of the project's code, params.yaml and U-Maze's pipeline record, with one study output."""
+    for folder in ("pcrl", "stages", "studies"):
+        shutil.copytree(ROOT / folder, tmp_path / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "params.yaml", tmp_path / "params.yaml")
+    (tmp_path / "metrics" / "umaze").mkdir(parents=True)
+    shutil.copy(ROOT / "metrics" / "umaze" / "provenance.json", tmp_path / "metrics" / "umaze" / "provenance.json")
+    (tmp_path / "metrics" / "study.json").write_text('{"umaze": 1}\n')
+    monkeypatch.setattr(study_provenance, "STUDIES", {MODULE: ("metrics/study.json",)})
+    return tmp_path
+
+
+def record(root: Path, params: Path | None = None, reads: tuple[str, ...] = ()) -> Path:
+    part = Part(keys=["envs.umaze", "statistics"], stages=("train_cpc",), reads=reads)
+    return record_study(root / "metrics" / "study.json", MODULE, {"umaze": part},
+                        params_file=params or root / "params.yaml", root=root)  # fmt: skip
+
+
+def states(root: Path, monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str, str]]:
+    monkeypatch.setattr(study_provenance, "check", lambda env, r: [])  # the env's own check: not this test's
+    return [(f.what, f.state, f.why) for f in check_studies(root)]
+
+
+def test_a_fresh_record_is_current_and_names_its_commit(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = record(root)
+    assert path == root / "metrics" / "study.study.json"
+    part = json.loads(path.read_text())["parts"]["umaze"]
+    assert part["command"].startswith(f"python -m {MODULE}")
+    assert "pcrl/representation/cpc.py" in part["code"] and "stages/train_cpc.py" in part["code"]
+    assert "studies/latent_seeds.py" in part["code"] and "studies/runner.py" in part["code"]
+    assert part["outputs"] == {"study.json": study_provenance.file_digest(root / "metrics" / "study.json")}
+    [(what, state, why)] = states(root, monkeypatch)
+    assert (what, state) == ("metrics/study.json [umaze]", "current") and why.startswith("made at ")
+
+
+def test_an_edit_to_code_it_runs_makes_it_stale_and_one_it_does_not_leaves_it(
+    root: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    record(root)
+    bench = root / "pcrl" / "reporting" / "metrics_diff.py"  # no stage of the study imports it
+    bench.write_text(bench.read_text() + "\n# edited\n")
+    assert states(root, monkeypatch)[0][1] == "current"
+    cpc = root / "pcrl" / "representation" / "cpc.py"
+    cpc.write_text(cpc.read_text() + "\n# edited\n")
+    [(_, state, why)] = states(root, monkeypatch)
+    assert state == "stale" and "code pcrl/representation/cpc.py" in why
+
+
+def test_a_params_key_it_read_or_an_edited_output_makes_it_stale(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    record(root)
+    raw = yaml.safe_load((root / "params.yaml").read_text())
+    raw["envs"]["umaze"]["ppo"]["schemes"] = ["sparse"]  # a study sets its own schemes
+    raw["envs"]["umaze"]["ppo"]["workers"] = 1  # where runs execute
+    raw["envs"]["four_rooms"]["cpc"]["epochs"] = 1  # a block it did not read
+    (root / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    assert states(root, monkeypatch)[0][1] == "current"
+    raw["envs"]["umaze"]["cpc"]["epochs"] += 1
+    (root / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    [(_, state, why)] = states(root, monkeypatch)
+    assert state == "stale" and "params envs.umaze" in why
+    (root / "metrics" / "study.json").write_text('{"umaze": 2}\n')
+    assert "its files differ from what it wrote: study.json" in states(root, monkeypatch)[0][2]
+
+
+def test_a_rerun_of_the_env_it_read_makes_it_stale(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    record(root, reads=("umaze",))
+    assert states(root, monkeypatch)[0][1] == "current"
+    env_record = root / "metrics" / "umaze" / "provenance.json"
+    data = json.loads(env_record.read_text())
+    data["commit"] = "another"  # where it was made says nothing of what it holds
+    env_record.write_text(json.dumps(data))
+    assert states(root, monkeypatch)[0][1] == "current"
+    data["runs"]["sparse"]["keys"]["0"] = "0" * 64
+    env_record.write_text(json.dumps(data))
+    [(_, state, why)] = states(root, monkeypatch)
+    assert state == "stale" and "umaze's pipeline results changed since it read them" in why
+
+
+def test_parts_of_other_runs_are_kept_and_an_output_without_a_record_is_unknown(
+    root: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (root / "metrics" / "study.json").write_text('{"umaze": 1, "four_rooms": 1}\n')
+    record_study(root / "metrics" / "study.json", MODULE, {"four_rooms": Part(keys=["envs.four_rooms"])},
+                 params_file=root / "params.yaml", root=root)  # fmt: skip
+    record(root)
+    assert sorted(json.loads(record_path(root / "metrics" / "study.json").read_text())["parts"]) == [
+        "four_rooms",
+        "umaze",
+    ]
+    record_path(root / "metrics" / "study.json").unlink()
+    [(what, state, why)] = states(root, monkeypatch)
+    assert (what, state) == ("metrics/study.json", "unknown") and why.startswith("no record")
+
+
+def test_a_damaged_record_is_one_error_naming_it(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = record(root)
+    for damage in ("[]", '{"study": "x", "parts": {"umaze": {"code": 1}}}', "{"):
+        path.write_text(damage)
+        with pytest.raises(DataError, match="study.study.json: not a study record"):
+            states(root, monkeypatch)
+
+
+def test_a_study_runs_only_the_stages_it_lists(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="stage train_ppo is not among this study's stages"):
+        Stages("collect").run("train_ppo", tmp_path / "params.yaml")
+
+
+def test_every_study_is_registered_with_outputs_that_are_committed() -> None:
+    modules = {f"studies.{p.stem}" for p in (ROOT / "studies").glob("*.py") if p.stem not in ("__init__", "runner")}
+    assert set(STUDIES) == modules
+    for module, outputs in STUDIES.items():
+        assert study_files(module, ())  # the module and what it imports resolve
+        for output in outputs:
+            assert (ROOT / output).exists(), output
