@@ -41,20 +41,21 @@ def scheme_modules(cfg: Any) -> list[str]:
     return list(dict.fromkeys(SCHEMES[name].build.__module__ for name in cfg.ppo.schemes))
 
 
-def _modules(registry: str, cfg: Any) -> list[str]:
+def registry_modules(registry: str, cfg: Any) -> list[str]:
+    """The modules the env's part of ``registry`` (a key of :data:`CODE`) starts from."""
     return [kind_module(cfg)] if registry == "kind" else scheme_modules(cfg)
 
 
 def registry_files(registry: str, cfg: Any, root: Path = ROOT) -> list[str]:
     """The project files the env's part of ``registry`` (a key of :data:`CODE`) executes, relative
     to ``root``: its modules with all they import, not the modules the registry discovers besides."""
-    return sorted(transitive_files(_modules(registry, cfg), root, discover=False))
+    return sorted(transitive_files(registry_modules(registry, cfg), root, discover=False))
 
 
 def registry_record(registry: str, cfg: Any, root: Path = ROOT) -> dict[str, Any]:
     """What ``models/<env>/code/<registry>.json`` holds: the modules and each file's digest."""
     files = registry_files(registry, cfg, root)
-    return {"modules": _modules(registry, cfg), "files": {f: digest((root / f).read_bytes()) for f in files}}
+    return {"modules": registry_modules(registry, cfg), "files": {f: digest((root / f).read_bytes()) for f in files}}
 
 
 def registry_of(dep: str, env: str) -> str | None:

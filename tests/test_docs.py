@@ -62,7 +62,7 @@ def docs_metrics() -> Path:
 
 def _beside(folder: Path) -> None:
     """The code, ``dvc.yaml`` and ``params.yaml`` that the provenance line checks the records against."""
-    for package in ("pcrl", "stages"):
+    for package in ("pcrl", "stages", "studies"):
         shutil.copytree(ROOT / package, folder / package, ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("dvc.yaml", "params.yaml"):
         shutil.copy(ROOT / name, folder / name)

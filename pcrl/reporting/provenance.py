@@ -18,6 +18,8 @@ stage is stale is stale too (its inputs would change).
 from __future__ import annotations
 
 import argparse
+import copy
+import functools
 import json
 import subprocess
 import sys
@@ -33,7 +35,7 @@ from pcrl.codebase import PACKAGES, ROOT, digest, transitive_files
 from pcrl.config import PpoConfig
 from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params, load_params
-from pcrl.registry_code import registry_files, registry_of
+from pcrl.registry_code import registry_modules, registry_of
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
 from pcrl.rl.rewards import NEEDS_CLUSTERS, NEEDS_ONLINE
@@ -52,6 +54,34 @@ SHORT = 16
 """Hex digits kept of each file digest (enough to tell versions apart)."""
 
 
+def closure(modules: str | list[str] | tuple[str, ...], root: Path = ROOT, discover: bool = True) -> set[str]:
+    """:func:`pcrl.codebase.transitive_files`, remembered while no project file under ``root``
+    changes (a check asks for the same closures once per env and stage)."""
+    names = (modules,) if isinstance(modules, str) else tuple(modules)
+    return set(_closure(names, root, discover, _code_stamp(root)))
+
+
+@functools.lru_cache(maxsize=256)
+def _closure(modules: tuple[str, ...], root: Path, discover: bool, stamp: tuple) -> frozenset[str]:
+    return frozenset(transitive_files(modules, root, discover))
+
+
+def _code_stamp(root: Path) -> tuple:
+    """The path, size and modification time of every project file under ``root``."""
+    files = sorted(p for package in PACKAGES for p in (root / package).rglob("*.py"))
+    return tuple((str(p), (st := p.stat()).st_size, st.st_mtime_ns) for p in files)
+
+
+def read_yaml(path: Path) -> Any:
+    """``path`` parsed as YAML (a copy: callers may change it), parsed once per distinct text."""
+    return copy.deepcopy(_parse_yaml(path.read_text()))
+
+
+@functools.lru_cache(maxsize=16)
+def _parse_yaml(text: str) -> Any:
+    return yaml.safe_load(text)
+
+
 @dataclass(frozen=True)
 class Finding:
     env: str
@@ -68,7 +98,7 @@ def stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
     sets (so that ``dvc.lock`` keeps an entry per env: ``collect@umaze``), read as its ``do`` body
     with ``${item}`` written ``${env}``."""
     text = (root / "dvc.yaml").read_text().replace("${item}", "${env}")
-    return {name: stage.get("do", stage) for name, stage in yaml.safe_load(text)["stages"].items()}
+    return {name: stage.get("do", stage) for name, stage in copy.deepcopy(_parse_yaml(text))["stages"].items()}
 
 
 def result_stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
@@ -90,7 +120,7 @@ def code_files(deps: list[str], env: str, cfg: Any, root: Path = ROOT) -> list[s
     out = set()
     for dep in deps:
         if registry := registry_of(dep, env):
-            out.update(registry_files(registry, cfg, root))
+            out.update(closure(registry_modules(registry, cfg), root, discover=False))
         elif dep.split("/")[0] in PACKAGES:
             path = root / dep
             files = path.rglob("*.py") if path.is_dir() else [path]
@@ -155,7 +185,7 @@ def run_settings(spec: RunSpec) -> dict[str, Any]:
 # Recording --------------------------------------------------------------------------------------
 def record(env: str, root: Path = ROOT, models: Path | None = None, params: Params | None = None) -> dict[str, Any]:
     """What produced ``env``'s committed results, read off the workspace that just ran them."""
-    raw = yaml.safe_load((root / "params.yaml").read_text())
+    raw = read_yaml(root / "params.yaml")
     params = params if params is not None else load_params(root / "params.yaml")
     if env not in params.envs:
         raise DataError(f"--record {env}: no such env in params.yaml (known: {', '.join(params.envs)})")
@@ -176,7 +206,7 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
     models = models if models is not None else root / "models" / env / "ppo"
     for scheme in cfg.ppo.schemes:
         spec = RunSpec(cfg, cfg.ppo, scheme, 0)
-        run_files = sorted(transitive_files(run_modules(spec), root, discover=False))
+        run_files = sorted(closure(run_modules(spec), root, discover=False))
         files.update({f: file_digest(root / f) for f in run_files})
         keys = {}
         for seed in params.seeds:
@@ -208,7 +238,7 @@ def commit(root: Path, extra: tuple[str, ...] = ()) -> str:
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     texts = (committed.stdout, (root / "params.yaml").read_text())
-    old_params, params = ({**(yaml.safe_load(text) or {}), "env": None} for text in texts)
+    old_params, params = ({**(_parse_yaml(text) or {}), "env": None} for text in texts)
     dirty = code.stdout.strip() or committed.returncode != 0 or old_params != params
     return head.stdout.strip() + ("+dirty" if dirty else "")
 
@@ -307,7 +337,7 @@ def _params_of_summary(env: str, root: Path) -> str:
         used, seeds = summary["params"], summary.get("seeds")
     except (ValueError, KeyError, TypeError):
         return f"{path.relative_to(root)} is unreadable"
-    raw = yaml.safe_load((root / "params.yaml").read_text())
+    raw = read_yaml(root / "params.yaml")
     block = raw["envs"][env]
     for ppo in (used.get("ppo") or {}, block.get("ppo") or {}):  # where runs execute is not recorded
         for key in PpoConfig.EXECUTION:

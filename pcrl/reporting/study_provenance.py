@@ -25,7 +25,7 @@ from typing import Any
 import yaml
 
 from pcrl.atomic import write_json
-from pcrl.codebase import ROOT, digest, module_file, transitive_files
+from pcrl.codebase import ROOT, digest, module_file
 from pcrl.errors import DataError, first_line
 from pcrl.reporting.provenance import (
     RECORD,
@@ -34,11 +34,13 @@ from pcrl.reporting.provenance import (
     _code_differences,
     _few,
     check,
+    closure,
     commit,
     file_digest,
     machine,
     param_values,
     read_record,
+    read_yaml,
 )
 
 STUDIES: dict[str, tuple[str, ...]] = {
@@ -87,7 +89,7 @@ def study_files(module: str, stages: Iterable[str], root: Path = ROOT) -> list[s
                 elif top in ("pcrl", "stages") and module_file(imported, root) is not None:
                     project.add(imported)
     files = {module_file(name, root).relative_to(root).as_posix() for name in own}
-    return sorted(files | transitive_files(project, root))
+    return sorted(files | closure(sorted(project), root))
 
 
 def _params(keys: Sequence[str], raw: dict[str, Any]) -> dict[str, Any]:
@@ -188,7 +190,7 @@ def check_studies(
         checked_envs: findings of :func:`pcrl.reporting.provenance.check` per env, if already made.
         history: name the commit that last changed an output without a record (git's log).
     """
-    raw = yaml.safe_load((root / "params.yaml").read_text())
+    raw = read_yaml(root / "params.yaml")
     checked = dict(checked_envs or {})
     findings = []
     for module, outputs in STUDIES.items():
