@@ -55,21 +55,21 @@ SHORT = 16
 
 
 def closure(modules: str | list[str] | tuple[str, ...], root: Path = ROOT, discover: bool = True) -> set[str]:
-    """:func:`pcrl.codebase.transitive_files`, remembered while no project file under ``root``
-    changes (a check asks for the same closures once per env and stage)."""
+    """:func:`pcrl.codebase.transitive_files`, remembered while the project files under ``root``
+    hold the same bytes (a check asks for the same closures once per env and stage)."""
     names = (modules,) if isinstance(modules, str) else tuple(modules)
     return set(_closure(names, root, discover, _code_stamp(root)))
 
 
 @functools.lru_cache(maxsize=256)
-def _closure(modules: tuple[str, ...], root: Path, discover: bool, stamp: tuple) -> frozenset[str]:
+def _closure(modules: tuple[str, ...], root: Path, discover: bool, stamp: str) -> frozenset[str]:
     return frozenset(transitive_files(modules, root, discover))
 
 
-def _code_stamp(root: Path) -> tuple:
-    """The path, size and modification time of every project file under ``root``."""
+def _code_stamp(root: Path) -> str:
+    """One digest over the path and bytes of every project file under ``root``."""
     files = sorted(p for package in PACKAGES for p in (root / package).rglob("*.py"))
-    return tuple((str(p), (st := p.stat()).st_size, st.st_mtime_ns) for p in files)
+    return digest(b"".join(str(p).encode() + b"\0" + digest(p.read_bytes()).encode() for p in files))
 
 
 def read_yaml(path: Path) -> Any:
