@@ -65,6 +65,9 @@ def test_an_edit_to_code_it_runs_makes_it_stale_and_one_it_does_not_leaves_it(
     cpc.write_text(cpc.read_text() + "\n# edited\n")
     [(_, state, why)] = states(root, monkeypatch)
     assert state == "stale" and "code pcrl/representation/cpc.py" in why
+    stage = root / "stages" / "train_cpc.py"  # an import it did not have: the closure is found again
+    stage.write_text(stage.read_text() + "\nimport pcrl.reporting.metrics_diff  # noqa: E402,F401\n")
+    assert "imports changed (+pcrl/reporting/metrics_diff.py)" in states(root, monkeypatch)[0][2]
 
 
 def test_a_params_key_it_read_or_an_edited_output_makes_it_stale(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
