@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -89,7 +90,8 @@ def main() -> None:
     made = study(args)
     write_json(args.out, {**kept, **made})
     keys = ["statistics", *(f"envs.{env}" for env in args.envs)]
-    reads = {preset: [Path(args.out).parent.relative_to(ROOT).as_posix() + f"/{preset}"] for preset in made}
+    arms = os.path.relpath(Path(args.out).resolve().parent, ROOT)  # the gridworld_schemes outputs it replays
+    reads = {preset: [Path(arms, preset).as_posix()] for preset in made}
     record_study(args.out, __spec__.name, {preset: Part(keys=keys, reads=reads[preset]) for preset in made},
                  params_file=args.params)  # fmt: skip
 

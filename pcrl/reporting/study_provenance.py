@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ast
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterable, Mapping, Sequence
@@ -107,7 +108,7 @@ def _written(output: Path, folder: Path) -> dict[str, str]:
     """The digest of every file of ``output`` (a file or folder), by its path relative to ``folder``
     (the record's: a record moves with its outputs)."""
     files = sorted(p for p in output.rglob("*") if p.is_file()) if output.is_dir() else [output]
-    return {f.relative_to(folder).as_posix(): file_digest(f) for f in files if not f.name.endswith(SUFFIX)}
+    return {Path(os.path.relpath(f, folder)).as_posix(): file_digest(f) for f in files if not f.name.endswith(SUFFIX)}
 
 
 def _upstream(source: str, root: Path) -> str | None:
