@@ -90,7 +90,7 @@ def main() -> None:
     made = study(args)
     write_json(args.out, {**kept, **made})
     keys = ["statistics", *(f"envs.{env}" for env in args.envs)]
-    arms = os.path.relpath(Path(args.out).resolve().parent, ROOT)  # the gridworld_schemes outputs it replays
+    arms = os.path.relpath(Path(args.models).resolve(), ROOT)  # the gridworld_schemes output whose policies it replays
     reads = {preset: [Path(arms, preset).as_posix()] for preset in made}
     record_study(args.out, __spec__.name, {preset: Part(keys=keys, reads=reads[preset]) for preset in made},
                  params_file=args.params)  # fmt: skip
