@@ -30,6 +30,9 @@ ARM_LABELS = {
     "oracle": "`oracle` (true path distance)",
 }
 """The study's arms, in its order, as the table names them."""
+CONTINUOUS_LABELS = {**ARM_LABELS, "graph": f"{DISTANCE_SOURCES['graph']} (shortest paths, latent neighbours)"}
+"""The same where no state recurs (AntMaze: the study's arms without ``z``), where the walks' graph
+is joined by nearest neighbours in CPC's latent and Φ is measured over walk states and steps."""
 
 
 def distance_source(env: str) -> str:
@@ -68,10 +71,11 @@ def attribution_table(folder: Path) -> str:
     rows = []
     for env, arms in data.items():
         seeds = len(next(iter(arms.values()))["per_seed"])
-        for name in [a for a in ARM_LABELS if a in arms]:
+        labels = ARM_LABELS if "z" in arms else CONTINUOUS_LABELS
+        for name in [a for a in labels if a in arms]:
             arm = arms[name]
             rows.append([
-                f"{env} ({seeds} seeds)", ARM_LABELS[name], *_shaping(arm),
+                f"{env} ({seeds} seeds)", labels[name], *_shaping(arm),
                 ci(arm["success_rate"]["mean"], percent=True), ci(arm["success_far"]["mean"], percent=True),
                 _beats(arm, "success_far", "sparse"), _beats(arm, "success_far", "oracle"),
             ])  # fmt: skip
