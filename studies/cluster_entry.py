@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ from stable_baselines3 import PPO
 from pcrl.atomic import write_json
 from pcrl.envs import make_env
 from pcrl.params import load_params
+from pcrl.reporting.study_provenance import Part, record_study
 from pcrl.rl.ppo import EVAL_SEED
 from pcrl.rl.rewards.cluster import GoalClusterReached
 
@@ -85,7 +87,13 @@ def main() -> None:
     p.add_argument("--out", required=True, help="output JSON")
     args = p.parse_args()
     kept = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {}
-    write_json(args.out, {**kept, **study(args)})
+    made = study(args)
+    write_json(args.out, {**kept, **made})
+    keys = ["statistics", *(f"envs.{env}" for env in args.envs)]
+    arms = os.path.relpath(Path(args.models).resolve(), ROOT)  # the gridworld_schemes output whose policies it replays
+    reads = {preset: [Path(arms, preset).as_posix()] for preset in made}
+    record_study(args.out, __spec__.name, {preset: Part(keys=keys, reads=reads[preset]) for preset in made},
+                 params_file=args.params)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Which committed results HEAD would change: per env, stage and PPO run, what differs from what
 produced them.
 
-    python -m pcrl.reporting.provenance              # every env: current, stale or unknown, and why
+    python -m pcrl.reporting.provenance              # every env and study: current, stale or unknown, and why
     python -m pcrl.reporting.provenance --check      # the same, exit 1 unless everything is current
     python -m pcrl.reporting.provenance --record [ENV]   # after `dvc repro` / `dvc exp run` of ENV
 
@@ -18,6 +18,8 @@ stage is stale is stale too (its inputs would change).
 from __future__ import annotations
 
 import argparse
+import copy
+import functools
 import json
 import subprocess
 import sys
@@ -33,7 +35,7 @@ from pcrl.codebase import PACKAGES, ROOT, digest, transitive_files
 from pcrl.config import PpoConfig
 from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params, load_params
-from pcrl.registry_code import registry_files, registry_of
+from pcrl.registry_code import registry_modules, registry_of
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
 from pcrl.rl.rewards import NEEDS_CLUSTERS, NEEDS_ONLINE
@@ -52,6 +54,34 @@ SHORT = 16
 """Hex digits kept of each file digest (enough to tell versions apart)."""
 
 
+def closure(modules: str | list[str] | tuple[str, ...], root: Path = ROOT, discover: bool = True) -> set[str]:
+    """:func:`pcrl.codebase.transitive_files`, remembered while the project files under ``root``
+    hold the same bytes (a check asks for the same closures once per env and stage)."""
+    names = (modules,) if isinstance(modules, str) else tuple(modules)
+    return set(_closure(names, root, discover, _code_stamp(root)))
+
+
+@functools.lru_cache(maxsize=256)
+def _closure(modules: tuple[str, ...], root: Path, discover: bool, stamp: str) -> frozenset[str]:
+    return frozenset(transitive_files(modules, root, discover))
+
+
+def _code_stamp(root: Path) -> str:
+    """One digest over the path and bytes of every project file under ``root``."""
+    files = sorted(p for package in PACKAGES for p in (root / package).rglob("*.py"))
+    return digest(b"".join(str(p).encode() + b"\0" + digest(p.read_bytes()).encode() for p in files))
+
+
+def read_yaml(path: Path) -> Any:
+    """``path`` parsed as YAML (a copy: callers may change it), parsed once per distinct text."""
+    return copy.deepcopy(_parse_yaml(path.read_text()))
+
+
+@functools.lru_cache(maxsize=16)
+def _parse_yaml(text: str) -> Any:
+    return yaml.safe_load(text)
+
+
 @dataclass(frozen=True)
 class Finding:
     env: str
@@ -68,7 +98,7 @@ def stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
     sets (so that ``dvc.lock`` keeps an entry per env: ``collect@umaze``), read as its ``do`` body
     with ``${item}`` written ``${env}``."""
     text = (root / "dvc.yaml").read_text().replace("${item}", "${env}")
-    return {name: stage.get("do", stage) for name, stage in yaml.safe_load(text)["stages"].items()}
+    return {name: stage.get("do", stage) for name, stage in copy.deepcopy(_parse_yaml(text))["stages"].items()}
 
 
 def result_stages(root: Path = ROOT) -> dict[str, dict[str, Any]]:
@@ -90,7 +120,7 @@ def code_files(deps: list[str], env: str, cfg: Any, root: Path = ROOT) -> list[s
     out = set()
     for dep in deps:
         if registry := registry_of(dep, env):
-            out.update(registry_files(registry, cfg, root))
+            out.update(closure(registry_modules(registry, cfg), root, discover=False))
         elif dep.split("/")[0] in PACKAGES:
             path = root / dep
             files = path.rglob("*.py") if path.is_dir() else [path]
@@ -155,7 +185,7 @@ def run_settings(spec: RunSpec) -> dict[str, Any]:
 # Recording --------------------------------------------------------------------------------------
 def record(env: str, root: Path = ROOT, models: Path | None = None, params: Params | None = None) -> dict[str, Any]:
     """What produced ``env``'s committed results, read off the workspace that just ran them."""
-    raw = yaml.safe_load((root / "params.yaml").read_text())
+    raw = read_yaml(root / "params.yaml")
     params = params if params is not None else load_params(root / "params.yaml")
     if env not in params.envs:
         raise DataError(f"--record {env}: no such env in params.yaml (known: {', '.join(params.envs)})")
@@ -176,7 +206,7 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
     models = models if models is not None else root / "models" / env / "ppo"
     for scheme in cfg.ppo.schemes:
         spec = RunSpec(cfg, cfg.ppo, scheme, 0)
-        run_files = sorted(transitive_files(run_modules(spec), root, discover=False))
+        run_files = sorted(closure(run_modules(spec), root, discover=False))
         files.update({f: file_digest(root / f) for f in run_files})
         keys = {}
         for seed in params.seeds:
@@ -196,18 +226,19 @@ def machine() -> dict[str, Any]:
     return {"cpu": cpu(), "torch_cpu_capability": effect["torch"], "kernels": effect}
 
 
-def commit(root: Path) -> str:
-    """HEAD's commit, with ``+dirty`` when tracked code files or ``params.yaml`` differ from it
-    (``params.yaml``'s ``env`` aside: recording another env's pipeline sets it)."""
+def commit(root: Path, extra: tuple[str, ...] = ()) -> str:
+    """HEAD's commit, with ``+dirty`` when tracked code files (and the ``extra`` folders') or
+    ``params.yaml`` differ from it (``params.yaml``'s ``env`` aside: recording another env's
+    pipeline sets it)."""
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
-        code = subprocess.run(["git", "status", "--porcelain", "--", *PACKAGES, "dvc.yaml"],
+        code = subprocess.run(["git", "status", "--porcelain", "--", *PACKAGES, *extra, "dvc.yaml"],
                               cwd=root, capture_output=True, text=True, check=True)  # fmt: skip
         committed = subprocess.run(["git", "show", "HEAD:params.yaml"], cwd=root, capture_output=True, text=True)
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     texts = (committed.stdout, (root / "params.yaml").read_text())
-    old_params, params = ({**(yaml.safe_load(text) or {}), "env": None} for text in texts)
+    old_params, params = ({**(_parse_yaml(text) or {}), "env": None} for text in texts)
     dirty = code.stdout.strip() or committed.returncode != 0 or old_params != params
     return head.stdout.strip() + ("+dirty" if dirty else "")
 
@@ -306,7 +337,7 @@ def _params_of_summary(env: str, root: Path) -> str:
         used, seeds = summary["params"], summary.get("seeds")
     except (ValueError, KeyError, TypeError):
         return f"{path.relative_to(root)} is unreadable"
-    raw = yaml.safe_load((root / "params.yaml").read_text())
+    raw = read_yaml(root / "params.yaml")
     block = raw["envs"][env]
     for ppo in (used.get("ppo") or {}, block.get("ppo") or {}):  # where runs execute is not recorded
         for key in PpoConfig.EXECUTION:
@@ -401,7 +432,7 @@ def table(findings: list[Finding]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml)")
+    p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml, and the studies)")
     p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
                    help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
@@ -423,7 +454,12 @@ def main(argv: list[str] | None = None) -> int:
         unknown = [env for env in args.envs if env not in params.envs]
         if unknown:
             raise DataError(f"no env {', '.join(unknown)} in params.yaml (known: {', '.join(params.envs)})")
-        findings = [f for env in args.envs or params.envs for f in check(env, ROOT, params)]
+        per_env = {env: check(env, ROOT, params) for env in args.envs or params.envs}
+        findings = [f for env_findings in per_env.values() for f in env_findings]
+        if not args.envs and not args.stale_envs:
+            from pcrl.reporting.study_provenance import check_studies
+
+            findings += check_studies(ROOT, per_env)
     except PipelineError as err:
         print(f"provenance: error: {err}", file=sys.stderr)
         return 1
