@@ -307,7 +307,8 @@ def study_part(env: str, reuse: dict[str, Path]) -> Part:
     and the env's pipeline results when its walker or walks were reused."""
     taken = {g for arm in MAZE_ARMS.values() if isinstance(g := arm.get("geodesic"), str) and g != "shipped"}
     keys = [f"envs.{env}", "statistics", *(f"envs.{g}.cpc.geodesic" for g in sorted(taken - {env}))]
-    return Part(keys=keys, stages=STAGES.names, reads=[env] if reuse else [])
+    schemes = sorted({arm["scheme"] for arms in (MAZE_ARMS, CONTINUOUS_ARMS) for arm in arms.values()})
+    return Part(keys=keys, env=env, schemes=schemes, stages=STAGES.names, reads=[env] if reuse else [])
 
 
 if __name__ == "__main__":

@@ -89,11 +89,10 @@ def main() -> None:
     kept = json.loads(Path(args.out).read_text()) if Path(args.out).exists() else {}
     made = study(args)
     write_json(args.out, {**kept, **made})
-    keys = ["statistics", *(f"envs.{env}" for env in args.envs)]
     arms = os.path.relpath(Path(args.models).resolve(), ROOT)  # the gridworld_schemes output whose policies it replays
-    reads = {preset: [Path(arms, preset).as_posix()] for preset in made}
-    record_study(args.out, __spec__.name, {preset: Part(keys=keys, reads=reads[preset]) for preset in made},
-                 params_file=args.params)  # fmt: skip
+    parts = {f"{preset}/{env}": Part(keys=[f"envs.{env}"], env=env, reads=[Path(arms, preset).as_posix()])
+             for preset, envs in made.items() for env in envs}  # fmt: skip
+    record_study(args.out, __spec__.name, parts, params_file=args.params)
 
 
 if __name__ == "__main__":

@@ -100,7 +100,8 @@ def main() -> None:
         for env in args.envs:
             run_env(env, args.seeds, out, args.presets, args.schemes)
         for preset_name in args.presets:
-            parts = {env: Part(keys=[f"envs.{env}", "statistics", *preset_keys(preset_name)], stages=STAGES.names,
+            parts = {env: Part(keys=[f"envs.{env}", "statistics", *preset_keys(preset_name)], env=env,
+                               schemes=args.schemes, stages=STAGES.names,
                                written=[out / preset_name / env / name for name in COMMITTED])
                      for env in args.envs}  # fmt: skip
             record_study(out / preset_name, __spec__.name, parts, params_file=ROOT / "params.yaml")

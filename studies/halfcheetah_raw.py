@@ -101,8 +101,8 @@ def main() -> None:
     p.add_argument("--out", required=True, help="output JSON")
     args = p.parse_args()
     write_json(args.out, study(args))
-    record_study(args.out, __spec__.name, {args.env: Part(keys=[f"envs.{args.env}"], reads=[args.env])},
-                 params_file=args.params, keep_others=False)  # fmt: skip
+    part = Part(keys=[f"envs.{args.env}"], env=args.env, reads=[args.env])
+    record_study(args.out, __spec__.name, {args.env: part}, params_file=args.params, keep_others=False)
 
 
 if __name__ == "__main__":

@@ -136,7 +136,7 @@ def main() -> None:
     for (env, preset, seed), result in zip(jobs, done):
         results.setdefault(env, {}).setdefault(preset, {})[str(seed)] = result
     write_json(args.out, results)
-    parts = {env: Part(keys=[f"envs.{env}"], stages=STAGES.names, reads=[env] if env in collections else [])
+    parts = {env: Part(keys=[f"envs.{env}"], env=env, stages=STAGES.names, reads=[env] if env in collections else [])
              for env in args.envs}  # fmt: skip
     record_study(args.out, __spec__.name, parts, params_file=ROOT / "params.yaml", keep_others=False)
     print(table(results))

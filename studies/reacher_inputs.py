@@ -112,8 +112,8 @@ def main() -> None:
     runs = {s: [r for r in items if r[1]["seed"] in args.seeds] for s, items in runs.items()}
     summary = summarize(runs, params.statistics)
     write_json(args.out, {"env": args.env, "seeds": args.seeds, "timesteps": cfg.ppo.timesteps, "schemes": summary})
-    record_study(args.out, __spec__.name, {args.env: Part(keys=[f"envs.{args.env}", "statistics"], reads=[args.env])},
-                 params_file=args.params, keep_others=False)  # fmt: skip
+    part = Part(keys=[f"envs.{args.env}", "statistics"], env=args.env, reads=[args.env])
+    record_study(args.out, __spec__.name, {args.env: part}, params_file=args.params, keep_others=False)
     for scheme, numbers in summary.items():
         success, auc = (numbers["intervals"][key]["mean"] for key in ("success_rate", "success_auc"))
         print(f"{scheme}: success {success['estimate']:.2f} [{success['low']:.2f}, {success['high']:.2f}]"

@@ -31,8 +31,8 @@ def root(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return tmp_path
 
 
-def record(root: Path, params: Path | None = None, reads: tuple[str, ...] = ()) -> Path:
-    part = Part(keys=["envs.umaze", "statistics"], stages=("train_cpc",), reads=reads)
+def record(root: Path, params: Path | None = None, reads: tuple[str, ...] = (), env: str | None = "umaze") -> Path:
+    part = Part(keys=["envs.umaze", "statistics"], env=env, schemes=("potential",), stages=("train_cpc",), reads=reads)
     return record_study(root / "metrics" / "study.json", MODULE, {"umaze": part},
                         params_file=params or root / "params.yaml", root=root)  # fmt: skip
 
@@ -67,7 +67,31 @@ def test_an_edit_to_code_it_runs_makes_it_stale_and_one_it_does_not_leaves_it(
     assert state == "stale" and "code pcrl/representation/cpc.py" in why
     stage = root / "stages" / "train_cpc.py"  # an import it did not have: the closure is found again
     stage.write_text(stage.read_text() + "\nimport pcrl.reporting.metrics_diff  # noqa: E402,F401\n")
-    assert "imports changed (+pcrl/reporting/metrics_diff.py)" in states(root, monkeypatch)[0][2]
+    assert "+pcrl/reporting/metrics_diff.py" in states(root, monkeypatch)[0][2]
+
+
+@pytest.mark.parametrize("env", ["umaze", None])
+def test_with_its_env_only_that_kind_and_its_schemes_count(root: Path, monkeypatch: pytest.MonkeyPatch, env) -> None:
+    """As a stage's code deps do (pcrl/registry_code.py); without an env, every kind and scheme."""
+    record(root, env=env)
+    for other in ("pcrl/envs/pendulum.py", "pcrl/rl/rewards/potential_online.py"):
+        (root / other).write_text((root / other).read_text() + "\n# edited\n")
+    assert states(root, monkeypatch)[0][1] == ("current" if env else "stale")
+    maze = root / "pcrl" / "envs" / "maze.py"  # U-Maze's kind
+    maze.write_text(maze.read_text() + "\n# edited\n")
+    [(_, state, why)] = states(root, monkeypatch)
+    assert state == "stale" and "pcrl/envs/maze.py" in why
+
+
+def test_code_edited_while_the_study_ran_refuses_the_record(root: Path) -> None:
+    started = study_provenance._code_now(root)
+    cpc = root / "pcrl" / "representation" / "cpc.py"
+    cpc.write_text(cpc.read_text() + "\n# edited\n")
+    with pytest.raises(DataError, match="pcrl/representation/cpc.py: changed while studies.latent_seeds ran"):
+        part = Part(keys=["envs.umaze"], stages=("train_cpc",))
+        record_study(root / "metrics" / "study.json", MODULE, {"umaze": part},
+                     params_file=root / "params.yaml", root=root, started=started)  # fmt: skip
+    assert not record_path(root / "metrics" / "study.json").exists()
 
 
 def test_a_params_key_it_read_or_an_edited_output_makes_it_stale(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:

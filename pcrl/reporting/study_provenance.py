@@ -28,6 +28,7 @@ import yaml
 from pcrl.atomic import write_json
 from pcrl.codebase import ROOT, digest, module_file
 from pcrl.errors import DataError, first_line
+from pcrl.params import Params
 from pcrl.reporting.provenance import (
     RECORD,
     SAME,
@@ -66,10 +67,13 @@ def record_path(output: str | Path) -> Path:
     return output.with_name((output.stem if output.suffix == ".json" else output.name) + SUFFIX)
 
 
-def study_files(module: str, stages: Iterable[str], root: Path = ROOT) -> list[str]:
+def study_files(
+    module: str, stages: Iterable[str], root: Path = ROOT, env: Any = None, schemes: Iterable[str] = ()
+) -> list[str]:
     """The files ``python -m <module>`` executes, with the ``stages`` it runs as subprocesses: its
-    own ``studies`` modules, and every project module they import or run, with what those import
-    (both registries whole: a study may run any scheme or kind)."""
+    own ``studies`` modules, and every project module they import or run, with what those import.
+    With ``env`` (an env block) the two registries count with only that env's kind and the
+    ``schemes`` it trains (as a stage's do, :mod:`pcrl.registry_code`); without, whole."""
     own, project, todo = set(), {f"stages.{s}" for s in stages}, ["studies", module]
     while todo:
         name = todo.pop()
@@ -87,10 +91,27 @@ def study_files(module: str, stages: Iterable[str], root: Path = ROOT) -> list[s
                 top = imported.split(".")[0]
                 if top == "studies" and module_file(imported, root) is not None:
                     todo.append(imported)
-                elif top in ("pcrl", "stages") and module_file(imported, root) is not None:
+                elif top in ("pcrl", "stages") and module_file(imported, root) is not None and imported != __name__:
                     project.add(imported)
     files = {module_file(name, root).relative_to(root).as_posix() for name in own}
-    return sorted(files | closure(sorted(project), root))
+    if env is None:
+        return sorted(files | closure(sorted(project), root))
+    from pcrl.registry_code import kind_module
+    from pcrl.rl.rewards import SCHEMES
+
+    project |= {kind_module(env), *(SCHEMES[name].build.__module__ for name in schemes)}
+    return sorted(files | closure(sorted(project), root, discover=False))
+
+
+def _code_now(root: Path) -> dict[str, str]:
+    """The digest of every project and study file under ``root``."""
+    files = sorted(p for top in ("pcrl", "stages", "studies") for p in (root / top).rglob("*.py"))
+    return {p.relative_to(root).as_posix(): file_digest(p) for p in files}
+
+
+AT_START = _code_now(ROOT)
+"""The code as it was when this module was first imported: a study imports it before it runs
+anything, so that its record can name the code it ran, not what was edited while it ran."""
 
 
 def _params(keys: Sequence[str], raw: dict[str, Any]) -> dict[str, Any]:
@@ -127,6 +148,10 @@ class Part:
 
     keys: Sequence[str]
     """Dotted keys of the params file it read (``envs.umaze``, ``statistics``)."""
+    env: str | None = None
+    """The env it ran: its kind's module counts, not every kind's (None: every kind and scheme)."""
+    schemes: Sequence[str] = ()
+    """The schemes it trained (with ``env``)."""
     stages: Sequence[str] = ()
     """Pipeline stages it ran (``train_cpc``), as subprocesses."""
     reads: Sequence[str] = ()
@@ -143,23 +168,34 @@ def record_study(
     params_file: str | Path,
     keep_others: bool = True,
     root: Path = ROOT,
+    started: Mapping[str, str] | None = None,
 ) -> Path:
     """Records what made each of ``parts`` of the committed ``output`` (a file or folder), run now
     by study ``module`` with ``params_file``.
     ``keep_others`` keeps the parts an earlier record holds that this run did not make (a study
-    whose output keeps them too). Returns the record's path."""
+    whose output keeps them too). ``started``: the digest of every code file when the study began
+    (default: :data:`AT_START` for the checkout's own studies); a file the record would name that
+    changed since refuses the record. Returns the record's path."""
     output = Path(output).resolve()
     path = record_path(output)
     kept = _read(path) if keep_others and path.is_file() else {"parts": {}}
     raw = yaml.safe_load(Path(params_file).read_text())
+    params = Params.model_validate(raw)
     made = {"commit": commit(root, extra=("studies",)), "machine": machine(),
             "command": " ".join(["python -m", module, *sys.argv[1:]])}  # fmt: skip
     for name, part in parts.items():
         written = [Path(w).resolve() for w in part.written] or [output]
+        env = None if part.env is None else params.envs[part.env]
+        code = {f: file_digest(root / f) for f in study_files(module, part.stages, root, env, part.schemes)}
+        before = started if started is not None else AT_START if root == ROOT else code
+        if edited := sorted(f for f, d in code.items() if before.get(f) != d):
+            raise DataError(f"{_few(edited)}: changed while {module} ran; run it again (no record written)")
         kept["parts"][name] = {
             **made,
+            "env": part.env,
+            "schemes": sorted(part.schemes),
             "stages": sorted(part.stages),
-            "code": {f: file_digest(root / f) for f in study_files(module, part.stages, root)},
+            "code": code,
             "params": _params(part.keys, raw),
             "reads": {source: _upstream(source, root) for source in part.reads},
             "outputs": {f: d for w in written for f, d in _written(w, path.parent).items()},
@@ -192,6 +228,7 @@ def check_studies(
         history: name the commit that last changed an output without a record (git's log).
     """
     raw = read_yaml(root / "params.yaml")
+    params = Params.model_validate(raw)
     checked = dict(checked_envs or {})
     findings = []
     for module, outputs in STUDIES.items():
@@ -203,17 +240,21 @@ def check_studies(
                 continue
             record = _read(path)
             for name, part in sorted(record["parts"].items()):
-                why = _differences(part, module, path.parent, raw, root, checked)
+                why = _differences(part, module, path.parent, raw, params, root, checked)
                 made = f"made at {part.get('commit', '?')[:12]}"
                 state = "stale" if why else "current"
                 findings.append(Finding(module, f"{output} [{name}]", state, "; ".join([made, *why])))
     return findings
 
 
-def _differences(part: dict[str, Any], module: str, folder: Path, raw: dict[str, Any], root: Path,
-                 checked: dict[str, list[Finding]]) -> list[str]:  # fmt: skip
+def _differences(part: dict[str, Any], module: str, folder: Path, raw: dict[str, Any], params: Params,
+                 root: Path, checked: dict[str, list[Finding]]) -> list[str]:  # fmt: skip
     old = part["code"]
-    now_files = study_files(module, part.get("stages", []), root)
+    env = part.get("env")
+    if env is not None and env not in (raw.get("envs") or {}):
+        return [f"env {env} is no longer in params.yaml"]
+    cfg = None if env is None else params.envs[env]
+    now_files = study_files(module, part.get("stages", []), root, cfg, part.get("schemes", []))
     now = {f: file_digest(root / f) for f in now_files}
     why = _code_differences(sorted(old), now_files, old, now)
     changed = sorted(k for k, v in part["params"].items() if _params([k], raw)[k] != v)
