@@ -165,7 +165,9 @@ class Arm:
     def cost(self) -> int:
         """Rough order of its wall time: CPC with the temporal head's long fit, then CPC, then PPO alone."""
         geodesic = self.cfg.cpc.geodesic
-        return 2 if geodesic is not None and geodesic.method == "temporal" else int(self.reads_cpc)
+        if not self.reads_cpc:
+            return 0
+        return 2 if geodesic is not None and geodesic.method == "temporal" else 1
 
 
 def prepare_env(env: str, seeds: list[int], work: Path, raw: dict[str, Any], reuse: dict[str, Path]) -> list[Arm]:

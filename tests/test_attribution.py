@@ -40,6 +40,9 @@ def test_every_arms_params_file_is_one_the_stages_read(tmp_path, env):
     assert {arm.name for arm in arms} == set(attribution.arms_for(load_params(arms[0].params).active))
     for arm in arms:
         assert load_params(arm.params).active == arm.cfg
+    first = max(arms, key=lambda arm: arm.cost)  # the arms start slowest first
+    assert first.reads_cpc and first.cfg.cpc.geodesic.method == "temporal"
+    assert all(arm.cost == 0 for arm in arms if not arm.reads_cpc)  # sparse and oracle: no CPC to train
 
 
 @pytest.fixture
