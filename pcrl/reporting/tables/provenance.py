@@ -61,9 +61,10 @@ def summarise(
         if cpus is not None:
             line += _on_cpus({env: cpus.get(env) for env in current if commits.get(env) is not None})
     behind = [env for env in findings if env not in current]
-    if behind:
-        states = {env: "unknown" if commits.get(env) is None else "stale" for env in behind}
-        line += "; not yet: " + ", ".join(f"`{env}` ({states[env]})" for env in behind)
+    for state in ("stale", "unknown"):
+        envs = [env for env in behind if (commits.get(env) is None) == (state == "unknown")]
+        if envs:
+            line += f"; {state}: " + ", ".join(f"`{env}`" for env in envs)
     return line + "."
 
 
