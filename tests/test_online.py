@@ -9,6 +9,7 @@ import pytest
 from pcrl.config import GeodesicConfig, OnlineConfig
 from pcrl.errors import ConfigError
 from pcrl.representation import online
+from pcrl.representation.geodesic import state_graph
 from pcrl.representation.online import AgentWalks
 from pcrl.rl import rewards
 from pcrl.rl.ppo import RunSpec, RunTrainer, train_run
@@ -145,3 +146,20 @@ def test_an_online_scheme_without_an_online_block_is_refused_naming_the_key(tiny
     with pytest.raises(ConfigError, match=rf"^envs\.tiny\.online: {scheme} needs an online block"):
         rewards.check_schemes("tiny", tiny_cfg.model_copy(update={"ppo": ppo}))
 
+
+
+def test_the_walk_graph_of_state_numbers_is_the_graph_of_the_states():
+    """The online head's graph is built on state numbers instead of the states' rows: the same
+    nodes, the same distances."""
+    rng = np.random.default_rng(0)
+    cells = rng.integers(0, 2, size=(12, 4, 4, 3)).astype(np.float32)  # 12 distinct states, map-like
+    walk = rng.integers(0, 12, size=300)
+    obs, z = cells[walk], rng.normal(size=(12, 5))[walk]
+    gap = np.r_[0, np.ones(299, int)]
+    by_rows, by_ids = state_graph(obs, z, gap, 2), state_graph(online.state_ids(obs), z, gap, 2)
+    order_rows, order_ids = np.lexsort(by_rows.z.T), np.lexsort(by_ids.z.T)
+    np.testing.assert_array_equal(by_rows.z[order_rows], by_ids.z[order_ids])
+    np.testing.assert_allclose(
+        by_rows.distances[np.ix_(order_rows, order_rows)], by_ids.distances[np.ix_(order_ids, order_ids)]
+    )
+    assert len(np.unique(online.state_ids(obs))) == len(np.unique(walk))

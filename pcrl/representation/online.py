@@ -126,6 +126,15 @@ class Round:
     z_spearman: float | None = None
 
 
+def state_ids(obs: np.ndarray) -> np.ndarray:
+    """Each state's number among the distinct states, in the order first seen, as a column: all the
+    walk graph needs to tell states apart (:func:`pcrl.representation.geodesic.state_graph` sorts
+    its states' rows, seconds for rows of a maze's map; hashing them takes milliseconds)."""
+    seen: dict[bytes, int] = {}
+    flat = np.ascontiguousarray(obs.reshape(len(obs), -1))
+    return np.array([seen.setdefault(row.tobytes(), len(seen)) for row in flat], dtype=np.int64)[:, None]
+
+
 class OnlineCpc:
     """One CPC model trained round after round on :class:`AgentWalks` (module doc)."""
 
@@ -227,7 +236,7 @@ class OnlineCpc:
         try:
             if settings.method == "graph":
                 rows, gap = subsample(episode, settings.states)
-                graph = state_graph(obs[rows], z[rows], gap, settings.neighbours)
+                graph = state_graph(state_ids(obs[rows]), z[rows], gap, settings.neighbours)
                 fit_geodesic(head, graph.z, graph.distances, settings, seed)
             else:
                 fit = fit_temporal if settings.method == "temporal" else fit_qrl
