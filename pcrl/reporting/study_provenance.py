@@ -112,6 +112,8 @@ def _code_now(root: Path) -> dict[str, str]:
 AT_START = _code_now(ROOT)
 """The code as it was when this module was first imported: a study imports it before it runs
 anything, so that its record can name the code it ran, not what was edited while it ran."""
+COMMIT_AT_START = commit(ROOT, extra=("studies",))
+"""The commit checked out then (``+dirty`` with uncommitted edits)."""
 
 
 def _params(keys: Sequence[str], raw: dict[str, Any]) -> dict[str, Any]:
@@ -181,7 +183,7 @@ def record_study(
     kept = _read(path) if keep_others and path.is_file() else {"parts": {}}
     raw = yaml.safe_load(Path(params_file).read_text())
     params = Params.model_validate(raw)
-    made = {"commit": commit(root, extra=("studies",)), "machine": machine(),
+    made = {"commit": COMMIT_AT_START if root == ROOT else commit(root, extra=("studies",)), "machine": machine(),
             "command": " ".join(["python -m", module, *sys.argv[1:]])}  # fmt: skip
     for name, part in parts.items():
         written = [Path(w).resolve() for w in part.written] or [output]
