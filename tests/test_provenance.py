@@ -121,7 +121,7 @@ def test_the_provenance_line_counts_an_env_current_only_when_every_stage_and_run
     line = summarise(findings, {"umaze": "0123456789abcdef", "pendulum": "fedcba9876543210", "reacher": None})
     assert line.startswith("**1 of 3 envs**")
     assert "commit `0123456`;" in line and "fedcba9" not in line
-    assert "`pendulum` (stale)" in line and "`reacher` (unknown)" in line and "`umaze` (" not in line
+    assert "stale: `pendulum`;" in line and "unknown: `reacher`." in line and "`umaze`" not in line
 
 
 def test_the_provenance_line_names_the_cpus_of_the_current_envs():

@@ -1,7 +1,7 @@
 """Which committed results HEAD would change: per env, stage and PPO run, what differs from what
 produced them.
 
-    python -m pcrl.reporting.provenance              # every env and study: current, stale or unknown, and why
+    python -m pcrl.reporting.provenance              # every env: current, stale or unknown, and why
     python -m pcrl.reporting.provenance --check      # the same, exit 1 unless everything is current
     python -m pcrl.reporting.provenance --record [ENV]   # after `dvc repro` / `dvc exp run` of ENV
 
@@ -432,7 +432,7 @@ def table(findings: list[Finding]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml, and the studies)")
+    p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml)")
     p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
                    help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
@@ -454,12 +454,7 @@ def main(argv: list[str] | None = None) -> int:
         unknown = [env for env in args.envs if env not in params.envs]
         if unknown:
             raise DataError(f"no env {', '.join(unknown)} in params.yaml (known: {', '.join(params.envs)})")
-        per_env = {env: check(env, ROOT, params) for env in args.envs or params.envs}
-        findings = [f for env_findings in per_env.values() for f in env_findings]
-        if not args.envs and not args.stale_envs:
-            from pcrl.reporting.study_provenance import check_studies
-
-            findings += check_studies(ROOT, per_env)
+        findings = [f for env in args.envs or params.envs for f in check(env, ROOT, params)]
     except PipelineError as err:
         print(f"provenance: error: {err}", file=sys.stderr)
         return 1

@@ -9,10 +9,14 @@ everything they import, both registries whole), the values of the params it read
 every file it wrote, and the record of every env whose pipeline results it read. The check
 recomputes the same from HEAD and names what differs; an output of :data:`STUDIES` without a
 record is ``unknown``, with the commit that last changed it.
+
+    python -m pcrl.reporting.study_provenance            # every study output: current, stale or unknown, and why
+    python -m pcrl.reporting.study_provenance --check    # the same, exit 1 unless every one is current
 """
 
 from __future__ import annotations
 
+import argparse
 import ast
 import json
 import os
@@ -27,7 +31,7 @@ import yaml
 
 from pcrl.atomic import write_json
 from pcrl.codebase import ROOT, digest, module_file
-from pcrl.errors import DataError, first_line
+from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params
 from pcrl.reporting.provenance import (
     RECORD,
@@ -43,6 +47,7 @@ from pcrl.reporting.provenance import (
     param_values,
     read_record,
     read_yaml,
+    table,
 )
 
 STUDIES: dict[str, tuple[str, ...]] = {
@@ -54,6 +59,8 @@ STUDIES: dict[str, tuple[str, ...]] = {
     "studies.reacher_inputs": ("metrics/reacher_features/inputs.json",),
 }
 """Each study and the committed outputs the docs read (a file, or a folder of them)."""
+SELF = "pcrl.reporting.study_provenance"
+"""This module (the record keeping: no part of what a study computes), also when run with ``-m``."""
 SUFFIX = ".study.json"
 PARTS = ("code", "params", "outputs")
 IGNORED = frozenset({"schemes", "workers", "backend", "ray_cpus"})
@@ -91,7 +98,7 @@ def study_files(
                 top = imported.split(".")[0]
                 if top == "studies" and module_file(imported, root) is not None:
                     todo.append(imported)
-                elif top in ("pcrl", "stages") and module_file(imported, root) is not None and imported != __name__:
+                elif top in ("pcrl", "stages") and module_file(imported, root) is not None and imported != SELF:
                     project.add(imported)
     files = {module_file(name, root).relative_to(root).as_posix() for name in own}
     if env is None:
@@ -284,3 +291,22 @@ def _last_commit(output: str, root: Path) -> str:
     except (OSError, subprocess.CalledProcessError):
         return "not in git"
     return f"last committed in {done.stdout.strip()}" if done.stdout.strip() else "not committed"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--check", action="store_true", help="exit 1 unless every study output is current")
+    args = p.parse_args(argv)
+    try:
+        findings = check_studies(ROOT)
+    except PipelineError as err:
+        print(f"study_provenance: error: {err}", file=sys.stderr)
+        return 1
+    print(table(findings))
+    stale = [f for f in findings if f.state != "current"]
+    print(f"\n{len(findings) - len(stale)} current, {len(stale)} stale or unknown")
+    return 1 if args.check and stale else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
