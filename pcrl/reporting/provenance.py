@@ -465,10 +465,15 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)  # fmt: skip
         print(" ".join(late))
         return 0
+    return print_findings(findings, args.check)
+
+
+def print_findings(findings: list[Finding], check_all: bool) -> int:
+    """Prints the findings' table and count; the exit code: 1 with ``check_all`` unless all are current."""
     print(table(findings))
     stale = [f for f in findings if f.state != "current"]
     print(f"\n{len(findings) - len(stale)} current, {len(stale)} stale or unknown")
-    return 1 if args.check and stale else 0
+    return 1 if check_all and stale else 0
 
 
 if __name__ == "__main__":

@@ -45,9 +45,9 @@ from pcrl.reporting.provenance import (
     file_digest,
     machine,
     param_values,
+    print_findings,
     read_record,
     read_yaml,
-    table,
 )
 
 STUDIES: dict[str, tuple[str, ...]] = {
@@ -302,10 +302,7 @@ def main(argv: list[str] | None = None) -> int:
     except PipelineError as err:
         print(f"study_provenance: error: {err}", file=sys.stderr)
         return 1
-    print(table(findings))
-    stale = [f for f in findings if f.state != "current"]
-    print(f"\n{len(findings) - len(stale)} current, {len(stale)} stale or unknown")
-    return 1 if args.check and stale else 0
+    return print_findings(findings, args.check)
 
 
 if __name__ == "__main__":
