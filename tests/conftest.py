@@ -113,7 +113,8 @@ def tiny_data(tiny_cfg: EnvConfig, tmp_path: Path) -> tuple[Path, Path]:
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The end-to-end pipeline first. ``make test`` runs the suite on two pytest-xdist workers, the
-    file of each module fixture on one worker (its ``xdist_group``); the pipeline's is the longest
-    (half the suite), so it starts at once on one worker while the other takes all the rest."""
-    items.sort(key=lambda item: item.path.name != "test_pipeline.py")
+    """The end-to-end files first. ``make test`` runs the suite on two pytest-xdist workers, the
+    file of each module fixture on one worker (its ``xdist_group``); the two end-to-end files are
+    the longest (a quarter of the suite each), so each starts at once on a worker of its own and
+    the rest fills in around them."""
+    items.sort(key=lambda item: item.path.name not in ("test_pipeline.py", "test_pipeline_switch.py"))

@@ -1,6 +1,6 @@
 """dvc.yaml against the code: every stage depends on exactly the project modules it imports, and
 every value that changes results is spelled out in params.yaml. (What each stage *reads* of the
-params is checked against its ``params:`` by ``test_pipeline``, from a traced run.)"""
+params is checked against its ``params:`` by ``test_pipeline_switch``, from a traced run.)"""
 
 import re
 import subprocess

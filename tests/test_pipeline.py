@@ -1,4 +1,5 @@
-"""End to end: `dvc repro` in a temporary git copy of the repo with tiny budgets."""
+"""End to end: `dvc repro` of U-Maze in a temporary git copy of the repo with tiny budgets, then
+what a second repro, a forced one, an edit, a new seed or module and bad params do to it."""
 
 import json
 import os
@@ -10,104 +11,28 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, TEST_ENV
-from test_dvc_deps import declared_params, uncovered_reads, unused_params
+from pipeline_copy import (
+    PROVENANCE,
+    RUN_STAGES,
+    commit,
+    copy_repo,
+    ran,
+    sh,
+    stage_commands,
+    status_lines,
+    write_params,
+)
 from test_kinds import TOY_KIND
 
-from pcrl.envs.maze import Maze
-from pcrl.params_trace import TRACE_ENV
-from pcrl.reporting import provenance
-
 pytestmark = pytest.mark.xdist_group("pipeline")  # a module fixture: one worker runs the file
-
-TINY = {
-    "collect": {"trajectories": 16, "steps": 30},
-    "cpc": {"epochs": 1, "batch_size": 16, "min_accuracy_ratio": 1.5},  # the gate at toy budgets: above chance
-    "cluster": {"tsne_perplexity": 5.0},
-    "distance": {"pairs": 200},
-    "ppo": {
-        "timesteps": 1024,
-        "eval_every": 512,
-        "eval_episodes": 10,
-        "n_envs": 2,
-        "n_steps": 64,
-        "batch_size": 64,
-        "n_epochs": 2,
-        "workers": 2,
-    },
-}
-
-
-def read_trace(path: Path) -> dict[str, set[str]]:
-    """``{stage: keys read}`` from a trace file (``pcrl.params_trace``: one ``stage\tkey`` per line)."""
-    reads: dict[str, set[str]] = {}
-    for line in path.read_text().splitlines():
-        stage, key = line.split("\t")
-        reads.setdefault(stage, set()).add(key)
-    return reads
-
-
-TRACE = ".params-trace.tsv"
-"""Every stage run in the copy appends the params keys it reads here (``pcrl.params_trace``)."""
-
-
-def sh(*cmd: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {
-        **os.environ,
-        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
-        TRACE_ENV: str(cwd / TRACE),
-    }
-    result = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
-    assert result.returncode == 0, f"{' '.join(cmd)}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
-    return result
-
-
-TINY_TEXTURES = {"size": 16, "collect": {"trajectories": 6, "steps": 30, "hold_steps": 1}, "probe": {"states": 40}}
-TINY_TEXTURE_CPC = {"epochs": 1, "context_length": 4, "predict_length": 3, "window_stride": 1,
-                    "min_accuracy_ratio": 0.01, "held_out": 0.5}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
-    """A git copy of the tracked (and new, not ignored) files, with tiny budgets and 2 seeds."""
+    """The copy (``pipeline_copy``), committed, after one ``dvc repro`` of U-Maze."""
     dest = tmp_path_factory.mktemp("repo")
-    files = subprocess.run(
-        ["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True, text=True, check=True
-    ).stdout.split()
-    for name in files:
-        if (ROOT / name).is_file() and not name.startswith(("metrics/", "dvc.lock")):
-            (dest / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / name, dest / name)
-    params = {**yaml.safe_load((dest / "params.yaml").read_text()), "env": TEST_ENV}
-    params["seeds"] = [0, 1]
-    for env in params["envs"].values():
-        for block, values in TINY.items():
-            env[block].update(values)
-        if env["kind"] == "gridworld":  # 16 walks need not meet: latent neighbours join them
-            env["cpc"]["geodesic"]["neighbours"] = 3
-            env["collect"]["steps"] = 60  # walks of 30 steps: a 1-epoch CPC hardly generalises to the held-out ones
-        if env["kind"] != "gridworld":  # trajectories of 30 steps: shorter windows
-            env["cpc"].update(context_length=4, predict_length=4, window_stride=2)
-            env["cluster"]["states"] = 200
-        if env["kind"] == "halfcheetah":  # evaluation episodes of 1000 steps would dominate the run
-            env["task"]["max_steps"] = 60
-        if env["kind"] == "antmaze":  # a walker of a few updates, 2 walker steps per direction
-            env["walker"].update(timesteps=512, n_envs=2, n_steps=256, batch_size=64, n_epochs=1, quality_steps=40)
-            env["task"].update(low_level_steps=2, max_steps=20)
-            env["collect"].update(trajectories=8, hold_steps=5)
-            env["ppo"].update(eval_episodes=4)
-            env["cpc"]["geodesic"].update(fit_steps=50, batch_size=64)  # the temporal head: a few TD steps
-            env["cpc"]["min_accuracy_ratio"] = 0.01  # a walker of 512 steps barely moves the ant: CPC sees
-            # near-identical states and sits at chance (the gate's own tests are in test_stages.py)
-    textures = params["envs"]["pendulum"]["textures"]
-    for key, value in {**TINY_TEXTURES, "cpc": TINY_TEXTURE_CPC}.items():  # every key stays spelled out
-        textures[key] = {**textures[key], **value} if isinstance(value, dict) else value
-    (dest / "params.yaml").write_text(yaml.safe_dump({**params, "env": "pendulum"}, sort_keys=False))
-    sh("git", "init", "-q", cwd=dest)
-    sh("dvc", "repro", "texture", cwd=dest)  # the texture study's stages, traced like the rest
-    (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    sh("git", "add", "-A", cwd=dest)
-    sh("git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "copy", cwd=dest)
+    write_params(dest, copy_repo(dest))
+    commit(dest)
     sh("dvc", "repro", cwd=dest)
     return dest
 
@@ -165,18 +90,6 @@ def test_repro_writes_every_output(repo):
     assert len(diagnostics) == 1 + 1024 // (2 * 64)  # one row per PPO update (TINY budget)
 
 
-def test_the_texture_study_ran_for_pendulum_and_wrote_markers_for_umaze(repo):
-    study = json.loads((repo / "metrics" / "pendulum" / "texture" / "texture.json").read_text())
-    assert study["held_out"] == "wood" and set(study) >= {"cpc_batch", "cpc_walk", "autoencoder"}
-    headline = json.loads((repo / "metrics" / "pendulum" / "texture" / "headline.json").read_text())
-    assert list(headline) == ["probe_r2", "ari", "cross_texture_distance"]
-    assert headline["ari"]["cpc_walk"] == round(study["cpc_walk"]["ari"]["wood"], 4)
-    encoders = {p.name for p in (repo / "models" / "pendulum" / "frames").iterdir()}
-    assert encoders == {"cpc_batch.pt", "cpc_walk.pt", "autoencoder.pt", "train.json"}
-    assert json.loads((repo / "metrics" / "umaze" / "texture" / "texture.json").read_text()) == {"textures": None}
-    assert [p.name for p in (repo / "data" / "umaze" / "frames").iterdir()] == ["none.json"]
-
-
 def test_second_repro_has_nothing_to_do(repo):
     """Only the params check runs again (DVC runs it every time); it writes the same bytes, so
     nothing downstream runs."""
@@ -184,16 +97,6 @@ def test_second_repro_has_nothing_to_do(repo):
     assert ran(out) == ["check_params@umaze"]
     assert "Stage 'train_ppo@umaze' didn't change, skipping" in out
     assert status_lines(repo) == ["check_params@umaze:", "always changed"]
-
-
-def ran(out: str) -> list[str]:
-    """The stages a ``dvc repro``'s output says it ran."""
-    return re.findall(r"Running stage '([\w@]+)'", out)
-
-
-def status_lines(repo: Path) -> list[str]:
-    """``dvc status``'s report, one stripped line each."""
-    return [line.strip() for line in sh("dvc", "status", cwd=repo).stdout.splitlines() if line.strip()]
 
 
 def test_dvc_shows_the_headline_metrics_only(repo):
@@ -221,9 +124,6 @@ def test_forced_rerun_is_byte_identical(repo):
     assert before.keys() == after.keys()
     changed = [name for name in before if before[name] != after[name]]
     assert changed == []
-
-
-PROVENANCE = [sys.executable, "-m", "pcrl.reporting.provenance"]
 
 
 def findings(output: str) -> dict[str, tuple[str, str]]:
@@ -270,11 +170,11 @@ def test_provenance_names_what_differs_from_what_produced_the_results(repo):
 
 def test_a_new_kind_and_scheme_module_leave_every_env_as_dvc_and_provenance_saw_it(repo):
     """A user's kind module and scheme module dropped into the copy: the registries find them, and
-    ``dvc status`` and the provenance findings of each env the copy ran read as before (a stage
+    ``dvc status`` and the provenance findings of the env the copy ran read as before (a stage
     depends on its env's kind and schemes, not on every module of the registries); ``dvc repro``
     reruns only the params check, whose code files come out the same."""
     sh(*PROVENANCE, "--record", "umaze", cwd=repo)
-    params, envs = repo / "params.yaml", ("umaze", "pendulum")
+    params, envs = repo / "params.yaml", ("umaze",)
     original = params.read_text()
 
     def seen() -> dict[str, tuple[list[str], str]]:
@@ -325,21 +225,11 @@ def test_a_new_seed_trains_only_its_own_runs_and_an_edit_no_run_executes_keeps_t
     assert "train_ppo: 0 runs to train" in out and "seed 2 is no longer in seeds" in out
 
 
-def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:
-    """Each stage's command line from ``dvc.yaml``, templated on ``env``."""
-    commands = {}
-    for name, stage in provenance.stages(repo).items():
-        cmd = stage["cmd"].replace("${env}", env).split()
-        assert cmd[:2] == ["python", "-m"], cmd
-        commands[name] = [sys.executable, *cmd[1:]]
-    return commands
-
-
 def test_unknown_env_fails_before_any_work(repo):
     """``dvc repro`` stops at its first stage, check_params, with our one line naming the known envs
-    (before DVC would look for the ``envs.nosuch`` keys of the next stage); and every stage, run as
-    ``dvc.yaml`` would run it, refuses the env itself in that line too, so no stage can ever work
-    on an unknown env."""
+    (before DVC would look for the ``envs.nosuch`` keys of the next stage); and every stage, run
+    with ``dvc.yaml``'s command line, refuses the env itself in that line too, so no stage can ever
+    work on an unknown env (the stages run in one interpreter, ``RUN_STAGES``: the imports once)."""
     params = repo / "params.yaml"
     original = params.read_text()
     known = ", ".join(yaml.safe_load(original)["envs"])
@@ -349,10 +239,14 @@ def test_unknown_env_fails_before_any_work(repo):
         result = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True, timeout=120)
         assert result.returncode != 0 and re.findall(r"Running stage '(\w+)@nosuch'", result.stdout) == ["check_params"]
         assert f"check_params: error: params.yaml: env: unknown environment 'nosuch'; known: {known}" in result.stderr
-        for stage, cmd in stage_commands(repo, "nosuch").items():
-            result = subprocess.run(cmd, cwd=repo, capture_output=True, text=True, timeout=300)
-            lines = [line for line in result.stderr.splitlines() if line.strip()]
-            assert result.returncode == 1 and len(lines) == 1, f"{stage}: {result.stderr}"
+        commands = json.dumps(stage_commands(repo, "nosuch"))
+        run = subprocess.run([sys.executable, "-c", RUN_STAGES, commands], cwd=repo, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        results = json.loads(run.stdout)
+        assert len(results) == 12, sorted(results)  # every stage of dvc.yaml
+        for stage, (code, stderr) in results.items():
+            lines = [line for line in stderr.splitlines() if line.strip()]
+            assert code == 1 and len(lines) == 1, f"{stage}: {stderr}"
             ours = f"{stage}: error: params.yaml: env: unknown environment 'nosuch'; known: {known}"
             assert lines[0] == ours, lines[0]
         assert not (repo / "data" / "nosuch").exists() and not (repo / "metrics" / "nosuch").exists()
@@ -386,70 +280,3 @@ def test_a_mistake_anywhere_in_the_params_stops_an_up_to_date_repro_at_its_first
         assert len(ours) == 1 and message in ours[0], result.stderr
     finally:
         params.write_text(original)
-
-
-def test_exp_run_switches_the_pipeline_to_another_maze(repo):
-    """``dvc exp run -S env=four_rooms``: every stage runs on four_rooms' maze and writes under
-    ``four_rooms``; umaze's results stay as they were."""
-    umaze_summary = (repo / "metrics" / "umaze" / "summary.json").read_bytes()
-    sh("dvc", "exp", "run", "-S", "env=four_rooms", cwd=repo)
-    envs = yaml.safe_load((repo / "params.yaml").read_text())["envs"]
-    four_rooms = envs["four_rooms"]
-    summary = json.loads((repo / "metrics" / "four_rooms" / "summary.json").read_text())
-    assert summary["env"] == "four_rooms" and summary["params"]["task"]["maze"] == four_rooms["task"]["maze"]
-    assert set(summary["schemes"]) == {"sparse", "cluster"}
-    maze = Maze.parse(four_rooms["task"]["maze"])
-    clusters = json.loads((repo / "models" / "four_rooms" / "clusters.json").read_text())
-    assert {(r, c) for r, c, _ in clusters["cells"]} == {tuple(map(int, c)) for c in maze.free_cells}
-    assert maze.free_cells.tolist() != Maze.parse(envs["umaze"]["task"]["maze"]).free_cells.tolist()  # a switch
-    for seed in (0, 1):
-        assert (repo / "models" / "four_rooms" / "ppo" / f"seed{seed}" / "cluster_to_goal.zip").is_file()
-    lock = yaml.safe_load((repo / "dvc.lock").read_text())["stages"]
-    assert "data/four_rooms" in lock["collect@four_rooms"]["cmd"]
-    assert lock["collect@four_rooms"]["params"]["params.yaml"]["env"] == "four_rooms"
-    assert "data/umaze" in lock["collect@umaze"]["cmd"]  # one lock for every env: umaze's entries stay
-    assert (repo / "metrics" / "umaze" / "summary.json").read_bytes() == umaze_summary
-
-
-@pytest.mark.parametrize("env", ["halfcheetah", "antmaze"])
-def test_exp_run_on_a_control_env_trains_every_scheme(repo, env):
-    """``dvc exp run -S env=...`` switches the whole pipeline (runs last: it leaves the copy on ``env``);
-    one seed: every scheme trains, and a second seed of each would check nothing new."""
-    sh("dvc", "exp", "run", "-S", f"env={env}", "-S", "seeds=[0]", cwd=repo)
-    m = repo / "metrics" / env
-    summary = json.loads((m / "summary.json").read_text())
-    shipped = yaml.safe_load((repo / "params.yaml").read_text())["envs"][env]["ppo"]["schemes"]
-    assert set(summary["schemes"]) == set(shipped) >= {"sparse", "hand", "raw", "embedding", "potential", "oracle"}
-    for s in summary["schemes"].values():
-        assert s["seeds"] == [0] and 0 <= s["success_rate"]["mean"] <= 1
-    for name in ["figures/clusters.png", "figures/distance.png", "figures/learning_curves.png"]:
-        assert (m / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-    distance = json.loads((m / "distance.json").read_text())
-    assert -1 <= distance["latent"]["spearman"] <= 1
-    assert (repo / "metrics" / "umaze" / "summary.json").is_file()  # the other env's results stay
-    curve = (m / "curves" / "raw.tsv").read_text().splitlines()[0].split("\t")
-    if env == "halfcheetah":  # where the cheetahs end up, over training, with its interval
-        assert {"end_x", "end_x_low", "end_x_high"} <= set(curve)
-        assert all(set(s["at_end"]) == {"x"} for s in summary["schemes"].values())
-    else:
-        assert not any(c.startswith("end_") for c in curve)
-    walker = json.loads((m / "walker.json").read_text())
-    headline = json.loads((m / "headline.json").read_text())
-    if env == "antmaze":  # the walker was trained, measured and reported
-        assert set(walker) >= {"speed", "heading_error_deg", "falls_per_1000", "per_direction"}
-        assert len(walker["per_direction"]) == 8 and (repo / "models" / env / "walker" / "walker.pt").is_file()
-        assert headline["walker"]["speed"] == round(walker["speed"], 4)
-    else:
-        assert walker == {"walker": None} and "walker" not in headline
-
-
-def test_every_stage_tracks_exactly_the_params_it_reads(repo):
-    """What the stages read while the copy ran umaze, Pendulum and AntMaze (above) against their
-    ``params:`` in dvc.yaml: a key read but not tracked is a result DVC would call up to date after
-    it changed; a key tracked but never read reruns a stage for nothing."""
-    reads = read_trace(repo / TRACE)
-    declared = declared_params(repo / "dvc.yaml")
-    assert set(reads) == set(declared)  # every stage ran
-    for stage, keys in reads.items():
-        assert uncovered_reads(keys, declared[stage]) == [], stage
-        assert unused_params(keys, declared[stage]) == [], stage
