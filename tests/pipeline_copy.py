@@ -141,11 +141,12 @@ def stage_commands(repo: Path, env: str) -> dict[str, list[str]]:
 
 RUN_STAGES = r"""
 import json, os, runpy, sys, tempfile
-results = {}
+results, out = {}, os.fdopen(os.dup(1), "w")
 for stage, argv in json.loads(sys.argv[1]).items():
     sys.argv = list(argv)  # runpy puts the module's file first, as `python -m` does
-    with tempfile.TemporaryFile() as err:
-        saved = os.dup(2)
+    with tempfile.TemporaryFile() as err, tempfile.TemporaryFile() as printed:
+        saved = os.dup(1), os.dup(2)
+        os.dup2(printed.fileno(), 1)
         os.dup2(err.fileno(), 2)
         try:
             runpy.run_module(argv[0], run_name="__main__", alter_sys=True)
@@ -153,11 +154,14 @@ for stage, argv in json.loads(sys.argv[1]).items():
         except SystemExit as exit:
             code = exit.code
         finally:
+            sys.stdout.flush()
             sys.stderr.flush()
-            os.dup2(saved, 2)
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
         err.seek(0)
-        results[stage] = [code, err.read().decode()]
-print(json.dumps(results))
+        printed.seek(0)
+        results[stage] = [code, err.read().decode(), printed.read().decode()]
+out.write(json.dumps(results))
 """
 """Runs each stage's CLI as ``python -m`` would, one after another in one interpreter (the imports
-paid once), and prints ``{stage: [exit code, everything it wrote to stderr]}`` as JSON."""
+paid once), and prints ``{stage: [exit code, its stderr, its stdout]}`` as JSON."""

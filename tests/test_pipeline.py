@@ -244,9 +244,9 @@ def test_unknown_env_fails_before_any_work(repo):
         assert run.returncode == 0, run.stderr
         results = json.loads(run.stdout)
         assert len(results) == 12, sorted(results)  # every stage of dvc.yaml
-        for stage, (code, stderr) in results.items():
+        for stage, (code, stderr, stdout) in results.items():
             lines = [line for line in stderr.splitlines() if line.strip()]
-            assert code == 1 and len(lines) == 1, f"{stage}: {stderr}"
+            assert code == 1 and len(lines) == 1 and stdout == "", f"{stage}: {stderr}{stdout}"
             ours = f"{stage}: error: params.yaml: env: unknown environment 'nosuch'; known: {known}"
             assert lines[0] == ours, lines[0]
         assert not (repo / "data" / "nosuch").exists() and not (repo / "metrics" / "nosuch").exists()
