@@ -114,17 +114,20 @@ def test_every_seed_in_one_stage_with_a_receipt_per_seed(reference):
 
 
 def test_a_new_seed_trains_only_its_own_runs(reference, tmp_path):
-    _, files = reference
-    assert trained(ok(train_ppo(tmp_path, "grow", [0]))) == 2
+    """Seed 1 dropped from ``seeds``: its outputs go, seed 0's stay untrained; seed 1 back: only its
+    two runs train, to the bytes of both seeds trained at once; once more: nothing is rewritten."""
+    ref_tmp, files = reference
+    shutil.copytree(ref_tmp / "fresh", tmp_path / "grow")
+    shutil.copy(ref_tmp / "clusters.json", tmp_path / "clusters.json")
+    assert trained(ok(train_ppo(tmp_path, "grow", [0]))) == 0
+    assert {p.name for p in (tmp_path / "grow" / "metrics").iterdir()} == {"seed0"}
+    assert {p.name for p in (tmp_path / "grow" / "models").iterdir()} == {"seed0"}
     assert trained(ok(train_ppo(tmp_path, "grow", [0, 1]))) == 2  # seed 1's two runs; seed 0's kept
     assert outputs(tmp_path, "grow") == files  # as if both seeds were trained at once
     times = mtimes(tmp_path / "grow")
     assert trained(ok(train_ppo(tmp_path, "grow", [0, 1]))) == 0  # nothing to do: nothing rewritten
     assert outputs(tmp_path, "grow") == files
     assert times == mtimes(tmp_path / "grow")
-    ok(train_ppo(tmp_path, "grow", [1]))  # a seed dropped from `seeds` leaves the outputs
-    assert {p.name for p in (tmp_path / "grow" / "metrics").iterdir()} == {"seed1"}
-    assert {p.name for p in (tmp_path / "grow" / "models").iterdir()} == {"seed1"}
 
 
 @pytest.mark.parametrize(

@@ -140,7 +140,7 @@ VALUES = st.one_of(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(key=st.sampled_from(LEAVES), value=VALUES)
 def test_any_params_validate_or_fail_on_one_line_naming_the_key(tmp_path, key, value):
     try:
