@@ -107,6 +107,8 @@ def test_a_record_is_dirty_for_a_params_edit_but_not_for_the_env_it_records(proj
     params.write_text(text)
     (project / "pcrl" / "errors.py").write_text("# edited\n")
     assert commit(project) == head + "+dirty"
+    assert commit(project, files=["pcrl/errors.py"]) == head + "+dirty"  # a file the record lists
+    assert commit(project, files=["pcrl/atomic.py"]) == head  # an edit to a file no run executes: clean
 
 
 def test_the_provenance_line_counts_an_env_current_only_when_every_stage_and_run_is():
@@ -122,6 +124,10 @@ def test_the_provenance_line_counts_an_env_current_only_when_every_stage_and_run
     assert line.startswith("**1 of 3 envs**")
     assert "commit `0123456`;" in line and "fedcba9" not in line
     assert "stale: `pendulum`;" in line and "unknown: `reacher`." in line and "`umaze`" not in line
+    findings["pendulum"][1] = Finding("pendulum", "run hand@0", "current")
+    line = summarise(findings, {"umaze": "0123456789abcdef", "pendulum": "fedcba9876543210", "reacher": None})
+    one_code = "one code version, this HEAD's (each file they execute byte for byte), at commits `0123456`, `fedcba9`;"
+    assert one_code in line
 
 
 def test_the_provenance_line_names_the_cpus_of_the_current_envs():

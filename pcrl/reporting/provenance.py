@@ -23,7 +23,7 @@ import functools
 import json
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -192,7 +192,7 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
     cfg = params.envs[env]
     declared = result_stages(root)
     files: dict[str, str] = {}
-    out: dict[str, Any] = {"env": env, "commit": commit(root), "machine": machine(), "stages": {}, "runs": {},
+    out: dict[str, Any] = {"env": env, "commit": None, "machine": machine(), "stages": {}, "runs": {},
                            "files": files}  # fmt: skip
     for name, stage in declared.items():
         code = code_files(_paths(stage.get("deps", []), env), env, cfg, root)
@@ -214,6 +214,7 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
             keys[str(seed)] = entry.key if entry is not None else None
         out["runs"][scheme] = {"code": run_files, "settings": run_settings(spec), "keys": keys}
     out["files"] = dict(sorted(files.items()))
+    out["commit"] = commit(root, files=list(out["files"]))  # an edit to a file no run executes is no +dirty
     return out
 
 
@@ -226,13 +227,14 @@ def machine() -> dict[str, Any]:
     return {"cpu": cpu(), "torch_cpu_capability": effect["torch"], "kernels": effect}
 
 
-def commit(root: Path, extra: tuple[str, ...] = ()) -> str:
-    """HEAD's commit, with ``+dirty`` when tracked code files (and the ``extra`` folders') or
-    ``params.yaml`` differ from it (``params.yaml``'s ``env`` aside: recording another env's
-    pipeline sets it)."""
+def commit(root: Path, extra: tuple[str, ...] = (), files: Sequence[str] | None = None) -> str:
+    """HEAD's commit, with ``+dirty`` when tracked code files (and the ``extra`` folders'; only
+    ``files``, if given: the ones a record lists) or ``params.yaml`` differ from it
+    (``params.yaml``'s ``env`` aside: recording another env's pipeline sets it)."""
+    code_paths = [*PACKAGES, *extra] if files is None else [*files, *extra]
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
-        code = subprocess.run(["git", "status", "--porcelain", "--", *PACKAGES, *extra, "dvc.yaml"],
+        code = subprocess.run(["git", "status", "--porcelain", "--", *code_paths, "dvc.yaml"],
                               cwd=root, capture_output=True, text=True, check=True)  # fmt: skip
         committed = subprocess.run(["git", "show", "HEAD:params.yaml"], cwd=root, capture_output=True, text=True)
     except (OSError, subprocess.CalledProcessError):

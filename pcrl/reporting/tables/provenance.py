@@ -55,7 +55,11 @@ def summarise(
         f"reproduce (every stage and PPO run current: `make provenance`)"
     )
     if ran_on:
-        line += f"; they ran on commit{'s' * (len(ran_on) > 1)} {', '.join(f'`{c}`' for c in ran_on)}"
+        named = ", ".join(f"`{c}`" for c in ran_on)
+        # current: every file a record lists has HEAD's bytes, so records of several commits ran one code version
+        line += f"; they ran on commit {named}" if len(ran_on) == 1 else (
+            f"; they ran on one code version, this HEAD's (each file they execute byte for byte), at commits {named}"
+        )
         if any(c.endswith("+dirty") for c in ran_on):
             line += " (`+dirty`: with uncommitted edits; the check compares every code file and param by digest)"
         if cpus is not None:
