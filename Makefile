@@ -35,7 +35,8 @@ test: $(VENV_STAMP)
 # and says which before it starts), one after another in this workspace, `dvc repro` with
 # params.yaml's `env:` set to it (not `dvc exp run`, whose checkout of the baseline removes the
 # outputs of the other envs, so that the run keys could keep none of their PPO runs), each
-# recording its provenance and wall time; params.yaml back as it was; then every results table
+# recording its provenance and wall time; params.yaml back as it was; every current record's code
+# named HEAD's (provenance --restamp); then every results table
 # into metrics/report.md, README.md and docs/. Rerun after an interruption, or in a new clone after
 # part of it was committed, it redoes only what is not current (within an env, PPO runs whose
 # run keys still stand are kept). ENVS="a b" runs those envs, current or not.
@@ -53,7 +54,8 @@ paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
 	  python -m pcrl.reporting.provenance --record $$env || { cp .params.yaml.paper params.yaml; exit 1; }; \
 	  echo "make paper: $$env took $$(( $$(date +%s) - start )) s"; done; \
 	  mv .params.yaml.paper params.yaml
-	. .venv/bin/activate && python -m pcrl.reporting.report > metrics/report.md && python -m pcrl.reporting.report --write
+	. .venv/bin/activate && python -m pcrl.reporting.provenance --restamp && python -m pcrl.reporting.report > metrics/report.md \
+	  && python -m pcrl.reporting.report --write
 
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed
 # ones first, cut to fit a GitHub comment (pcrl/reporting/metrics_diff.py).

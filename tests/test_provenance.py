@@ -51,7 +51,8 @@ def test_without_a_record_the_env_is_unknown_and_its_summary_params_are_compared
     "content",
     ["{not json", "[]", '{"stages": {}}', "[" * 100_000 + "]" * 100_000,
      '{"stages": {"collect": "collect"}, "runs": {}, "files": {}}',
-     '{"stages": {"collect": {"outs": 3}}, "runs": {"sparse": {"keys": []}}, "files": {}}'],
+     '{"stages": {"collect": {"outs": 3}}, "runs": {"sparse": {"keys": []}}, "files": {}}',
+     '{"stages": {}, "runs": {}, "files": {}, "code": 7}'],
 )  # fmt: skip
 def test_a_damaged_record_is_one_error_naming_the_file(project, content):
     (project / "metrics" / "umaze" / RECORD).write_text(content)
@@ -208,3 +209,59 @@ def test_a_new_kind_or_scheme_module_changes_no_findings_and_an_edit_to_the_envs
     after = {f.what: f for f in check("umaze", project)}
     assert after["stage collect"].state == "stale" and "code pcrl/envs/gridworld.py" in after["stage collect"].why
     assert after["stage train_walker"].state == "current"  # it runs no kind
+
+
+def test_restamp_names_head_as_the_code_of_a_current_record_and_leaves_an_edited_one(project):
+    """A record made at one commit, checked at a later one that left its files as they were:
+    ``--restamp`` names the later commit as its code; with a listed file edited (uncommitted, or
+    committed: then stale) it leaves the record as it was."""
+    from pcrl.reporting.provenance import record, restamp
+
+    git("init", "-q", cwd=project)
+    git("add", "-A", cwd=project)
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "copy", cwd=project)
+    made_at = git("rev-parse", "HEAD", cwd=project)
+    path = project / "metrics" / "umaze" / RECORD
+    made = record("umaze", project, models=project / "models")
+    assert made["commit"] == made["code"] == made_at
+    for run in made["runs"].values():  # as if its runs were trained (their receipts are not in the project)
+        run["keys"] = dict.fromkeys(run["keys"], "a run key")
+    path.write_text(json.dumps(made))
+    (project / "notes.txt").write_text("a later commit that executes the same code\n")
+    git("add", "-A", cwd=project)
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "later", cwd=project)
+    later = git("rev-parse", "HEAD", cwd=project)
+    assert {f.state for f in check("umaze", project)} == {"current"}
+    assert restamp("umaze", project) == later
+    stamped = json.loads(path.read_text())
+    assert stamped == {**made, "code": later} and stamped["commit"] == made_at
+    sparse = project / "pcrl" / "rl" / "rewards" / "sparse.py"
+    assert "pcrl/rl/rewards/sparse.py" in made["files"]
+    sparse.write_text(sparse.read_text() + "# an edit\n")
+    assert restamp("umaze", project) is None and json.loads(path.read_text()) == stamped  # stale now
+    dirty = record("umaze", project, models=project / "models")  # a run on the edited, uncommitted file
+    dirty["runs"] = made["runs"]
+    path.write_text(json.dumps(dirty))
+    assert dirty["code"] == later + "+dirty" and {f.state for f in check("umaze", project)} == {"current"}
+    assert restamp("umaze", project) is None and json.loads(path.read_text()) == dirty  # HEAD lacks the edit
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "edit", cwd=project)
+    assert restamp("umaze", project) == git("rev-parse", "HEAD", cwd=project)  # now it holds it
+    (project / "metrics" / "four_rooms").mkdir()
+    assert restamp("four_rooms", project) is None  # no record
+
+
+def test_the_provenance_line_names_one_commit_when_every_record_names_one_code():
+    from pcrl.reporting.provenance import Finding
+    from pcrl.reporting.tables.provenance import summarise
+
+    findings = {env: [Finding(env, "stage collect", "current")] for env in ("umaze", "pendulum", "reacher")}
+    findings["reacher"] = [Finding("reacher", "stage collect", "stale")]
+    commits = {"umaze": "0123456789abcdef", "pendulum": "fedcba9876543210", "reacher": "aaaaaaaaaaaaaaaa"}
+    one = summarise(findings, commits, None, {"umaze": "bbbbbbbbbbbb", "pendulum": "bbbbbbbbbbbb", "reacher": "c" * 12})
+    one_commit = "; they ran on the code of commit `bbbbbbb` (every file they execute, byte for byte); stale: `reacher`"
+    assert one_commit + "." in one
+    assert "0123456" not in one and "fedcba9" not in one
+    two = summarise(findings, commits, None, {"umaze": "bbbbbbbbbbbb", "pendulum": "dddddddddddd"})
+    assert "at commits `0123456`, `fedcba9`" in two and "bbbbbbb" not in two
+    before_codes = summarise(findings, commits, None, {"umaze": "bbbbbbbbbbbb", "pendulum": None})
+    assert before_codes == two

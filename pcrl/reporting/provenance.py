@@ -4,6 +4,7 @@ produced them.
     python -m pcrl.reporting.provenance              # every env: current, stale or unknown, and why
     python -m pcrl.reporting.provenance --check      # the same, exit 1 unless everything is current
     python -m pcrl.reporting.provenance --record [ENV]   # after `dvc repro` / `dvc exp run` of ENV
+    python -m pcrl.reporting.provenance --restamp        # every current record: the code is HEAD's
 
 ``--record ENV`` writes ``metrics/<ENV>/provenance.json`` from the workspace that just ran ENV's
 pipeline (``make repro`` and ``make paper`` do it): for every stage of ``dvc.yaml`` its command,
@@ -13,6 +14,12 @@ its code executes (:func:`pcrl.rl.receipts.run_modules`) and the settings it rea
 it ran on. The check recomputes the same from HEAD's files and ``params.yaml`` and names what
 differs: a code file, a param key, a committed output edited or missing. A stage whose upstream
 stage is stale is stale too (its inputs would change).
+
+A record's ``code`` names a commit whose files are, byte for byte, the ones its stages and runs
+executed: the commit it ran on when written; HEAD's after ``--restamp`` (``make paper`` runs it
+last), which checks that every stage and run of the env is current and that no file the record
+lists is edited since HEAD. Envs re-run over several sessions, at several commits, so can name
+one commit whose code produced all of them; ``commit`` keeps where each ran.
 """
 
 from __future__ import annotations
@@ -215,6 +222,7 @@ def record(env: str, root: Path = ROOT, models: Path | None = None, params: Para
         out["runs"][scheme] = {"code": run_files, "settings": run_settings(spec), "keys": keys}
     out["files"] = dict(sorted(files.items()))
     out["commit"] = commit(root, files=list(out["files"]))  # an edit to a file no run executes is no +dirty
+    out["code"] = out["commit"]
     return out
 
 
@@ -261,6 +269,22 @@ def write_record(path: Path, new: dict[str, Any]) -> bool:
     return True
 
 
+def restamp(env: str, root: Path = ROOT, params: Params | None = None) -> str | None:
+    """Sets the ``code`` of ``env``'s record to HEAD's commit when every stage and run of it is
+    current and no file it lists is edited since HEAD; returns the commit it now names (None: no
+    record, or not current: left as it was)."""
+    path = root / "metrics" / env / RECORD
+    kept = read_record(path)
+    if kept is None or any(f.state != "current" for f in check(env, root, params)):
+        return None
+    head = commit(root, files=list(kept["files"]))
+    if head == "unknown" or head.endswith("+dirty"):
+        return None
+    if kept.get("code") != head:
+        write_json(path, {**kept, "code": head})
+    return head
+
+
 # Checking ---------------------------------------------------------------------------------------
 def read_record(path: Path) -> dict[str, Any] | None:
     if not path.is_file():
@@ -272,6 +296,8 @@ def read_record(path: Path) -> dict[str, Any] | None:
         for part in ("stages", "runs"):
             if wrong := next((k for k, v in data[part].items() if not isinstance(v, dict)), None):
                 raise ValueError(f"{part}.{wrong} is no mapping")
+        if not isinstance(data.get("code", ""), str):
+            raise ValueError("code is no commit")
         return data
     except (ValueError, AttributeError, RecursionError) as err:
         raise DataError(f"{path}: not a provenance record ({first_line(err)}); run --record again") from None
@@ -437,6 +463,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("envs", nargs="*", help="envs to check (default: every env of params.yaml)")
     p.add_argument("--record", metavar="ENV", nargs="?", const="", default=None,
                    help="write metrics/ENV/provenance.json from this workspace (ENV: params.yaml's env by default)")
+    p.add_argument("--restamp", action="store_true",
+                   help="name HEAD as the code of every current record whose files HEAD holds unedited")  # fmt: skip
     p.add_argument("--check", action="store_true", help="exit 1 unless every stage and run is current")
     p.add_argument("--stale-envs", action="store_true",
                    help="print only the envs (given, or all) not current, for `make paper`")  # fmt: skip
@@ -456,6 +484,12 @@ def main(argv: list[str] | None = None) -> int:
         unknown = [env for env in args.envs if env not in params.envs]
         if unknown:
             raise DataError(f"no env {', '.join(unknown)} in params.yaml (known: {', '.join(params.envs)})")
+        if args.restamp:
+            for env in args.envs or params.envs:
+                code = restamp(env, ROOT, params)
+                said = f"code {code[:12]}" if code else "not current, or its files edited: left as it was"
+                print(f"provenance: {env}: {said}")
+            return 0
         findings = [f for env in args.envs or params.envs for f in check(env, ROOT, params)]
     except PipelineError as err:
         print(f"provenance: error: {err}", file=sys.stderr)

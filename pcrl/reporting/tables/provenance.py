@@ -22,12 +22,13 @@ def provenance_line(folder: Path) -> str:
         raise FileNotFoundError(errno.ENOENT, "no params.yaml beside the metrics", str(root / "params.yaml"))
     params = load_params(root / "params.yaml")
     findings = {env: check(env, root, params) for env in params.envs}
-    commits, cpus = {}, {}
+    commits, cpus, codes = {}, {}, {}
     for env in params.envs:
         record = read_record(folder / env / RECORD)
         commits[env] = record.get("commit", "unknown") if record is not None else None
         cpus[env] = cpu_label(record.get("machine") or {}) if record is not None else None
-    return summarise(findings, commits, cpus)
+        codes[env] = record.get("code") if record is not None else None
+    return summarise(findings, commits, cpus, codes)
 
 
 PINNED_LABEL = "pinned kernels"
@@ -45,16 +46,23 @@ def summarise(
     findings: Mapping[str, Sequence[Finding]],
     commits: Mapping[str, str | None],
     cpus: Mapping[str, str | None] | None = None,
+    codes: Mapping[str, str | None] | None = None,
 ) -> str:
     """``findings``, the commit each env's record ran on (None: no record) and, if given, the CPU
-    it names (None: a record from before records named one), as one line."""
+    it names (None: a record from before records named one) and the commit whose code it names
+    (``--restamp``; None: a record from before records named one), as one line."""
     current = [env for env, found in findings.items() if all(f.state == "current" for f in found)]
     ran_on = list(dict.fromkeys(_short(c) for env, c in commits.items() if env in current and c is not None))
+    code = {(codes or {}).get(env) for env in current}
     line = (
         f"**{len(current)} of {len(findings)} envs** have committed results that this HEAD's code and params "
         f"reproduce (every stage and PPO run current: `make provenance`)"
     )
-    if ran_on:
+    if current and len(code) == 1 and None not in code and len(ran_on) > 1:  # one code version, several sessions
+        line += f"; they ran on the code of commit `{_short(code.pop())}` (every file they execute, byte for byte)"
+        if cpus is not None:
+            line += _on_cpus({env: cpus.get(env) for env in current if commits.get(env) is not None})
+    elif ran_on:
         named = ", ".join(f"`{c}`" for c in ran_on)
         # current: every file a record lists has HEAD's bytes, so records of several commits ran one code version
         line += f"; they ran on commit {named}" if len(ran_on) == 1 else (
