@@ -18,8 +18,8 @@ from conftest import ROOT, TEST_ENV
 from pcrl.params_trace import TRACE_ENV
 from pcrl.reporting import provenance
 
-TINY = {
-    "collect": {"trajectories": 16, "steps": 30},
+TINY = {  # one process each: the suite's two workers keep both cores busy (the pools: test_backends, test_exploration)
+    "collect": {"trajectories": 16, "steps": 30, "workers": 1},
     "cpc": {"epochs": 1, "batch_size": 16, "min_accuracy_ratio": 1.5},  # the gate at toy budgets: above chance
     "cluster": {"tsne_perplexity": 5.0},
     "distance": {"pairs": 200},
@@ -31,7 +31,7 @@ TINY = {
         "n_steps": 64,
         "batch_size": 64,
         "n_epochs": 2,
-        "workers": 2,
+        "workers": 1,
     },
 }
 TINY_TEXTURES = {"size": 16, "collect": {"trajectories": 6, "steps": 30, "hold_steps": 1}, "probe": {"states": 40}}

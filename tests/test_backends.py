@@ -16,6 +16,7 @@ import pytest
 import yaml
 from conftest import ROOT, needs_ray
 from test_stages import PARAMS, assert_one_line_error, params_with
+from warm_stages import run_stage
 
 from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.envs.maze import Maze
@@ -58,8 +59,10 @@ def train_ppo(tmp_path: Path, out: str, seeds: list[int], environ: dict | None =
         quadrant_clusters(tmp_path)
     args = ["--params", str(params), "--clusters", str(clusters), "--cpc", str(tmp_path / "unused.pt"), "--models",
             str(tmp_path / out / "models"), "--metrics", str(tmp_path / out / "metrics"), "--no-progress"]  # fmt: skip
-    variables = {**os.environ, **{k: v for k, v in (environ or {}).items() if v is not None}}
-    for name in [k for k, v in (environ or {}).items() if v is None]:
+    if not environ:  # the worker's own environment: forked from the warm interpreter
+        return run_stage(["stages.train_ppo", *args], timeout=600)
+    variables = {**os.environ, **{k: v for k, v in environ.items() if v is not None}}
+    for name in [k for k, v in environ.items() if v is None]:
         variables.pop(name, None)
     return subprocess.run([sys.executable, "-m", "stages.train_ppo", *args], cwd=ROOT, capture_output=True,
                           text=True, timeout=600, env=variables)  # fmt: skip

@@ -3,14 +3,13 @@ bytes for the same seed, and the aggregate's mean over seeds."""
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import warm_stages
 import yaml
-from conftest import ROOT, shipped_params
+from conftest import shipped_params
 from stable_baselines3.common.logger import Logger
 
 from pcrl.envs.maze import Maze
@@ -114,8 +113,7 @@ def run_stage(tmp_path: Path, name: str) -> Path:
     args = ["--params", str(tmp_path / "params.yaml"), "--clusters", str(clusters), "--cpc",
             str(tmp_path / "unused.pt"), "--models", str(tmp_path / name / "models"), "--metrics", str(metrics),
             "--no-progress"]  # fmt: skip
-    result = subprocess.run([sys.executable, "-m", "stages.train_ppo", *args], cwd=ROOT, capture_output=True,
-                            text=True, timeout=300)  # fmt: skip
+    result = warm_stages.run_stage(["stages.train_ppo", *args], timeout=300)
     assert result.returncode == 0, result.stderr
     return metrics / "seed0"
 

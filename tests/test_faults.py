@@ -14,6 +14,7 @@ import pytest
 import torch
 from conftest import ROOT, needs_ray
 from test_stages import PARAMS, collect_args, params_with
+from warm_stages import run_stage
 
 from pcrl.atomic import KILL_BEFORE_RENAME
 from pcrl.envs.maze import Maze
@@ -49,7 +50,7 @@ def temporaries(folder: Path) -> list[Path]:
 
 
 def run_to_end(args: list[str]) -> None:
-    result = subprocess.run([sys.executable, "-m", *args], **STAGE)
+    result = run_stage(args, timeout=STAGE["timeout"])  # not killed: forked from the warm interpreter
     assert result.returncode == 0, result.stderr
 
 

@@ -18,8 +18,6 @@ import json
 import math
 import os
 import shutil
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 from types import SimpleNamespace
@@ -32,12 +30,13 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 import yaml
-from conftest import ROOT, TINY_MAZE, collect_to, shipped
+from conftest import ROOT, TINY_MAZE, collect_to, shipped, shipped_params
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.writer import Writer
 from torch import nn
+from warm_stages import run_stage
 
 from pcrl.analysis.summary import RATES, area_under_curve, read_curve
 from pcrl.codebase import digest
@@ -1014,8 +1013,9 @@ def test_missing_trajectory_files_are_named(tmp_path):
 # The stage CLIs on damaged files: one line, exit 1, no traceback --------------------------------
 def test_stages_name_a_damaged_input_in_one_line(tmp_path, trajectories):
     """Damage the fuzz found before the fixes, each given to a stage that reads it; the stages run
-    at once (their time is mostly imports)."""
-    params, out = ROOT / "params.yaml", tmp_path / "out"
+    one after another, forked from the warm interpreter (their time is mostly imports)."""
+    params, out = tmp_path / "params.yaml", tmp_path / "out"
+    params.write_text(yaml.safe_dump(shipped_params()))  # on U-Maze, whatever env the workspace is on
     clusters, walker, runs = tmp_path / "clusters.json", tmp_path / "walker", tmp_path / "ppo"
     clusters.write_bytes(b'{"cells": ' + b"[" * 100_000)  # deeper than the JSON parser recurses
     blob = torch.load(walker_base(walker), weights_only=True)
@@ -1035,23 +1035,17 @@ def test_stages_name_a_damaged_input_in_one_line(tmp_path, trajectories):
         "collect": (walker / WALKER_FILE, ["--params", antmaze, "--walker", walker, "--out", out / "data",
                                            "--metrics", out / "collect.json"]),
     }  # fmt: skip
-    started = {
-        stage: subprocess.Popen([sys.executable, "-m", f"stages.{stage}", *map(str, args), "--no-progress"], cwd=ROOT,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        for stage, (_, args) in commands.items()
-    }  # fmt: skip
+    for stage, (damaged, args) in commands.items():
+        result = run_stage([f"stages.{stage}", *args, "--no-progress"], timeout=600)
+        assert_stage_error(result.returncode, result.stderr, stage, damaged)
     parquet, mcap = tmp_path / "trajectories.parquet", tmp_path / "trajectories.mcap"
     table = pq.read_table(trajectories[0])
     write_parquet(parquet, table.drop_columns(["reward"]), str(table.num_rows))
     messages, meta = mcap_messages(trajectories[1])
     write_mcap(mcap, [(topic, {k: v for k, v in m.items() if k != "t"}) for topic, m in messages], meta)
     for path in (parquet, mcap):
-        result = subprocess.run([sys.executable, "-m", "pcrl.data.inspect", str(path)], cwd=ROOT, capture_output=True,
-                                text=True, timeout=300)  # fmt: skip
+        result = run_stage(["pcrl.data.inspect", path], timeout=300)
         assert_stage_error(result.returncode, result.stderr, "inspect", path)
-    for stage, process in started.items():
-        _, stderr = process.communicate(timeout=600)
-        assert_stage_error(process.returncode, stderr, stage, commands[stage][0])
     assert not out.exists()
 
 

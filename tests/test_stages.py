@@ -4,13 +4,13 @@ import argparse
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 from conftest import ROOT, shipped, shipped_params
+from warm_stages import run_stage
 
 from pcrl.config import TemporalConfig
 from pcrl.errors import ConfigError
@@ -19,7 +19,9 @@ PARAMS = shipped_params()
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+    """``python -m args`` in ``cwd``, its output captured (forked from the warm interpreter in this
+    checkout: ``warm_stages.py``)."""
+    return run_stage(list(args), cwd=cwd, timeout=300)
 
 
 def params_with(tmp_path: Path, **changes) -> Path:
