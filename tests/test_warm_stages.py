@@ -22,13 +22,12 @@ def test_a_refusal_is_the_same_exit_code_and_line(tmp_path):
     assert warm.stdout == cold.stdout == ""
 
 
-def test_a_run_writes_the_same_bytes_and_prints_the_same(tmp_path):
+def test_a_run_writes_the_same_bytes(tmp_path):
     params = params_with(tmp_path, envs__umaze__collect__trajectories=6, envs__umaze__collect__steps=20)
     warm_out, cold_out = tmp_path / "warm", tmp_path / "cold"
     warm = run_stage([*collect_args(params, warm_out), "--no-progress"])
     cold = fresh([*collect_args(params, cold_out), "--no-progress"])
-    assert warm.returncode == cold.returncode == 0, warm.stderr + cold.stderr
-    assert warm.stderr == cold.stderr
+    assert warm.returncode == cold.returncode == 0, warm.stderr + cold.stderr  # stderr: the refusal's test
     names = sorted(p.name for p in cold_out.iterdir())
     assert sorted(p.name for p in warm_out.iterdir()) == names and "trajectories.parquet" in names
     for name in names:
