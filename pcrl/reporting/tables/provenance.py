@@ -60,8 +60,6 @@ def summarise(
     )
     if current and len(code) == 1 and None not in code and len(ran_on) > 1:  # one code version, several sessions
         line += f"; they ran on the code of commit `{_short(code.pop())}` (every file they execute, byte for byte)"
-        if cpus is not None:
-            line += _on_cpus({env: cpus.get(env) for env in current if commits.get(env) is not None})
     elif ran_on:
         named = ", ".join(f"`{c}`" for c in ran_on)
         # current: every file a record lists has HEAD's bytes, so records of several commits ran one code version
@@ -70,8 +68,8 @@ def summarise(
         )
         if any(c.endswith("+dirty") for c in ran_on):
             line += " (`+dirty`: with uncommitted edits; the check compares every code file and param by digest)"
-        if cpus is not None:
-            line += _on_cpus({env: cpus.get(env) for env in current if commits.get(env) is not None})
+    if ran_on and cpus is not None:
+        line += _on_cpus({env: cpus.get(env) for env in current if commits.get(env) is not None})
     behind = [env for env in findings if env not in current]
     for state in ("stale", "unknown"):
         envs = [env for env in behind if (commits.get(env) is None) == (state == "unknown")]
