@@ -28,6 +28,7 @@ def root(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     shutil.copy(ROOT / "metrics" / "umaze" / "provenance.json", tmp_path / "metrics" / "umaze" / "provenance.json")
     (tmp_path / "metrics" / "study.json").write_text('{"umaze": 1}\n')
     monkeypatch.setattr(study_provenance, "STUDIES", {MODULE: ("metrics/study.json",)})
+    monkeypatch.setattr(study_provenance, "OUTPUT_PARTS", {"metrics/study.json": study_provenance._keys})
     return tmp_path
 
 
@@ -140,6 +141,21 @@ def test_parts_of_other_runs_are_kept_and_an_output_without_a_record_is_unknown(
     assert (what, state) == ("metrics/study.json", "unknown") and why.startswith("no record")
 
 
+def test_a_part_the_output_holds_without_a_record_is_unknown(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An output of several parts (one env per key) where only one run kept a record: each other
+    part is ``unknown`` on its own line, not hidden behind the recorded part's ``current``."""
+    record(root)
+    (root / "metrics" / "study.json").write_text('{"umaze": 1, "four_rooms": 1, "serpentine": 1}\n')
+    found = {what: (state, why) for what, state, why in states(root, monkeypatch)}
+    assert found["metrics/study.json [umaze]"][0] == "stale"  # the file it wrote changed
+    for part in ("four_rooms", "serpentine"):
+        state, why = found[f"metrics/study.json [{part}]"]
+        assert state == "unknown" and why.startswith("no record of this part")
+    (root / "metrics" / "study.json").write_text("{")
+    with pytest.raises(DataError, match=r"study\.json: not a study output"):
+        states(root, monkeypatch)
+
+
 def test_a_damaged_record_is_one_error_naming_it(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = record(root)
     for damage in ("[]", '{"study": "x", "parts": {"umaze": {"code": 1}}}', "{"):
@@ -160,3 +176,4 @@ def test_every_study_is_registered_with_outputs_that_are_committed() -> None:
         assert study_files(module, ())  # the module and what it imports resolve
         for output in outputs:
             assert (ROOT / output).exists(), output
+    assert set(study_provenance.OUTPUT_PARTS) <= {o for outputs in STUDIES.values() for o in outputs}

@@ -22,7 +22,7 @@ import json
 import os
 import subprocess
 import sys
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -59,6 +59,31 @@ STUDIES: dict[str, tuple[str, ...]] = {
     "studies.reacher_inputs": ("metrics/reacher_features/inputs.json",),
 }
 """Each study and the committed outputs the docs read (a file, or a folder of them)."""
+
+
+def _keys(path: Path, depth: int = 1) -> list[str]:
+    """The keys of a JSON file's object, ``depth`` levels down joined by ``/`` (``sb3/umaze``)."""
+    names, level = [""], [json.loads(path.read_text())]
+    for _ in range(depth):
+        pairs = [(f"{n}/{k}".lstrip("/"), v) for n, node in zip(names, level) for k, v in node.items()]
+        names, level = [n for n, _ in pairs], [v for _, v in pairs]
+    return names
+
+
+def _folders(path: Path) -> list[str]:
+    return sorted(p.name for p in path.iterdir() if p.is_dir())
+
+
+OUTPUT_PARTS: dict[str, Callable[[Path], list[str]]] = {
+    "metrics/attribution.json": _keys,
+    **{f"metrics/gridworld_schemes/{arm}": _folders for arm in ("sb3", "ppo2", "centred")},
+    "metrics/gridworld_schemes/cluster_entry.json": lambda path: _keys(path, depth=2),
+    "metrics/latent_seeds.json": _keys,
+    "metrics/latent_variants.json": _keys,
+}
+"""The parts an output of several holds, named as its study's record names them (an env, or
+``preset/env``): a part the output holds and the record does not is ``unknown``. An output not
+listed is one part."""
 SELF = "pcrl.reporting.study_provenance"
 """This module (the record keeping: no part of what a study computes), also when run with ``-m``."""
 SUFFIX = ".study.json"
@@ -253,6 +278,9 @@ def check_studies(
                 made = f"made at {part.get('commit', '?')[:12]}"
                 state = "stale" if why else "current"
                 findings.append(Finding(module, f"{output} [{name}]", state, "; ".join([made, *why])))
+            for name in sorted(set(_output_parts(output, root)) - set(record["parts"])):
+                last = f"; its file {_last_commit(output, root)}" if history else ""
+                findings.append(Finding(module, f"{output} [{name}]", "unknown", f"no record of this part{last}"))
     return findings
 
 
@@ -282,6 +310,17 @@ def _differences(part: dict[str, Any], module: str, folder: Path, raw: dict[str,
             if any(f.state != "current" for f in checked[source]):
                 why.append(f"it read {what}, which are stale")
     return why
+
+
+def _output_parts(output: str, root: Path) -> list[str]:
+    """The parts the committed ``output`` holds (:data:`OUTPUT_PARTS`; none for a one-part output)."""
+    lister, path = OUTPUT_PARTS.get(output), root / output
+    if lister is None or not path.exists():
+        return []
+    try:
+        return lister(path)
+    except (OSError, ValueError, AttributeError, RecursionError) as err:
+        raise DataError(f"{path}: not a study output ({first_line(err)}); run the study again") from None
 
 
 def _last_commit(output: str, root: Path) -> str:
