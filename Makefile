@@ -4,7 +4,7 @@
 PY := .venv/bin/python
 VENV_STAMP := .venv/.installed
 
-.PHONY: repro test report bench lint clean ray-extra paper provenance
+.PHONY: repro test report bench lint clean ray-extra paper provenance studies
 
 $(VENV_STAMP): requirements.lock pyproject.toml
 	python3.11 -m venv .venv 2>/dev/null || python3 -m venv .venv
@@ -56,6 +56,12 @@ paper: $(VENV_STAMP) $(if $(filter ray,$(BACKEND)),$(RAY_STAMP))
 	  mv .params.yaml.paper params.yaml
 	. .venv/bin/activate && python -m pcrl.reporting.provenance --restamp && python -m pcrl.reporting.report > metrics/report.md \
 	  && python -m pcrl.reporting.report --write
+
+# Every study part whose committed output HEAD would not make again (the study records decide; it
+# says which before it starts and refuses at once when a pipeline output it reads is missing), one
+# after another (python -m studies, its commands in studies/__main__.py); then the docs' tables.
+studies: $(VENV_STAMP)
+	. .venv/bin/activate && python -m studies && python -m pcrl.reporting.report --write
 
 # The markdown a PR comment shows: headline metrics of the working tree against main, changed
 # ones first, cut to fit a GitHub comment (pcrl/reporting/metrics_diff.py).
