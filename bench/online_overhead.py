@@ -13,6 +13,9 @@ per arm the mean wall time of a run and its final success, the wall-time ratio o
 collection and the offline CPC are not in the ratio: what it measures is what learning CPC and
 its head during the run adds to a run. ``--online KEY=VALUE ...`` sets keys of the env's
 ``online`` block for the online arm (rounds less often, say) without editing params.yaml.
+``--out bench/online_overhead.json`` keeps the env's measurement there (the other envs' stay):
+the mean wall time per arm, the seeds, the PPO budget and the online block it ran with, which the
+report's online table shows beside the runs of the same budget and block.
 """
 
 from __future__ import annotations
@@ -89,6 +92,7 @@ def main() -> None:
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     p.add_argument("--timesteps", type=int, default=None, help="a shorter run than the env's budget (a smoke test)")
     p.add_argument("--online", nargs="+", default=[], metavar="KEY=VALUE", help="the online arm's online block keys")
+    p.add_argument("--out", type=Path, help="keep the measurement in this JSON (bench/online_overhead.json)")
     p.add_argument("--child", choices=ARMS, help=argparse.SUPPRESS)
     p.add_argument("--folder", help=argparse.SUPPRESS)
     args = p.parse_args()
@@ -124,6 +128,22 @@ def main() -> None:
         print(f"| `{arm}` | {wall:.1f} | {success:.0%} | {gates if arm.endswith('online') else '—'} |")
     ratio = np.mean([r["seconds"] for r in results[ARMS[1]]]) / np.mean([r["seconds"] for r in results[ARMS[0]]])
     print(f"\nonline / offline wall time: {ratio:.2f} (target ≤ 1.5)")
+    if args.out is not None:
+        keep(args, {arm: float(np.mean([r["seconds"] for r in results[arm]])) for arm in ARMS})
+
+
+def keep(args: argparse.Namespace, seconds: dict[str, float]) -> None:
+    """Merges this env's measurement into ``args.out``, written atomically."""
+    from pcrl.atomic import write_json
+    from pcrl.params import load_params
+    from pcrl.reporting.machine import cpu
+
+    cfg = load_params(ROOT / "params.yaml").envs[args.env]
+    block = online_block(cfg, args.online) if args.online else cfg.online
+    kept = json.loads(args.out.read_text()) if args.out.is_file() else {}
+    kept[args.env] = {"seconds": seconds, "seeds": args.seeds, "timesteps": args.timesteps or cfg.ppo.timesteps,
+                      "online": block.model_dump(), "cpu": cpu()}  # fmt: skip
+    write_json(args.out, dict(sorted(kept.items())))
 
 
 if __name__ == "__main__":

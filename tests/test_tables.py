@@ -4,6 +4,7 @@ metrics marked, scores with their intervals, matched budgets and spreads over se
 import json
 
 import numpy as np
+import pytest
 
 from pcrl.reporting.tables.control import control_table
 from pcrl.reporting.tables.gridworld import matched_budget_table, results_table
@@ -134,3 +135,52 @@ def test_shaping_table_gives_the_far_third_and_the_gap_to_the_oracle(tmp_path):
     assert rows[1].endswith("| potential | 80% [80%, 80%] | 80% [80%, 80%] | 0.80 [0.80, 0.80] "
                             "| 0.90 [0.70, 1.00] / 0.90 [0.70, 1.00] | 0.90 [0.70, 1.00] | +20 |")  # fmt: skip
     assert rows[2].endswith("| — |")  # the oracle has no gap to itself
+
+
+def _online_env(tmp_path, online_block):
+    """A toy maze with sparse, potential and potential_online: seed 0's gate opens at 2,048 steps,
+    seed 1's never."""
+    folder = tmp_path / "metrics"
+    schemes = {
+        "sparse": _scheme([0.0, 0.2], [[0, 0, 0], [0, 0, 0.2]]),
+        "potential": _scheme([1.0, 1.0], [[0, 1, 1]] * 2),
+        "potential_online": _scheme([1.0, 0.0], [[0, 0, 1], [0, 0, 0]]),
+    }
+    params = {"kind": "gridworld", "collect": {"trajectories": 200, "steps": 100}, "ppo": {"timesteps": 20_000},
+              "online": online_block}  # fmt: skip
+    (folder / "toy").mkdir(parents=True)
+    (folder / "toy" / "summary.json").write_text(
+        json.dumps({"env": "toy", "params": params, "seeds": [0, 1], "schemes": schemes})
+    )
+    for seed, gates in ((0, (0, 1, 1)), (1, (0, 0, 0))):
+        rows = [
+            "timesteps\tlearner\tonline_gate",
+            *(f"{1024 * (i + 1)}\tpotential_online\t{g}" for i, g in enumerate(gates)),
+        ]
+        (folder / "toy" / "ppo" / f"seed{seed}").mkdir(parents=True)
+        (folder / "toy" / "ppo" / f"seed{seed}" / "potential_online_diagnostics.tsv").write_text("\n".join(rows) + "\n")
+    return folder
+
+
+def test_online_table_counts_the_walks_steps_and_reads_the_gate_and_the_bench(tmp_path):
+    from pcrl.errors import DataError
+    from pcrl.reporting.tables.online import online_table
+
+    block = {"every": 4, "steps": 100}
+    folder = _online_env(tmp_path, block)
+    bench = {"toy": {"seconds": {"potential": 100.0, "potential_online": 150.0}, "timesteps": 20_000, "online": block}}
+    (tmp_path / "bench").mkdir()
+    (tmp_path / "bench" / "online_overhead.json").write_text(json.dumps(bench))
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in online_table(folder).splitlines()[2:]]
+    rows = {row[1]: row for row in cells}
+    assert list(rows) == ["sparse", "potential", "potential_online"]
+    assert rows["sparse"][7:10] == ["20k", "—", "—"]  # sparse reads nothing of the walks; the bench did not run it
+    assert rows["potential"][7:9] == ["40k", "100 s"]  # PPO's 20,000 + the walks' 200 x 100
+    assert rows["potential_online"][7:10] == ["20k", "150 s", "2k (1/2)"]
+    assert rows["potential_online"][6].count("[") == 2 and rows["potential"][6] == "—"  # P(online beats offline)
+    bench["toy"]["online"] = {"every": 16, "steps": 100}  # measured with another block: not these runs' wall
+    (tmp_path / "bench" / "online_overhead.json").write_text(json.dumps(bench))
+    assert online_table(folder).splitlines()[4].split("|")[9].strip() == "—"
+    (folder / "toy" / "ppo" / "seed1" / "potential_online_diagnostics.tsv").write_text("timesteps\tlearner\n1024\tx\n")
+    with pytest.raises(DataError, match=r"seed1/potential_online_diagnostics\.tsv: no online gate column"):
+        online_table(folder)

@@ -24,6 +24,7 @@ from pcrl.reporting.tables.gridworld import (
     results_table,
 )
 from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
+from pcrl.reporting.tables.online import online_table
 from pcrl.reporting.tables.provenance import provenance_line, studies_table
 from pcrl.reporting.tables.shaping import shaping_table
 from pcrl.reporting.verdicts import verdict_table
@@ -48,6 +49,7 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "features": features_runs,
     "features_inputs": features_inputs,
     "textures": texture_table,
+    "online": online_table,
     "latent": latent_mazes,
     "latent_variants": latent_variants,
     "latent_antmaze": latent_antmaze,
