@@ -186,6 +186,32 @@ def test_the_ray_backend_writes_the_local_backends_bytes(reference, tmp_path):
     assert outputs(tmp_path, "ray") == files
 
 
+ONLINE_RUN = {  # potential_online on U-Maze: a round after every rollout, the walk-graph head refitted at each pass
+    "envs__umaze__ppo__schemes": ["potential_online"],
+    "envs__umaze__ppo__timesteps": 256,
+    "envs__umaze__ppo__eval_every": 256,
+    "envs__umaze__cpc__geodesic__states": 500,
+    "envs__umaze__cpc__context_length": 4,
+    "envs__umaze__cpc__predict_length": 3,
+    "envs__umaze__online": {"every": 1, "steps": 5, "episodes": 20, "held_out": 0.25, "head_every": 1,
+                            "head_steps": 50, "min_accuracy_ratio": 1.0},  # fmt: skip
+}
+
+
+@needs_ray
+def test_an_online_run_under_ray_writes_the_local_backends_bytes(tmp_path):
+    """CPC and the head learnt during the run, in a Ray task: the bytes of the same run in the stage's
+    process; the rounds ran (the diagnostics count them)."""
+    local = train_ppo(tmp_path / "local", "out", [0], **ONLINE_RUN)
+    ray = train_ppo(tmp_path / "ray", "out", [0], environ=NO_CLUSTER, envs__umaze__ppo__backend="ray", **ONLINE_RUN)
+    assert trained(ok(local)) == 1 and trained(ok(ray)) == 1  # apart: the Ray run is not copied from the local one
+    assert outputs(tmp_path / "ray", "out") == outputs(tmp_path / "local", "out")
+    diagnostics = tmp_path / "ray" / "out" / "metrics" / "seed0" / "potential_online_diagnostics.tsv"
+    rows = diagnostics.read_text().splitlines()
+    header, last = rows[0].split("\t"), rows[-1].split("\t")
+    assert float(last[header.index("online_rounds")]) >= 2
+
+
 @needs_ray
 def test_a_ray_stage_killed_before_a_seed_lands_leaves_no_output_and_a_rerun_completes(reference, tmp_path):
     """Killed (SIGKILL, at the moment seed 0's metrics folder is complete and not yet renamed)."""
