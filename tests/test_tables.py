@@ -154,8 +154,8 @@ def _online_env(tmp_path, online_block):
     )
     for seed, gates in ((0, (0, 1, 1)), (1, (0, 0, 0))):
         rows = [
-            "timesteps\tlearner\tonline_gate",
-            *(f"{1024 * (i + 1)}\tpotential_online\t{g}" for i, g in enumerate(gates)),
+            "timesteps\tlearner\tlearner_timesteps\tn_updates\tonline_gate",
+            *(f"{1024 * (i + 1)}\tpotential_online\t{1024 * (i + 1)}\t{i + 1}\t{g}" for i, g in enumerate(gates)),
         ]
         (folder / "toy" / "ppo" / f"seed{seed}").mkdir(parents=True)
         (folder / "toy" / "ppo" / f"seed{seed}" / "potential_online_diagnostics.tsv").write_text("\n".join(rows) + "\n")
@@ -181,6 +181,8 @@ def test_online_table_counts_the_walks_steps_and_reads_the_gate_and_the_bench(tm
     bench["toy"]["online"] = {"every": 16, "steps": 100}  # measured with another block: not these runs' wall
     (tmp_path / "bench" / "online_overhead.json").write_text(json.dumps(bench))
     assert online_table(folder).splitlines()[4].split("|")[9].strip() == "—"
-    (folder / "toy" / "ppo" / "seed1" / "potential_online_diagnostics.tsv").write_text("timesteps\tlearner\n1024\tx\n")
+    (folder / "toy" / "ppo" / "seed1" / "potential_online_diagnostics.tsv").write_text(
+        "timesteps\tlearner\tlearner_timesteps\tn_updates\n1024\tx\t1024\t1\n"
+    )
     with pytest.raises(DataError, match=r"seed1/potential_online_diagnostics\.tsv: no online gate column"):
         online_table(folder)

@@ -22,6 +22,8 @@ from pcrl.config import StatisticsConfig
 from pcrl.errors import DataError
 from pcrl.reporting.formatting import beats_sparse, scheme_mean, table
 from pcrl.reporting.summaries import KEYS, REPORT_STATISTICS, Json, read_json, seed_scores
+from pcrl.reporting.tables.shaping import far_third
+from pcrl.rl.diagnostics import read_diagnostics
 from pcrl.rl.rewards import NEEDS_CLUSTERS, NEEDS_CPC, NEEDS_ONLINE, in_table_order, reads_walks
 
 OFFLINE = {"embedding_online": "embedding", "potential_online": "potential"}
@@ -44,14 +46,10 @@ def gate_steps(folder: Path, env: str, scheme: Json, name: str) -> list[float | 
     opened = []
     for seed in sorted(scheme["per_seed_success"], key=int):
         path = folder / env / "ppo" / f"seed{seed}" / f"{name}_diagnostics.tsv"
-        try:
-            lines = path.read_text().splitlines()
-            header = lines[0].split("\t")
-            rows = [dict(zip(header, line.split("\t"))) for line in lines[1:]]
-            first = next((float(r["timesteps"]) for r in rows if float(r["online_gate"]) == 1.0), None)
-        except (OSError, IndexError, KeyError, ValueError) as err:
-            raise DataError(f"{path}: no online gate column to read ({err}); run train_ppo again") from None
-        opened.append(first)
+        rows = read_diagnostics(path)
+        if "online_gate" not in rows[0]:
+            raise DataError(f"{path}: no online gate column to read; run train_ppo again")
+        opened.append(next((float(r["timesteps"]) for r in rows if r["online_gate"] == 1.0), None))
     return opened
 
 
@@ -79,11 +77,6 @@ def beats_offline(online: Json, offline: Json | None, cfg: StatisticsConfig) -> 
     return " / ".join(ci(improvement(seed_scores(online, key), seed_scores(offline, key), cfg)) for key in KEYS)
 
 
-def _far(scheme: Json) -> str:
-    far = scheme.get("by_start", {}).get("far")
-    return "—" if far is None else ci(far["success_rate"]["mean"], percent=True)
-
-
 def online_table(folder: Path, cfg: StatisticsConfig = REPORT_STATISTICS) -> str:
     """Per env with an online scheme: ``sparse``, each online scheme and its offline counterpart;
     final success, the far third's (mazes), AUC, P(beats sparse), P(the online run beats the offline
@@ -105,7 +98,8 @@ def online_table(folder: Path, cfg: StatisticsConfig = REPORT_STATISTICS) -> str
             gate = gate_cell(gate_steps(folder, env, s, name)) if name in online else "—"
             beats = "—" if name == BASELINE else beats_sparse(s)
             steps = f"{environment_steps(summary, name) / 1000:,.0f}k"
-            rows.append([label, name, scheme_mean(s), _far(s), scheme_mean(s, "success_auc"), beats, versus, steps,
+            far = far_third(s)[0]
+            rows.append([label, name, scheme_mean(s), far, scheme_mean(s, "success_auc"), beats, versus, steps,
                          wall_cell(walls, summary, name), gate])  # fmt: skip
             label = ""
     header = ["env", "scheme", "final success", "far third", "success AUC", "P(beats sparse): final / AUC",

@@ -27,7 +27,7 @@ def _envs(folder: Path) -> list[tuple[str, Json]]:
                   else (1, item[0]))  # fmt: skip
 
 
-def _far(scheme: Json) -> tuple[str, str]:
+def far_third(scheme: Json) -> tuple[str, str]:
     """The far third's final success and P(beats sparse) on it; ``—`` without start bands."""
     far = scheme.get("by_start", {}).get("far")
     if far is None:
@@ -56,7 +56,7 @@ def shaping_table(folder: Path) -> str:
         label = f"{env} ({len(summary['seeds'])} seeds, {ppo['timesteps'] // 1000}k steps)"
         for name in in_table_order(schemes):
             s = schemes[name]
-            far, far_better = _far(s)
+            far, far_better = far_third(s)
             beats = "—" if name == BASELINE else beats_sparse(s)
             rows.append([label, setting, name, scheme_mean(s), far, scheme_mean(s, "success_auc"), beats, far_better,
                          _gap(s, oracle) if name != "oracle" else "—"])  # fmt: skip
