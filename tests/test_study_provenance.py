@@ -170,7 +170,8 @@ def test_a_study_runs_only_the_stages_it_lists(tmp_path: Path) -> None:
 
 
 def test_every_study_is_registered_with_outputs_that_are_committed() -> None:
-    modules = {f"studies.{p.stem}" for p in (ROOT / "studies").glob("*.py") if p.stem not in ("__init__", "__main__", "runner")}
+    not_studies = ("__init__", "__main__", "runner")
+    modules = {f"studies.{p.stem}" for p in (ROOT / "studies").glob("*.py") if p.stem not in not_studies}
     assert set(STUDIES) == modules
     for module, outputs in STUDIES.items():
         assert study_files(module, ())  # the module and what it imports resolve
