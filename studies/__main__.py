@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pcrl.errors import PipelineError
+from pcrl.reporting import console
 from pcrl.reporting.study_provenance import STUDIES, check_studies
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -154,4 +155,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    console.run(main)

@@ -34,6 +34,7 @@ from pcrl.atomic import write_json
 from pcrl.codebase import ROOT, digest, files_digest, transitive_files
 from pcrl.errors import PipelineError
 from pcrl.params import load_params
+from pcrl.reporting import console
 
 RECORD = ROOT / "metrics" / "fingerprint.json"
 LIBRARIES = ("numpy", "scipy", "scikit-learn", "torch", "stable-baselines3", "gymnasium", "mujoco")
@@ -290,4 +291,4 @@ def main(argv: list[str] | None = None, out: Callable[[str], None] = print) -> i
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console.run(main)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from pcrl.atomic import write_text
+from pcrl.reporting import console
 
 GITHUB_COMMENT_LIMIT = 65_536
 """Characters a GitHub issue or pull-request comment can hold."""
@@ -146,4 +147,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    console.run(main)

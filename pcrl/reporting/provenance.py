@@ -43,6 +43,7 @@ from pcrl.config import PpoConfig
 from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params, load_params
 from pcrl.registry_code import registry_modules, registry_of
+from pcrl.reporting import console
 from pcrl.rl.ppo import RunSpec
 from pcrl.rl.receipts import read_receipt, run_modules
 from pcrl.rl.rewards import NEEDS_CLUSTERS, NEEDS_ONLINE
@@ -513,4 +514,4 @@ def print_findings(findings: list[Finding], check_all: bool) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    console.run(main)

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from pcrl.errors import PipelineError
+from pcrl.reporting import console
 from pcrl.reporting.sections import SECTIONS, block, check, doc_files, render, write
 
 
@@ -75,4 +76,4 @@ def _run(args: argparse.Namespace) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    console.run(main)

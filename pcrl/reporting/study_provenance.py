@@ -33,6 +33,7 @@ from pcrl.atomic import write_json
 from pcrl.codebase import ROOT, digest, module_file
 from pcrl.errors import DataError, PipelineError, first_line
 from pcrl.params import Params
+from pcrl.reporting import console
 from pcrl.reporting.provenance import (
     RECORD,
     SAME,
@@ -345,4 +346,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    console.run(main)
