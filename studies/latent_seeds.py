@@ -12,6 +12,9 @@ prints the table of docs/latent-geometry.md (min / median / max over seeds). Run
 ``--data antmaze=path/to/trajectories.parquet`` reuses one collection for every seed of that env
 (an AntMaze collection takes half an hour): the seed then drives CPC, its head, k-means and the
 sampled pairs, not the walks.
+
+An ``--out`` file that exists keeps the envs this run does not make, with their records: the study
+can be run an env at a time (``--envs antmaze --data antmaze=…`` alone, say) into one file.
 """
 
 from __future__ import annotations
@@ -113,6 +116,21 @@ def table(results: dict) -> str:
     return "\n".join(rows)
 
 
+def earlier(out: Path, envs: list[str]) -> dict:
+    """The envs but ``envs`` of an existing ``out``, in its order (empty if there is none); a
+    damaged file stops the study before it runs anything."""
+    if not out.is_file():
+        return {}
+    fresh = "remove it to start the file afresh"
+    try:
+        held = json.loads(out.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise SystemExit(f"latent_seeds: error: {out}: unreadable ({err}); {fresh}") from None
+    if not isinstance(held, dict):
+        raise SystemExit(f"latent_seeds: error: {out}: not an object of envs; {fresh}")
+    return {env: results for env, results in held.items() if env not in envs}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", nargs="+", default=[], help="env blocks of params.yaml")
@@ -128,17 +146,17 @@ def main() -> None:
         print(table(json.loads(Path(args.out).read_text())))
         return
     collections = {env: Path(path).resolve() for env, path in (item.split("=", 1) for item in args.data)}
+    results = earlier(Path(args.out), args.envs)
     jobs = [(env, preset, seed) for env in args.envs for preset in args.presets for seed in args.seeds]
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         work = Path(args.work or tmp)
         done = list(pool.map(lambda job: run_one(job[0], job[2], job[1], work, collections.get(job[0])), jobs))
-    results: dict = {}
     for (env, preset, seed), result in zip(jobs, done):
         results.setdefault(env, {}).setdefault(preset, {})[str(seed)] = result
     write_json(args.out, results)
     parts = {env: Part(keys=[f"envs.{env}"], env=env, stages=STAGES.names, reads=[env] if env in collections else [])
              for env in args.envs}  # fmt: skip
-    record_study(args.out, __spec__.name, parts, params_file=ROOT / "params.yaml", keep_others=False)
+    record_study(args.out, __spec__.name, parts, params_file=ROOT / "params.yaml")
     print(table(results))
 
 
