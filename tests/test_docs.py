@@ -96,28 +96,27 @@ def _edit_a_number(path: Path, name: str) -> None:
     path.write_text(text[:at] + str((int(text[at]) + 1) % 10) + text[at + 1 :])
 
 
-@pytest.mark.parametrize(
-    ("file", "name"), [("README.md", "verdicts"), ("docs/results.md", "control"), ("docs/latent-geometry.md", "latent")]
-)
-def test_check_names_the_file_and_section_edited_by_hand(tmp_path, file, name):
-    files = _copy(tmp_path)
-    current = (tmp_path / file).read_text()  # what the report prints (test_generated_sections_are_...)
-    _edit_a_number(tmp_path / file, name)
-    assert sections.check(files, tmp_path / "metrics") == [f"{tmp_path / file}: section {name} is stale{FIX}"]
-    assert sections.write(files, tmp_path / "metrics") == [tmp_path / file]  # --write puts it back
-    assert (tmp_path / file).read_text() == current
+EDITED = [("README.md", "verdicts"), ("docs/results.md", "control"), ("docs/latent-geometry.md", "latent")]
+"""A section per file of different kinds of table, each given a number edited by hand."""
 
 
-def test_check_command_exits_1_with_one_line_per_stale_section(tmp_path, capsys):
+def test_check_names_each_file_and_section_edited_by_hand_and_write_puts_them_back(tmp_path, capsys):
+    """``--check`` on the copy: silent and exit 0 while current; after one number of each of
+    :data:`EDITED` is edited, exit 1 with one line per file and section; ``--write`` restores them."""
     files = _copy(tmp_path)
+    current = {file: (tmp_path / file).read_text() for file, _ in EDITED}
     args = ["--metrics", str(tmp_path / "metrics"), "--check", *map(str, files)]
     report.main(args)  # current: exit 0, silent
     assert capsys.readouterr().out == ""
-    _edit_a_number(tmp_path / "README.md", "verdicts")
+    for file, name in EDITED:
+        _edit_a_number(tmp_path / file, name)
     with pytest.raises(SystemExit) as exit_:
         report.main(args)
     assert exit_.value.code == 1
-    assert capsys.readouterr().out.splitlines() == [f"{tmp_path / 'README.md'}: section verdicts is stale{FIX}"]
+    lines = capsys.readouterr().out.splitlines()
+    assert sorted(lines) == sorted(f"{tmp_path / file}: section {name} is stale{FIX}" for file, name in EDITED)
+    assert sorted(sections.write(files, tmp_path / "metrics")) == sorted(tmp_path / file for file, _ in EDITED)
+    assert {file: (tmp_path / file).read_text() for file, _ in EDITED} == current
 
 
 @pytest.mark.parametrize(
