@@ -1,5 +1,7 @@
 """Every study whose committed output HEAD would not make again, one after another: what
-``make paper`` is to the envs, this is to the studies (``make studies``).
+``make paper`` is to the envs, this is to the studies (``make studies``). A study whose output
+holds a part per env (the attribution and latent-seeds studies) runs an env at a time, so that an
+interrupted plan resumes at the first env that is not current.
 
     python -m studies                 # the plan, then each study part that is not current
     python -m studies --dry-run       # the plan only
@@ -74,13 +76,16 @@ RUNS: tuple[Run, ...] = (
     Run("metrics/halfcheetah/raw_reward.json",
         f"studies.halfcheetah_raw --models models/halfcheetah/ppo {SEEDS} --out metrics/halfcheetah/raw_reward.json",
         needs=("models/halfcheetah/ppo",)),
+    *(Run("metrics/latent_seeds.json", f"studies.latent_seeds --envs {env} {SEEDS} --out metrics/latent_seeds.json",
+          parts=(env,)) for env in (*MAZES, "serpentine")),
     Run("metrics/latent_seeds.json",
-        f"studies.latent_seeds --envs {' '.join(MAZES)} serpentine antmaze {SEEDS} "
-        "--data antmaze=data/antmaze/trajectories.parquet --out metrics/latent_seeds.json",
-        needs=("data/antmaze/trajectories.parquet",)),
-    Run("metrics/latent_variants.json",
-        f"studies.latent_seeds --envs {' '.join(MAZES)} serpentine {SEEDS} "
-        "--presets paper_off_sphere paper_k20 paper_5x_walks --out metrics/latent_variants.json"),
+        f"studies.latent_seeds --envs antmaze {SEEDS} --data antmaze=data/antmaze/trajectories.parquet "
+        "--out metrics/latent_seeds.json",
+        parts=("antmaze",), needs=("data/antmaze/trajectories.parquet",)),
+    *(Run("metrics/latent_variants.json",
+          f"studies.latent_seeds --envs {env} {SEEDS} --presets paper_off_sphere paper_k20 paper_5x_walks "
+          "--out metrics/latent_variants.json",
+          parts=(env,)) for env in (*MAZES, "serpentine")),
     Run("metrics/reacher_features/inputs.json",
         "studies.reacher_inputs --cpc models/reacher_features/cpc.pt --seeds 0 1 2 --runs metrics/reacher_features/ppo "
         "--work metrics/reacher_features/inputs --out metrics/reacher_features/inputs.json",

@@ -62,6 +62,10 @@ def args_of(output: str, part: str = "") -> str:
     return next(r.args for r in runner.RUNS if r.output == output and (not part or part in r.parts))
 
 
+def every_run_of(output: str) -> list[str]:
+    return [r.args for r in runner.RUNS if r.output == output]
+
+
 def test_every_study_output_has_its_commands_in_order_of_what_they_read() -> None:
     outputs = {o for outs in STUDIES.values() for o in outs}
     assert {r.output for r in runner.RUNS} == outputs
@@ -74,9 +78,19 @@ def test_every_study_output_has_its_commands_in_order_of_what_they_read() -> Non
 def test_only_the_parts_that_are_not_current_run(records, capsys) -> None:
     fake = records({"metrics/attribution.json": ["umaze_far"], "metrics/latent_variants.json": [""]})
     assert runner.main([]) == 0
-    assert fake.ran == [args_of("metrics/attribution.json", "umaze_far"), args_of("metrics/latent_variants.json")]
+    variants = every_run_of("metrics/latent_variants.json")  # one env each: all of them (no record says more)
+    assert len(variants) == 4 and all("--out metrics/latent_variants.json" in a for a in variants)
+    assert fake.ran == [args_of("metrics/attribution.json", "umaze_far"), *variants]
     out = capsys.readouterr().out
-    assert "studies: to run:" in out and "--envs serpentine" not in out and "took" in out
+    assert "studies: to run:" in out and "attribution --envs serpentine" not in out and "took" in out
+
+
+def test_a_study_with_a_part_per_env_runs_only_the_envs_that_are_not_current(records, capsys) -> None:
+    fake = records({"metrics/latent_seeds.json": ["serpentine"], "metrics/latent_variants.json": ["umaze"]})
+    assert runner.main([]) == 0
+    seeds, variants = "metrics/latent_seeds.json", "metrics/latent_variants.json"
+    assert fake.ran == [args_of(seeds, "serpentine"), args_of(variants, "umaze")]
+    assert "--envs serpentine --seeds" in fake.ran[0] and "--envs umaze --seeds" in fake.ran[1]
 
 
 def test_a_study_that_read_a_rerun_one_runs_after_it(records) -> None:
@@ -122,6 +136,6 @@ def test_only_selects_studies_and_refuses_a_name_that_is_none(records, capsys) -
     Path(runner.ROOT, "data/antmaze").mkdir(parents=True)
     Path(runner.ROOT, "data/antmaze/trajectories.parquet").touch()
     assert runner.main(["--only", "studies.latent_seeds"]) == 0
-    assert fake.ran == [args_of("metrics/latent_seeds.json")]
+    assert fake.ran == every_run_of("metrics/latent_seeds.json")
     assert runner.main(["--only", "studies.latnet_seeds"]) == 2
     assert capsys.readouterr().err.startswith("studies: error: --only studies.latnet_seeds: not a study")
