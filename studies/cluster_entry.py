@@ -9,9 +9,10 @@ with, which holds ``<preset>/<maze>/models/seed<k>/`` and the clusters in
 ``shared/<maze>/clusters.json``; only the tables are committed) on the
 evaluation's start states (deterministic actions, as evaluation does) and splits the episodes by
 where they start: inside the goal's cluster, or outside it; for those outside, how many entered the
-goal's cluster and how many reached the goal. ``cluster`` is the two-step policy (the first policy
+goal's cluster and how many reached the goal, for each arm of ``--presets`` (default: sb3 and
+ppo2). ``cluster`` is the two-step policy (the first policy
 until the cluster is entered, the second from then on), ``cluster_bonus`` the one policy. An
-existing ``--out`` keeps the presets ``--models`` does not hold (a study re-run for one preset).
+existing ``--out`` keeps the presets this run does not replay (a study re-run for one preset).
 """
 
 from __future__ import annotations
@@ -57,10 +58,20 @@ def episodes(cfg, cell_cluster, goal_cluster: int, before: PPO, after: PPO) -> d
     return counts
 
 
+def policy_files(args: argparse.Namespace) -> list[Path]:
+    """Every policy the replay loads: per arm, maze, seed and scheme, both of :data:`LEARNERS`."""
+    return [Path(args.models, preset, env, "models", f"seed{seed}", f"{name}.zip")
+            for preset in args.presets for env in args.envs for seed in args.seeds
+            for name in dict.fromkeys(name for pair in LEARNERS.values() for name in pair)]  # fmt: skip
+
+
 def study(args: argparse.Namespace) -> dict:
     params = load_params(Path(args.params))
     out: dict = {}
-    for preset in sorted(p.name for p in Path(args.models).iterdir() if p.name != "shared"):
+    if missing := [str(p) for p in policy_files(args) if not p.is_file()]:
+        raise SystemExit(f"cluster_entry: error: {missing[0]}: missing ({len(missing)} policies in all); "
+                         "run studies/gridworld_schemes.py for those --presets, --envs and --seeds first")  # fmt: skip
+    for preset in args.presets:
         for env in args.envs:
             clusters = json.loads((Path(args.models) / "shared" / env / "clusters.json").read_text())
             cell_cluster = {(r, c): k for r, c, k in clusters["cells"]}
@@ -82,6 +93,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--params", default=str(ROOT / "params.yaml"))
     p.add_argument("--models", required=True, help="studies/gridworld_schemes.py's work folder")
+    p.add_argument("--presets", nargs="+", default=["sb3", "ppo2"],
+                   help="the arms of --models to replay (the study's others, e.g. centred, train no cluster_bonus)")
     p.add_argument("--envs", nargs="+", required=True)
     p.add_argument("--seeds", type=int, nargs="+", required=True)
     p.add_argument("--out", required=True, help="output JSON")
