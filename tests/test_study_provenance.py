@@ -178,3 +178,22 @@ def test_every_study_is_registered_with_outputs_that_are_committed() -> None:
         for output in outputs:
             assert (ROOT / output).exists(), output
     assert set(study_provenance.OUTPUT_PARTS) <= {o for outputs in STUDIES.values() for o in outputs}
+
+
+def test_a_part_of_a_keyed_output_is_its_own_entry_not_the_whole_file(root: Path, monkeypatch) -> None:
+    """A study run an env at a time into one file: the next env's run rewrites the file and keeps
+    the first env's entry as it was, which stays current; an edit to that entry makes it stale."""
+    monkeypatch.setattr(study_provenance, "KEYED", {"metrics/study.json": 1})
+    out = root / "metrics" / "study.json"
+    record(root)
+    out.write_text('{"four_rooms": 2, "umaze": 1}\n')
+    other = Part(keys=["envs.four_rooms"], env="four_rooms", stages=("train_cpc",))
+    record_study(out, MODULE, {"four_rooms": other}, params_file=root / "params.yaml", root=root)
+    parts = json.loads(record_path(out).read_text())["parts"]
+    assert set(parts["umaze"]["outputs"]) == {"study.json#umaze"}
+    assert [s for _, s, _ in states(root, monkeypatch)] == ["current", "current"]
+    out.write_text('{"four_rooms": 2, "umaze": 3}\n')
+    found = {what: (state, why) for what, state, why in states(root, monkeypatch)}
+    assert found["metrics/study.json [four_rooms]"][0] == "current"
+    state, why = found["metrics/study.json [umaze]"]
+    assert state == "stale" and why.endswith("; its files differ from what it wrote: study.json#umaze")

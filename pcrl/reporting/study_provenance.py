@@ -71,16 +71,41 @@ def _keys(path: Path, depth: int = 1) -> list[str]:
     return names
 
 
+def _entry_digest(path: Path, part: str) -> str | None:
+    """The digest of the entry ``part`` (``sb3/umaze``: two levels down) of a JSON file, or None
+    when the file or the entry is not there."""
+    try:
+        entry = json.loads(path.read_text())
+        for key in part.split("/"):
+            entry = entry[key]
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        return None
+    return digest(json.dumps(entry, sort_keys=True).encode())[:16]
+
+
+def _output_digest(folder: Path, name: str) -> str | None:
+    """A record's ``outputs`` key: a file relative to ``folder``, or ``file#part`` for an entry."""
+    file, _, part = name.partition("#")
+    if part:
+        return _entry_digest(folder / file, part)
+    return file_digest(folder / file) if (folder / file).is_file() else None
+
+
 def _folders(path: Path) -> list[str]:
     return sorted(p.name for p in path.iterdir() if p.is_dir())
 
 
+KEYED: dict[str, int] = {
+    "metrics/attribution.json": 1,
+    "metrics/gridworld_schemes/cluster_entry.json": 2,
+    "metrics/latent_seeds.json": 1,
+    "metrics/latent_variants.json": 1,
+}
+"""JSON outputs whose parts are its keys, ``depth`` levels down: a part's record holds the digest
+of its own entry, so that a later run of another part, rewriting the file, leaves it current."""
 OUTPUT_PARTS: dict[str, Callable[[Path], list[str]]] = {
-    "metrics/attribution.json": _keys,
+    **{output: lambda path, depth=depth: _keys(path, depth) for output, depth in KEYED.items()},
     **{f"metrics/gridworld_schemes/{arm}": _folders for arm in ("sb3", "ppo2", "centred")},
-    "metrics/gridworld_schemes/cluster_entry.json": lambda path: _keys(path, depth=2),
-    "metrics/latent_seeds.json": _keys,
-    "metrics/latent_variants.json": _keys,
 }
 """The parts an output of several holds, named as its study's record names them (an env, or
 ``preset/env``): a part the output holds and the record does not is ``unknown``. An output not
@@ -220,6 +245,7 @@ def record_study(
             "command": " ".join(["python -m", module, *sys.argv[1:]])}  # fmt: skip
     for name, part in parts.items():
         written = [Path(w).resolve() for w in part.written] or [output]
+        keyed = not part.written and Path(os.path.relpath(output, root)).as_posix() in KEYED
         env = None if part.env is None else params.envs[part.env]
         code = {f: file_digest(root / f) for f in study_files(module, part.stages, root, env, part.schemes)}
         before = started if started is not None else AT_START if root == ROOT else code
@@ -233,7 +259,8 @@ def record_study(
             "code": code,
             "params": _params(part.keys, raw),
             "reads": {source: _upstream(source, root) for source in part.reads},
-            "outputs": {f: d for w in written for f, d in _written(w, path.parent).items()},
+            "outputs": {f"{os.path.relpath(output, path.parent)}#{name}": _entry_digest(output, name)} if keyed
+            else {f: d for w in written for f, d in _written(w, path.parent).items()},
         }
     write_json(path, {"study": module, "parts": dict(sorted(kept["parts"].items()))})
     return path
@@ -298,7 +325,7 @@ def _differences(part: dict[str, Any], module: str, folder: Path, raw: dict[str,
     changed = sorted(k for k, v in part["params"].items() if _params([k], raw)[k] != v)
     if changed:
         why.append(f"params {_few(changed)}")
-    edited = sorted(f for f, d in part["outputs"].items() if not (folder / f).is_file() or file_digest(folder / f) != d)
+    edited = sorted(f for f, d in part["outputs"].items() if _output_digest(folder, f) != d)
     if edited:
         why.append(f"its files differ from what it wrote: {_few(edited)}")
     for source, seen in (part.get("reads") or {}).items():
