@@ -8,7 +8,7 @@ import pytest
 
 from pcrl.reporting.tables.control import control_table
 from pcrl.reporting.tables.gridworld import matched_budget_table, results_table
-from pcrl.reporting.tables.latent import latent_table
+from pcrl.reporting.tables.latent import latent_reading, latent_table
 from pcrl.reporting.tables.runs import runs_table
 
 
@@ -104,6 +104,27 @@ def test_latent_table_spreads_over_seeds():
     spreads = "0.80 / 0.90 / 1.00 | 0.85 / 0.85 / 0.85 | 0.50 / 0.50 / 0.50 | 0.60 / 0.60 / 0.60"
     assert row == f"| umaze | paper | {spreads} | -0.05 / -0.10 | 1.00 / 1.00 / 1.00 | 2 |"
     assert len(table.splitlines()) == 3
+
+
+def test_latent_reading_counts_the_seeds_below_euclidean_and_the_goal_clusters_in_pieces():
+    def run(latent: float, far: float, regions: int = 1) -> dict:
+        return {"spearman": {"latent": latent, "euclidean": 0.8}, "far_spearman": {"latent": far, "euclidean": 0.5},
+                "order": {"latent": 1.0}, "goal_cluster_regions": regions}  # fmt: skip
+
+    results = {
+        "umaze": {"paper": {"0": run(0.7, 0.6), "1": run(0.9, 0.3, regions=3), "2": run(0.797, 0.6)}},
+        "four_rooms": {"paper": {"0": run(0.95, 0.9)}, "mine": {"0": run(0.85, 0.55)}},
+    }
+    reference = {"umaze": results["umaze"]["paper"]}
+    reading = latent_reading(results, ["umaze", "four_rooms", "missing"], reference=reference)
+    paper, mine = reading.splitlines()
+    assert paper == (  # 0.797 is 0.80 at the tables' precision: not below
+        "- `paper`: latent below Euclidean (all pairs / far third) on umaze 1 / 1 of 3 (worst -0.10 / -0.20) seeds; "
+        "above it on every seed of four_rooms +0.15 / +0.40 (closest seed, all pairs / far third); "
+        "the goal's cluster in pieces on umaze 1 of 3; median Spearman against the paper's embedding: umaze +0.00."
+    )
+    assert mine == ("- `mine`: latent above Euclidean on every seed of four_rooms +0.05 / +0.05 (closest seed, all "
+                    "pairs / far third); the goal's cluster one piece on every seed.")  # fmt: skip
 
 
 def test_shaping_table_gives_the_far_third_and_the_gap_to_the_oracle(tmp_path):

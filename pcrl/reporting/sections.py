@@ -23,7 +23,13 @@ from pcrl.reporting.tables.gridworld import (
     matched_budget_table,
     results_table,
 )
-from pcrl.reporting.tables.latent import latent_antmaze, latent_mazes, latent_variants
+from pcrl.reporting.tables.latent import (
+    latent_antmaze,
+    latent_mazes,
+    latent_mazes_reading,
+    latent_variants,
+    latent_variants_reading,
+)
 from pcrl.reporting.tables.online import online_table
 from pcrl.reporting.tables.provenance import provenance_line, studies_table
 from pcrl.reporting.tables.shaping import shaping_table
@@ -51,7 +57,9 @@ SECTIONS: dict[str, Callable[[Path], str]] = {
     "textures": texture_table,
     "online": online_table,
     "latent": latent_mazes,
+    "latent_reading": latent_mazes_reading,
     "latent_variants": latent_variants,
+    "latent_variants_reading": latent_variants_reading,
     "latent_antmaze": latent_antmaze,
     "cpc": cpc_table,
     "provenance": provenance_line,
