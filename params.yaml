@@ -324,11 +324,11 @@ envs:
     kind: gridworld
     seed: 0
     online:  # the online schemes' rounds (pcrl/representation/online.py)
-      every: 4  # PPO rollouts between two rounds
+      every: 16  # PPO rollouts between two rounds (bench/online_overhead.py: every 4 is 2.3x an offline run's wall)
       steps: 100  # CPC batches per round
       episodes: 200  # the agent's latest finished episodes a round trains on
       held_out: 0.1  # every 10th finished episode: the quality gate's windows
-      head_every: 4  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
+      head_every: 2  # passing rounds between two fits of the env's head (cpc.geodesic), from scratch
       head_steps: 1000  # the head fit's steps online (cpc.geodesic.fit_steps offline)
       min_accuracy_ratio: 3.0  # the gate: held-out top-1 accuracy this many times chance
     textures:  # only pendulum has the texture study (§6.2)
@@ -400,6 +400,8 @@ envs:
       - embedding
       - potential
       - oracle
+      - embedding_online
+      - potential_online
       timesteps: 153600
       eval_every: 10240
       eval_episodes: 100

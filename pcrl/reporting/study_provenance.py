@@ -50,6 +50,7 @@ from pcrl.reporting.provenance import (
     read_record,
     read_yaml,
 )
+from pcrl.rl.rewards import NEEDS_ONLINE
 
 STUDIES: dict[str, tuple[str, ...]] = {
     "studies.attribution": ("metrics/attribution.json",),
@@ -116,7 +117,8 @@ SUFFIX = ".study.json"
 PARTS = ("code", "params", "outputs")
 IGNORED = frozenset({"schemes", "workers", "backend", "ray_cpus"})
 """Keys of a ``ppo`` block a study's record leaves out: the schemes it trains are its own (its
-command or arms set them), and where runs execute changes no result."""
+command or arms set them), and where runs execute changes no result. An env block's ``online``
+block is left out too, unless the part trains an online scheme: nothing else reads it."""
 
 
 def record_path(output: str | Path) -> Path:
@@ -174,15 +176,26 @@ COMMIT_AT_START = commit(ROOT, extra=("studies",))
 """The commit checked out then (``+dirty`` with uncommitted edits)."""
 
 
-def _params(keys: Sequence[str], raw: dict[str, Any]) -> dict[str, Any]:
-    """The values of dotted ``keys`` in ``raw`` (params.yaml), without :data:`IGNORED` in ppo blocks."""
+def _params(keys: Sequence[str], raw: dict[str, Any], schemes: Sequence[str]) -> dict[str, Any]:
+    """The values of dotted ``keys`` in ``raw`` (params.yaml) as a part training ``schemes`` reads
+    them (:func:`_read_by`)."""
+    return {key: _read_by(value, key, schemes) for key, value in param_values(list(keys), "", raw).items()}
 
-    def strip(node: Any, parent: str = "") -> Any:
+
+def _read_by(value: Any, key: str, schemes: Sequence[str]) -> Any:
+    """``value`` of dotted ``key`` without what a part training ``schemes`` does not depend on:
+    :data:`IGNORED` in ppo blocks, and an env block's ``online`` block unless one of ``schemes``
+    is online."""
+    online = bool(set(schemes) & NEEDS_ONLINE)
+
+    def strip(node: Any, path: tuple[str, ...]) -> Any:
         if not isinstance(node, dict):
             return node
-        return {k: strip(v, k) for k, v in node.items() if not (parent == "ppo" and k in IGNORED)}
+        env_block = len(path) == 2 and path[0] == "envs"
+        return {k: strip(v, (*path, k)) for k, v in node.items()
+                if not (path[-1] == "ppo" and k in IGNORED or env_block and k == "online" and not online)}  # fmt: skip
 
-    return {key: strip(value, key.rsplit(".", 1)[-1]) for key, value in param_values(list(keys), "", raw).items()}
+    return strip(value, tuple(key.split(".")))
 
 
 def _written(output: Path, folder: Path) -> dict[str, str]:
@@ -257,7 +270,7 @@ def record_study(
             "schemes": sorted(part.schemes),
             "stages": sorted(part.stages),
             "code": code,
-            "params": _params(part.keys, raw),
+            "params": _params(part.keys, raw, part.schemes),
             "reads": {source: _upstream(source, root) for source in part.reads},
             "outputs": {f"{os.path.relpath(output, path.parent)}#{name}": _entry_digest(output, name)} if keyed
             else {f: d for w in written for f, d in _written(w, path.parent).items()},
@@ -322,7 +335,8 @@ def _differences(part: dict[str, Any], module: str, folder: Path, raw: dict[str,
     now_files = study_files(module, part.get("stages", []), root, cfg, part.get("schemes", []))
     now = {f: file_digest(root / f) for f in now_files}
     why = _code_differences(sorted(old), now_files, old, now)
-    changed = sorted(k for k, v in part["params"].items() if _params([k], raw)[k] != v)
+    schemes = part.get("schemes", [])  # a record made before kept the online block: read alike
+    changed = sorted(k for k, v in part["params"].items() if _params([k], raw, schemes)[k] != _read_by(v, k, schemes))
     if changed:
         why.append(f"params {_few(changed)}")
     edited = sorted(f for f, d in part["outputs"].items() if _output_digest(folder, f) != d)
