@@ -32,8 +32,9 @@ def root(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return tmp_path
 
 
-def record(root: Path, params: Path | None = None, reads: tuple[str, ...] = (), env: str | None = "umaze") -> Path:
-    part = Part(keys=["envs.umaze", "statistics"], env=env, schemes=("potential",), stages=("train_cpc",), reads=reads)
+def record(root: Path, params: Path | None = None, reads: tuple[str, ...] = (), env: str | None = "umaze",
+           schemes: tuple[str, ...] = ("potential",)) -> Path:  # fmt: skip
+    part = Part(keys=["envs.umaze", "statistics"], env=env, schemes=schemes, stages=("train_cpc",), reads=reads)
     return record_study(root / "metrics" / "study.json", MODULE, {"umaze": part},
                         params_file=params or root / "params.yaml", root=root)  # fmt: skip
 
@@ -109,6 +110,22 @@ def test_a_params_key_it_read_or_an_edited_output_makes_it_stale(root: Path, mon
     assert state == "stale" and "params envs.umaze" in why
     (root / "metrics" / "study.json").write_text('{"umaze": 2}\n')
     assert "its files differ from what it wrote: study.json" in states(root, monkeypatch)[0][2]
+
+
+@pytest.mark.parametrize("schemes", [("potential",), ("sparse", "potential_online")])
+def test_the_online_block_counts_only_for_a_part_that_trains_an_online_scheme(
+    root: Path, monkeypatch: pytest.MonkeyPatch, schemes: tuple[str, ...]
+) -> None:
+    record(root, schemes=schemes)
+    raw = yaml.safe_load((root / "params.yaml").read_text())
+    serpentine = raw["envs"]["serpentine"]["online"]
+    raw["envs"]["umaze"]["online"] = {**serpentine, "every": serpentine["every"] + 1}
+    (root / "params.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+    [(_, state, why)] = states(root, monkeypatch)
+    if "potential_online" in schemes:
+        assert state == "stale" and "params envs.umaze" in why
+    else:  # its CPC and PPO runs read no online key
+        assert state == "current", why
 
 
 def test_a_rerun_of_the_env_it_read_makes_it_stale(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
