@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from pcrl.reporting import report, sections
+from pcrl.reporting.tables.online import WALL
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ROOT / "metrics"
@@ -61,11 +62,15 @@ def docs_metrics() -> Path:
 
 
 def _beside(folder: Path) -> None:
-    """The code, ``dvc.yaml`` and ``params.yaml`` that the provenance line checks the records against."""
+    """The code, ``dvc.yaml`` and ``params.yaml`` that the provenance line checks the records against,
+    and the bench's wall times the online table reads beside the metrics."""
     for package in ("pcrl", "stages", "studies"):
         shutil.copytree(ROOT / package, folder / package, ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("dvc.yaml", "params.yaml"):
         shutil.copy(ROOT / name, folder / name)
+    if (ROOT / WALL).is_file():  # none until the bench kept a measurement
+        (folder / WALL).parent.mkdir(exist_ok=True)
+        shutil.copy(ROOT / WALL, folder / WALL)
 
 
 def test_generated_sections_are_what_the_report_prints():
